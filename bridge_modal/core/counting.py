@@ -1,0 +1,345 @@
+"""Eigenvalue counting (Wittrick–Williams) and the characteristic function F(ω).
+
+Wittrick & Williams (QJMAM 24, 1971): for a structure assembled from exact member stiffnesses,
+the number of natural frequencies strictly below a trial ω is::
+
+    J(ω) = J0(ω) + s{K(ω)}
+
+where ``s{K}`` is the number of negative eigenvalues of the assembled dynamic stiffness and
+``J0`` the number of frequencies below ω of the members with all their ends clamped. Here the
+members are the beam sections (``section.clamped_count``) and the vehicles: each vehicle's four
+DOFs are condensed onto the deck deflections under its wheels, ``K_eff = K_cc − K_cv A⁻¹ K_vc``
+with ``A = K_vv − ω² M_vv``, so it contributes as many frequencies as it has on rigid ground
+below ω (Sylvester: inertia(K) = inertia(A) + inertia(K_eff)). ``A⁻¹`` comes in closed form from
+the vehicle's rigid-ground modes, precomputed once.
+
+What remains is a symmetric matrix over the deck's (w, θ) unknowns that is block tridiagonal
+when the nodes are grouped so that every section and every vehicle joins a group to itself or to
+its neighbour. Its inertia and log-determinant come from block cyclic reduction: eliminating the
+odd groups at once is a congruence, so the negative pivots of the eliminated blocks add up to
+``s{K}``; the even groups form a half-size block-tridiagonal Schur complement; repeat. That is
+O(log groups) vectorised numpy steps for a whole batch of trial frequencies, instead of a Python
+loop along the deck, and it needs no pivoting across blocks (the assembled matrix is symmetric
+and the blocks are the physical substructures Wittrick–Williams counts with).
+
+``F(ω) = det K_eff · Π_sections Δ/cosh λ · Π_vehicles det A / det K_vv`` has no poles; its zeros
+are exactly the natural frequencies, and it changes sign across every simple one. Roots are
+polished on F; J proves that none is missed.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg
+
+from bridge_modal.core.layout import Layout
+from bridge_modal.core.section import (_SERIES, clamped_count, frequency_parameter,
+                                       stiffness_functions)
+from bridge_modal.core.vehicle import vehicle_matrices
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Count and characteristic function at a batch of trial frequencies.
+
+    Attributes:
+        omega_rad_s: the trial frequencies (rad/s).
+        count: J(ω), natural frequencies strictly below each ω.
+        log_abs_f: ln|F(ω)|.
+        sign_f: sign of F(ω), ±1 (0 where a pivot vanished exactly).
+    """
+
+    omega_rad_s: np.ndarray
+    count: np.ndarray
+    log_abs_f: np.ndarray
+    sign_f: np.ndarray
+
+
+def _small_ldl_inverse(D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss–Jordan elimination without pivoting of a stack of small symmetric blocks.
+
+    Returns ``(inverse, pivots)``; the pivots (last axis) are those of each block's
+    ``L D Lᵀ``, so their signs are the block's inertia. Runs under the caller's errstate.
+    """
+    A = D.copy()
+    s = A.shape[-1]
+    inv = np.zeros_like(A)
+    diag = np.arange(s)
+    inv[..., diag, diag] = 1.0
+    pivots = np.empty(A.shape[:-1])
+    for k in range(s):
+        p = A[..., k, k].copy()
+        pivots[..., k] = p
+        rinv = (1.0 / p)[..., None]
+        row = A[..., k, :] * rinv
+        irow = inv[..., k, :] * rinv
+        col = A[..., :, k, None].copy()
+        col[..., k, :] = 0.0
+        A -= col * row[..., None, :]
+        inv -= col * irow[..., None, :]
+        A[..., k, :] = row
+        inv[..., k, :] = irow
+    return inv, pivots
+
+
+class CountingSystem:
+    """The condensed, block-tridiagonal form of one layout, ready to be evaluated at batches of ω.
+
+    Attributes:
+        layout: the layout.
+        n_groups, block_size: number of node groups and their (padded) size.
+    """
+
+    def __init__(self, layout: Layout):
+        self.layout = layout
+        self._c_args: list | None = None
+        nn = layout.n_nodes
+        # Group nodes so that a vehicle's wheel nodes lie in one group or in neighbouring ones.
+        merge_into_prev = np.zeros(nn, dtype=bool)
+        for i, j in layout.wheel_node:
+            if i >= 0 and j >= 0 and j - i >= 2:
+                merge_into_prev[i + 2:j + 1] = True
+        group = np.cumsum(~merge_into_prev) - 1
+        n_groups = int(group[-1]) + 1
+        # Local numbering of the free DOFs inside each group: w (if free), θ for each node.
+        w_local = np.full(nn, -1, dtype=np.int64)
+        t_local = np.empty(nn, dtype=np.int64)
+        fill = np.zeros(n_groups, dtype=np.int64)
+        for k in range(nn):
+            g = group[k]
+            if not layout.node_is_support[k]:
+                w_local[k] = fill[g]
+                fill[g] += 1
+            t_local[k] = fill[g]
+            fill[g] += 1
+        s = int(fill.max())
+        self.n_groups, self.block_size = n_groups, s
+        self._group, self._w_local, self._t_local = group, w_local, t_local
+
+        # Slopes are scaled by the node's shorter neighbouring section (a congruence: inertia
+        # and roots unchanged) so that the pivots of one block are of one order of magnitude.
+        L = layout.section_length_m
+        ell = np.empty(nn)
+        ell[0], ell[-1] = L[0], L[-1]
+        if nn > 2:
+            ell[1:-1] = np.minimum(L[:-1], L[1:])
+
+        # Storage: D blocks then E blocks (E[g] couples group g to g+1), per batch element.
+        d_size = n_groups * s * s
+        self._stride = d_size + max(n_groups - 1, 0) * s * s
+
+        def place(node_a: np.ndarray, loc_a: np.ndarray, node_b: np.ndarray, loc_b: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+            """Flat storage index of entry (a, b) and a mask of the entries to keep
+            (constrained DOFs and the lower copy of inter-group couplings are dropped)."""
+            ga, gb = group[node_a], group[node_b]
+            keep = (loc_a >= 0) & (loc_b >= 0) & (gb >= ga)
+            same = ga == gb
+            flat = np.where(same, (ga * s + loc_a) * s + loc_b,
+                            d_size + (ga * s + loc_a) * s + loc_b)
+            return flat, keep
+
+        # Sections: entries (r, c) of the 4×4 with DOFs (w1, θ1, w2, θ2).
+        left = np.arange(nn - 1)
+        right = left + 1
+        sec_node = np.stack([left, left, right, right], axis=1)
+        sec_loc = np.stack([w_local[left], t_local[left], w_local[right], t_local[right]], axis=1)
+        sec_scale = np.stack([np.ones(nn - 1), 1 / ell[left], np.ones(nn - 1), 1 / ell[right]],
+                             axis=1)
+        ra = np.repeat(np.arange(4), 4)
+        ca = np.tile(np.arange(4), 4)
+        flat, keep = place(sec_node[:, ra], sec_loc[:, ra], sec_node[:, ca], sec_loc[:, ca])
+        self._sec_keep = keep
+        self._sec_flat = flat[keep]
+        self._sec_scale = (sec_scale[:, ra] * sec_scale[:, ca])[keep]
+        self._sec_id, self._sec_comp = (a.astype(np.int64) for a in np.nonzero(keep))
+        self._L = L
+        self._EI = layout.section_flexural_rigidity
+        self._m = layout.section_mass_per_length
+
+        # Padding: unit diagonal on unused block positions (positive pivots, det 1).
+        pad = [(g * s + p) * s + p for g in range(n_groups) for p in range(fill[g], s)]
+        self._pad_flat = np.array(pad, dtype=np.int64)
+
+        # Vehicles: rigid-ground modes for the closed-form condensation.
+        wn = layout.wheel_node
+        nv = len(layout.vehicles)
+        self._nv = nv
+        if nv:
+            ka = np.empty((nv, 2))
+            phi_c = np.empty((nv, 2, 4))     # mass-normalised modes at the two wheel DOFs
+            om2 = np.empty((nv, 4))
+            logdet_kvv = np.empty(nv)
+            for iv, v in enumerate(layout.vehicles):
+                K, M = vehicle_matrices(v)
+                lam2, phi = scipy.linalg.eigh(K[2:, 2:], M[2:, 2:])
+                om2[iv] = lam2
+                phi_c[iv] = phi[:2, :]
+                ka[iv] = (v.tyre_stiffness_1, v.tyre_stiffness_2)
+                logdet_kvv[iv] = np.linalg.slogdet(K[2:, 2:])[1]
+            self._ka, self._om2 = ka, om2
+            self._phiphi = phi_c[:, :, None, :] * phi_c[:, None, :, :]      # (nv, 2, 2, 4)
+            # ln det M_vv − ln det K_vv: det A / det K_vv = Π (ω_k² − ω²) · det M / det K.
+            self._log_scale_v = float(sum(
+                np.log([v.wheel_mass_1, v.wheel_mass_2, v.body_mass, v.body_pitch_inertia]).sum()
+                for v in layout.vehicles) - logdet_kvv.sum())
+            nodes = np.clip(wn, 0, None)
+            locs = np.where(wn >= 0, w_local[nodes], -1)
+            # 2×2 condensed stiffness entries (a, b) for a, b in wheels {0, 1}.
+            a_idx = np.array([0, 0, 1, 1])
+            b_idx = np.array([0, 1, 0, 1])
+            flat_v, keep_v = place(nodes[:, a_idx], locs[:, a_idx], nodes[:, b_idx],
+                                   locs[:, b_idx])
+            self._veh_keep = keep_v
+            self._veh_flat = flat_v[keep_v]
+            self._veh_id, self._veh_comp = (a.astype(np.int64) for a in np.nonzero(keep_v))
+            self._veh_a, self._veh_b = a_idx, b_idx
+
+    def evaluate(self, omegas: np.ndarray) -> Evaluation:
+        """J(ω) and F(ω) at a batch of trial frequencies (rad/s), by the compiled kernel when
+        it is built, else by numpy (same numbers; see ``_wwkernel.c``)."""
+        w = np.ascontiguousarray(np.atleast_1d(np.asarray(omegas, dtype=float)))
+        if _KERNEL is not None and self.block_size <= 64:
+            return self._evaluate_compiled(w)
+        return self.evaluate_numpy(w)
+
+    def _evaluate_compiled(self, w: np.ndarray) -> Evaluation:
+        nb = w.size
+        count = np.empty(nb, dtype=np.int64)
+        logf = np.empty(nb)
+        signf = np.empty(nb)
+        if self._c_args is None:
+            mu4 = (self._m / self._EI) ** 0.25
+            if self._nv:
+                veh = (self._nv, self._om2, self._phiphi, self._ka, self._log_scale_v,
+                       self._veh_flat.size, self._veh_id, self._veh_comp, self._veh_flat)
+            else:
+                empty_i, empty_d = np.zeros(1, np.int64), np.zeros(1)
+                veh = (0, empty_d, empty_d, empty_d, 0.0, 0, empty_i, empty_i, empty_i)
+            arrays = (self._L.size, self._L, self._EI, mu4, _SERIES,
+                      self._sec_flat.size, self._sec_id, self._sec_comp, self._sec_flat,
+                      self._sec_scale, self._pad_flat.size,
+                      self._pad_flat if self._pad_flat.size else np.zeros(1, np.int64)) + veh
+            keep = [np.ascontiguousarray(a) if isinstance(a, np.ndarray) else a for a in arrays]
+            self._c_keep = keep
+            self._c_args = [a.ctypes.data_as(ctypes.c_void_p) if isinstance(a, np.ndarray)
+                            else (ctypes.c_double(a) if isinstance(a, float)
+                                  else ctypes.c_int64(a)) for a in keep]
+        rc = _KERNEL(ctypes.c_int64(nb), w.ctypes.data_as(ctypes.c_void_p), *self._c_args,
+                     ctypes.c_int64(self.n_groups), ctypes.c_int64(self.block_size),
+                     count.ctypes.data_as(ctypes.c_void_p), logf.ctypes.data_as(ctypes.c_void_p),
+                     signf.ctypes.data_as(ctypes.c_void_p))
+        if rc != 0:
+            return self.evaluate_numpy(w)
+        return Evaluation(w, count, logf, signf)
+
+    def evaluate_numpy(self, omegas: np.ndarray) -> Evaluation:
+        """J(ω) and F(ω) by numpy and block cyclic reduction (the reference path)."""
+        w = np.atleast_1d(np.asarray(omegas, dtype=float))
+        nb = w.size
+        ng, s = self.n_groups, self.block_size
+        lam = frequency_parameter(w[:, None], self._L, self._EI, self._m)
+        F, dsc = stiffness_functions(lam)
+        j0 = clamped_count(lam, dsc).sum(axis=1)
+        log_f = np.log(np.abs(dsc)).sum(axis=1)
+        sign_f = np.prod(np.sign(dsc), axis=1)
+
+        # Section entries from F1…F6 (see section.section_stiffness_matrices for the layout).
+        L, EI = self._L, self._EI
+        a, b, c = EI / L ** 3, EI / L ** 2, EI / L
+        F1, F2, F3, F4, F5, F6 = np.moveaxis(F, -1, 0)
+        k11, k12, k13, k14 = a * F1, b * F2, -a * F4, b * F5
+        k22, k23, k24, k34 = c * F3, -b * F5, c * F6, -b * F2
+        Ks = np.stack([k11, k12, k13, k14, k12, k22, k23, k24,
+                       k13, k23, k11, k34, k14, k24, k34, k22], axis=-1)
+        vals = [(Ks[:, self._sec_keep] * self._sec_scale).ravel()]
+        offsets = (np.arange(nb) * self._stride)[:, None]
+        idx = [(self._sec_flat[None, :] + offsets).ravel()]
+        idx.append((self._pad_flat[None, :] + offsets).ravel())
+        vals.append(np.ones(nb * self._pad_flat.size))
+
+        if self._nv:
+            w2 = w ** 2
+            gap = self._om2[None, :, :] - w2[:, None, None]          # (nb, nv, 4)
+            j0 = j0 + np.count_nonzero(gap < 0, axis=(1, 2))
+            with np.errstate(divide="ignore"):
+                log_f = log_f + np.log(np.abs(gap)).sum(axis=(1, 2)) + self._log_scale_v
+                rgap = 1.0 / gap
+            sign_f = sign_f * np.prod(np.sign(gap), axis=(1, 2))
+            # (A⁻¹)_ab = Σ_k φ_ak φ_bk / (ω_k² − ω²) for the two wheel DOFs.
+            ainv = (self._phiphi[None] * rgap[:, :, None, None, :]).sum(-1)
+            ka = self._ka
+            keff = -(ka[None, :, :, None] * ka[None, :, None, :]) * ainv
+            keff[:, :, 0, 0] += ka[None, :, 0]
+            keff[:, :, 1, 1] += ka[None, :, 1]
+            kv = keff[:, :, self._veh_a, self._veh_b]             # (nb, nv, 4)
+            vals.append(kv[:, self._veh_keep].ravel())
+            idx.append((self._veh_flat[None, :] + offsets).ravel())
+
+        store = np.bincount(np.concatenate(idx), weights=np.concatenate(vals),
+                            minlength=nb * self._stride).reshape(nb, self._stride)
+        d_size = ng * s * s
+        D = store[:, :d_size].reshape(nb, ng, s, s)
+        E = store[:, d_size:].reshape(nb, max(ng - 1, 0), s, s)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            neg, logdet, sign = _cyclic_reduction(D, E)
+        return Evaluation(w, j0 + neg, log_f + logdet, sign_f * sign)
+
+
+def _cyclic_reduction(D: np.ndarray, E: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inertia (negative count), ln|det| and sign of det of block-tridiagonal symmetric
+    matrices, a batch at once. ``D``: (batch, N, s, s) diagonal blocks; ``E``: (batch, N−1, s, s),
+    ``E[:, g]`` the block coupling group g (rows) to g+1 (columns)."""
+    nb = D.shape[0]
+    pivots = []
+    while True:
+        N = D.shape[1]
+        if N == 1:
+            pivots.append(_small_ldl_inverse(D)[1].reshape(nb, -1))
+            break
+        inv, piv = _small_ldl_inverse(D[:, 1::2])
+        pivots.append(piv.reshape(nb, -1))
+        n_odd = inv.shape[1]
+        n_down = (N - 1) // 2                           # odd groups with an even group below
+        Dn = D[:, 0::2].copy()
+        # Odd group 2m+1 couples to even m above (E[2m]) and even m+1 below (E[2m+1]).
+        Eu = E[:, 0::2]
+        Pu = Eu @ inv
+        Dn[:, :n_odd] -= Pu @ np.swapaxes(Eu, -1, -2)
+        Ed = E[:, 1::2]
+        Pd = inv[:, :n_down] @ Ed
+        Dn[:, 1:n_down + 1] -= np.swapaxes(Ed, -1, -2) @ Pd
+        E = -(Eu[:, :n_down] @ Pd)
+        D = Dn
+    P = np.concatenate(pivots, axis=1)
+    neg = np.count_nonzero(P < 0, axis=1)
+    logdet = np.log(np.abs(P)).sum(axis=1)
+    sign = np.prod(np.sign(P), axis=1)
+    return neg, logdet, sign
+
+
+def _load_kernel():
+    """The compiled kernel (``_wwkernel*.so`` built by ``setup.py``), or None. Setting
+    ``BRIDGE_MODAL_KERNEL=numpy`` forces the numpy path."""
+    if os.environ.get("BRIDGE_MODAL_KERNEL", "").lower() == "numpy":
+        return None
+    here = Path(__file__).resolve().parent
+    for lib in sorted(here.glob("_wwkernel*.so")) + sorted(here.glob("_wwkernel*.pyd")):
+        try:
+            dll = ctypes.CDLL(str(lib))
+        except OSError:
+            continue
+        fn = dll.ww_evaluate
+        fn.restype = ctypes.c_int
+        return fn
+    return None
+
+
+_KERNEL = _load_kernel()
+#: "compiled" or "numpy": which implementation ``CountingSystem.evaluate`` uses.
+KERNEL = "compiled" if _KERNEL is not None else "numpy"

@@ -1,0 +1,157 @@
+"""Where things are on the deck: nodes, sections and wheel contacts (paper Sect. 2, Fig. 1,
+Appendix A).
+
+The deck is cut at every support and at every wheel on it; the pieces are the paper's sections.
+Each cut is a node. The paper is silent on several layouts that real traffic produces; here is
+what each becomes, all through the same assembly:
+
+* a support between the two wheels of one vehicle (Appendix A): just another node between them;
+* a wheel exactly over a support or an abutment: the wheel's node is the support's, whose
+  deflection is zero, so the tyre acts on rigid ground;
+* wheels of different vehicles at the same x (bumper to bumper): one node, several tyres on it;
+* a wheel off the deck (on an approach): it rests on rigid ground, tyre spring to ground;
+* a vehicle with no wheel on the deck: left out of the model and reported.
+
+Positions closer than ``merge_tolerance_m`` (default 1e-9 of the deck length) are one node, so
+no section has zero length.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bridge_modal.core.model import Bridge, Scenario, Vehicle
+
+#: Relative (to the deck length) distance below which two positions are the same node.
+MERGE_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class LeftOutVehicle:
+    """A vehicle that is not part of the coupled model, and why."""
+
+    id: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Nodes and sections of a loaded bridge at one instant.
+
+    Attributes:
+        bridge: the bridge.
+        node_x_m: node positions in m, ascending; node 0 is the left abutment, the last one the
+            right abutment.
+        node_is_support: True where the deflection is held at zero.
+        section_length_m, section_flexural_rigidity, section_mass_per_length, section_span:
+            per section (section i joins nodes i and i+1): length (m), EI (N·m²), m (kg/m) and
+            the index of the span it lies in.
+        vehicles: the vehicles in the model (at least one wheel on the deck), in input order.
+        wheel_node: shape (len(vehicles), 2); the node under wheel 1 and wheel 2, or −1 for a
+            wheel on rigid ground off the deck.
+        left_out: vehicles not in the model.
+    """
+
+    bridge: Bridge
+    node_x_m: np.ndarray
+    node_is_support: np.ndarray
+    section_length_m: np.ndarray
+    section_flexural_rigidity: np.ndarray
+    section_mass_per_length: np.ndarray
+    section_span: np.ndarray
+    vehicles: tuple[Vehicle, ...]
+    wheel_node: np.ndarray
+    left_out: tuple[LeftOutVehicle, ...]
+
+    @property
+    def n_nodes(self) -> int:
+        """Number of nodes."""
+        return int(self.node_x_m.size)
+
+    def wheel_on_ground(self) -> list[tuple[str, int]]:
+        """(vehicle id, wheel number 1 or 2) of every wheel that rests on rigid ground, off the
+        deck or over a support."""
+        out = []
+        for v, nodes in zip(self.vehicles, self.wheel_node):
+            for k in (0, 1):
+                if nodes[k] < 0 or self.node_is_support[nodes[k]]:
+                    out.append((v.id, k + 1))
+        return out
+
+
+def build_layout(scenario: Scenario, merge_tolerance_m: float | None = None) -> Layout:
+    """Cut the deck into sections at supports and wheels.
+
+    Args:
+        scenario: bridge and vehicles.
+        merge_tolerance_m: positions closer than this (m) share a node; default
+            ``MERGE_TOLERANCE`` × deck length.
+    """
+    bridge = scenario.bridge
+    supports = np.array(bridge.support_positions_m)
+    length = float(supports[-1])
+    tol = MERGE_TOLERANCE * length if merge_tolerance_m is None else float(merge_tolerance_m)
+
+    included: list[Vehicle] = []
+    left_out: list[LeftOutVehicle] = []
+    wheel_x: list[tuple[float | None, float | None]] = []
+    for v in scenario.vehicles:
+        xs = []
+        for x in (v.x, v.x2):
+            on = -tol <= x <= length + tol
+            xs.append(min(max(x, 0.0), length) if on else None)
+        if xs[0] is None and xs[1] is None:
+            left_out.append(LeftOutVehicle(v.id, "no wheel on the deck"))
+            continue
+        included.append(v)
+        wheel_x.append((xs[0], xs[1]))
+
+    # Candidate node positions: supports first so that a merged group keeps the support's x.
+    cand_x = list(supports)
+    cand_support = [True] * len(supports)
+    for xs in wheel_x:
+        for x in xs:
+            if x is not None:
+                cand_x.append(x)
+                cand_support.append(False)
+    order = np.lexsort((~np.array(cand_support), np.array(cand_x)))
+    node_of_candidate = np.empty(len(cand_x), dtype=np.int64)
+    node_x: list[float] = []
+    node_support: list[bool] = []
+    for idx in order:
+        x = cand_x[idx]
+        if node_x and x - node_x[-1] <= tol:
+            node_support[-1] = node_support[-1] or cand_support[idx]
+            if cand_support[idx]:
+                node_x[-1] = x
+        else:
+            node_x.append(x)
+            node_support.append(cand_support[idx])
+        node_of_candidate[idx] = len(node_x) - 1
+
+    wheel_node = np.full((len(included), 2), -1, dtype=np.int64)
+    k = len(supports)
+    for i, xs in enumerate(wheel_x):
+        for j, x in enumerate(xs):
+            if x is not None:
+                wheel_node[i, j] = node_of_candidate[k]
+                k += 1
+
+    nx = np.array(node_x)
+    lengths = np.diff(nx)
+    mids = 0.5 * (nx[:-1] + nx[1:])
+    span = np.clip(np.searchsorted(supports, mids, side="right") - 1, 0, len(bridge.spans) - 1)
+    return Layout(
+        bridge=bridge,
+        node_x_m=nx,
+        node_is_support=np.array(node_support),
+        section_length_m=lengths,
+        section_flexural_rigidity=np.array(bridge.flexural_rigidity)[span],
+        section_mass_per_length=np.array(bridge.mass_per_length)[span],
+        section_span=span,
+        vehicles=tuple(included),
+        wheel_node=wheel_node,
+        left_out=tuple(left_out),
+    )

@@ -1,0 +1,157 @@
+"""Mode shapes of the exact model and the bridge energy fraction.
+
+Paper, Sect. 4: the shape belongs to the null vector of the system matrix at a root. Here the
+null vector of the assembled dynamic stiffness K(ω*) (``assembly.py``; vehicles not condensed,
+so their amplitudes come out directly) is found by one inverse-iteration solve with the banded
+LU; a root of multiplicity k gets a k-dimensional null space from k + 1 right-hand sides.
+Inside each section the deflection is rebuilt exactly from its end values (Eq. 3, in the
+scaled basis of ``section.section_shape``), all sections and modes at once.
+
+The bridge energy fraction is the bridge's share of the mode's kinetic energy,
+``∫ m φ² dx / (∫ m φ² dx + Σ_vehicles (m_t1 Y_t1² + m_t2 Y_t2² + m_b Y_b² + I_b θ²))``, the
+deck integral by Gauss–Legendre quadrature on every section.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import lapack
+
+from bridge_modal.core.assembly import DynamicStiffness
+from bridge_modal.core.results import BRIDGE_DOMINATED_FRACTION, Mode, VehicleAmplitude
+
+
+def null_vectors(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndarray,
+                 rng: np.random.Generator) -> tuple[np.ndarray, list[str]]:
+    """Null-space basis of K(ω) at each distinct root, physical units, one row per mode.
+
+    ``omegas`` are the roots with repeated roots repeated; a root of multiplicity k gets k
+    orthonormal vectors. Returns the (modes, n) array and notes on nudged solves."""
+    b = ds.half_bandwidth
+    starts = np.flatnonzero(np.r_[True, np.diff(omegas) != 0]) if omegas.size else []
+    distinct = omegas[starts]
+    bands = ds.evaluate(distinct)[0]
+    notes: list[str] = []
+    rows = []
+    for k, i in enumerate(starts):
+        m = int(multiplicity[i])
+        rhs = rng.standard_normal((ds.n, m + 1))
+        band, nudge = bands[k].T, 0.0
+        for nudge in (0.0, 1e-13, 1e-11):
+            if nudge:
+                band = ds.evaluate(np.array([distinct[k] * (1.0 + nudge)]))[0][0].T
+            _, _, x, info = lapack.dgbsv(b, b, np.array(band, order="F"), rhs)
+            if info == 0 and np.all(np.isfinite(x)):
+                break
+        if nudge:
+            notes.append(f"K(ω) exactly singular at ω = {distinct[k]:.12g} rad/s; "
+                         f"solved at ω·(1 + {nudge:g})")
+        x = x * ds.dofs.scale[:, None]
+        u, _, _ = np.linalg.svd(x, full_matrices=False)
+        rows.extend(u[:, :m].T)
+    return np.array(rows), notes
+
+
+def _section_coefficients(ends: np.ndarray, beta: np.ndarray, L: np.ndarray) -> np.ndarray:
+    """Coefficients of ``sin βξ, cos βξ, e^{−βξ}, e^{−β(L−ξ)}`` for every section (…, 4)."""
+    lam = beta * L
+    e = np.exp(-lam)
+    s, c = np.sin(lam), np.cos(lam)
+    one, zero = np.ones_like(lam), np.zeros_like(lam)
+    A = np.stack([np.stack([zero, one, one, e], -1),
+                  np.stack([one, zero, -one, e], -1),
+                  np.stack([s, c, e, one], -1),
+                  np.stack([c, -s, -e, one], -1)], -2)
+    rhs = np.stack([ends[..., 0], ends[..., 1] / beta, ends[..., 2], ends[..., 3] / beta], -1)
+    return np.linalg.solve(A, rhs[..., None])[..., 0]
+
+
+def _shape_at(coef: np.ndarray, ends: np.ndarray, beta: np.ndarray, L: np.ndarray,
+              xi: np.ndarray) -> np.ndarray:
+    """Deflection at local coordinates ``xi`` (same leading shape as ``coef[..., 0]``)."""
+    bx = beta * xi
+    exact = (coef[..., 0] * np.sin(bx) + coef[..., 1] * np.cos(bx)
+             + coef[..., 2] * np.exp(-bx) + coef[..., 3] * np.exp(-beta * (L - xi)))
+    # Where βL is tiny the exponential basis is ill-conditioned and the section is practically
+    # static: use the Hermite cubic (error O((βL)⁴)).
+    r = xi / L
+    herm = (ends[..., 0] * (1 - 3 * r ** 2 + 2 * r ** 3) + ends[..., 1] * L * (r - 2 * r ** 2 + r ** 3)
+            + ends[..., 2] * (3 * r ** 2 - 2 * r ** 3) + ends[..., 3] * L * (r ** 3 - r ** 2))
+    return np.where(beta * L < 1e-3, herm, exact)
+
+
+def exact_modes(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndarray,
+                n_samples: int = 201) -> tuple[list[Mode], list[str]]:
+    """Modes (shapes, vehicle amplitudes, energy fractions) at the given roots (rad/s).
+
+    Args:
+        ds: the assembled layout.
+        omegas: roots, ascending, repeated roots repeated.
+        multiplicity: multiplicity of each entry.
+        n_samples: deck points at which the deflection is sampled (uniform, both ends included).
+    """
+    layout = ds.layout
+    dofs = ds.dofs
+    rng = np.random.default_rng(20240531)   # fixed: shapes of repeated roots are reproducible
+    if omegas.size == 0:
+        return [], []
+    V, problems = null_vectors(ds, omegas, multiplicity, rng)
+    nm = V.shape[0]
+
+    def node_values(dof_index: np.ndarray) -> np.ndarray:
+        return np.where(dof_index >= 0, V[:, np.clip(dof_index, 0, None)], 0.0)
+
+    w = node_values(dofs.node_w)                        # (modes, nodes)
+    th = node_values(dofs.node_theta)
+    ends = np.stack([w[:, :-1], th[:, :-1], w[:, 1:], th[:, 1:]], -1)   # (modes, sections, 4)
+    L = layout.section_length_m
+    mpl = layout.section_mass_per_length
+    beta = np.sqrt(omegas)[:, None] * (mpl / layout.section_flexural_rigidity)[None, :] ** 0.25
+    beta = np.maximum(beta, 1e-300)
+    coef = _section_coefficients(ends, beta, L[None, :])
+
+    # Kinetic energy of the deck by Gauss–Legendre on each section.
+    n_q = int(min(64, 8 + 2 * np.ceil((beta * L).max())))
+    gx, gw = np.polynomial.legendre.leggauss(n_q)
+    xi = 0.5 * (gx[None, :] + 1.0) * L[:, None]         # (sections, q)
+    phi_q = _shape_at(coef[..., None, :], ends[..., None, :], beta[..., None], L[None, :, None],
+                      xi[None, :, :])
+    t_bridge = (phi_q ** 2 * gw[None, None, :]).sum(-1) @ (0.5 * L * mpl)
+
+    veh = V[:, dofs.vehicle.reshape(-1)].reshape(nm, -1, 4) if layout.vehicles else \
+        np.zeros((nm, 0, 4))
+    vm = np.array([[v.wheel_mass_1, v.wheel_mass_2, v.body_mass, v.body_pitch_inertia]
+                   for v in layout.vehicles]).reshape(-1, 4)
+    t_veh = (veh ** 2 * vm[None, :, :]).sum(axis=(1, 2))
+    fraction = t_bridge / (t_bridge + t_veh)
+
+    # Deflection on the sample grid.
+    x = np.linspace(0.0, layout.node_x_m[-1], n_samples)
+    sec = np.clip(np.searchsorted(layout.node_x_m, x, side="right") - 1, 0, L.size - 1)
+    xs = x - layout.node_x_m[sec]
+    defl = _shape_at(coef[:, sec, :], ends[:, sec, :], beta[:, sec], L[sec], xs[None, :])
+
+    # Scale: the largest translation (deck sample or vehicle Y) is +1.
+    trans = np.concatenate([defl, veh[:, :, :3].reshape(nm, -1)], axis=1)
+    peak = trans[np.arange(nm), np.argmax(np.abs(trans), axis=1)]
+    peak = np.where(peak == 0.0, 1.0, peak)
+    defl = defl / peak[:, None]
+    veh = veh / peak[:, None, None]
+
+    modes = []
+    for k in range(nm):
+        om = float(omegas[k])
+        frac = float(fraction[k])
+        amps = tuple(VehicleAmplitude(v.id, *(float(a) for a in veh[k, iv]))
+                     for iv, v in enumerate(layout.vehicles))
+        modes.append(Mode(
+            omega_rad_s=om,
+            frequency_hz=om / (2.0 * np.pi),
+            bridge_energy_fraction=frac,
+            kind="bridge" if frac >= BRIDGE_DOMINATED_FRACTION else "vehicle",
+            x_m=x,
+            deflection=defl[k],
+            vehicles=amps,
+            multiplicity=int(multiplicity[k]),
+        ))
+    return modes, problems

@@ -1,0 +1,313 @@
+"""Every natural frequency below a limit, none missed, none invented.
+
+Given a batched evaluator of the Wittrick–Williams count J(ω) and the pole-free characteristic
+function F(ω) (``counting.py``), the roots are found in three stages:
+
+1. **Bracket.** Evaluate J on a set of trial points: a grid uniform in √ω (beam roots are evenly
+   spaced in λ ∝ √ω) on a cold start, or the gaps between the previous layout's roots on a warm
+   start. Consecutive points whose counts differ bracket that many roots.
+2. **Isolate.** Bisect every bracket holding more than one root, all brackets in one batch per
+   round, until each holds exactly one — or, if it shrinks below the tolerance still holding k,
+   report a root of multiplicity k. Nothing here depends on signs, so close pairs and double
+   roots (symmetric layouts, identical vehicles, equal spans) are found like any other root.
+3. **Polish.** On each one-root bracket F changes sign exactly once; a vectorised, bracketed
+   Newton iteration (derivative from a neighbouring point in the same batch) narrows all
+   brackets together to ``rel_tol``. A bracket
+   where F unexpectedly shows no sign change is bisected on J instead, so polishing can never
+   leave the bracket the count proved.
+
+The result says how far the proof reaches: J at the top bracket equals the number of roots
+returned.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from bridge_modal.core.counting import Evaluation
+
+Evaluator = Callable[[np.ndarray], Evaluation]
+
+#: Brackets narrower than this (relative) that still hold several roots are a repeated root.
+MULTIPLE_ROOT_TOLERANCE = 1e-12
+
+
+@dataclass
+class RootSet:
+    """Roots found by :func:`find_roots`.
+
+    Attributes:
+        omegas: roots in rad/s, ascending, repeated roots repeated.
+        multiplicity: for each entry of ``omegas``, the multiplicity of its root.
+        verified: the count at ``limit`` equals the number of roots returned below it, and every
+            root was isolated by the count.
+        limit: the trial frequency (rad/s) of that final count.
+        count_at_limit: J(limit).
+        evaluations: trial frequencies evaluated.
+        problems: notes on numerical trouble.
+    """
+
+    omegas: np.ndarray
+    multiplicity: np.ndarray
+    verified: bool
+    limit: float
+    count_at_limit: int
+    evaluations: int = 0
+    problems: list[str] = field(default_factory=list)
+
+
+class _Points:
+    """Evaluated trial points, kept sorted by ω."""
+
+    def __init__(self, evaluate: Evaluator):
+        self._evaluate = evaluate
+        self.w = np.zeros(1)
+        self.j = np.zeros(1, dtype=np.int64)
+        self.logf = np.full(1, np.nan)
+        self.sign = np.zeros(1)
+        self.n_evals = 0
+
+    def add(self, omegas: np.ndarray) -> None:
+        omegas = np.unique(np.asarray(omegas, dtype=float))
+        omegas = omegas[(omegas > 0) & ~np.isin(omegas, self.w)]
+        if omegas.size == 0:
+            return
+        ev = self._evaluate(omegas)
+        self.n_evals += omegas.size
+        w = np.concatenate([self.w, ev.omega_rad_s])
+        order = np.argsort(w, kind="stable")
+        self.w = w[order]
+        self.j = np.concatenate([self.j, ev.count])[order]
+        self.logf = np.concatenate([self.logf, ev.log_abs_f])[order]
+        self.sign = np.concatenate([self.sign, ev.sign_f])[order]
+        # A count that decreases with ω would be a numerical failure of the count itself.
+        if np.any(np.diff(self.j) < 0):
+            self.non_monotone = True
+
+    non_monotone = False
+
+
+def _grid(top: float, n: int) -> np.ndarray:
+    return top * (np.arange(1, n + 1) / n) ** 2
+
+
+def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
+               omega_max: float | None = None, omega_scale: float = 1.0,
+               guesses: Sequence[float] | None = None, rel_tol: float = 1e-13,
+               max_rounds: int = 200) -> RootSet:
+    """All natural frequencies up to ``n_modes`` roots or up to ``omega_max`` (rad/s).
+
+    Args:
+        evaluate: batched J and F evaluator.
+        n_modes: how many of the lowest roots (a repeated root at the end is kept whole).
+        omega_max: upper limit in rad/s (used if ``n_modes`` is None).
+        omega_scale: a rough size of the lowest root (rad/s), for the cold search.
+        guesses: previous roots (rad/s) for a warm start.
+        rel_tol: relative width to which roots are polished.
+        max_rounds: safety cap on bisection rounds.
+    """
+    if (n_modes is None) == (omega_max is None):
+        raise ValueError("give exactly one of n_modes and omega_max")
+    pts = _Points(evaluate)
+    problems: list[str] = []
+
+    # ---- 1. bracket -----------------------------------------------------------------------
+    guess_arr = np.unique(np.asarray(guesses, dtype=float)) if guesses is not None else None
+    if guess_arr is not None:
+        guess_arr = guess_arr[np.isfinite(guess_arr) & (guess_arr > 0)]
+        if guess_arr.size == 0:
+            guess_arr = None
+    if omega_max is not None:
+        pts.add(np.array([omega_max]))
+        if guess_arr is not None:
+            g = guess_arr[guess_arr < omega_max]
+            if g.size:
+                pts.add(np.concatenate([[g[0] * 0.8], np.sqrt(g[:-1] * g[1:])]))
+        else:
+            pts.add(_grid(omega_max, max(8, 2 * int(pts.j[-1]))))
+        top_w = omega_max
+    else:
+        assert n_modes is not None
+        if guess_arr is not None:
+            g = guess_arr
+            pts.add(np.concatenate([[g[0] * 0.8], np.sqrt(g[:-1] * g[1:]), [g[-1] * 1.02]]))
+        top_w = pts.w[-1]
+        while pts.j[-1] < n_modes:
+            base = max(pts.w[-1], omega_scale)
+            pts.add(base * 2.0 ** np.arange(1, 7))
+            if pts.w[-1] > 1e12 * omega_scale:
+                raise RuntimeError("count does not grow: no roots found")
+        top_w = pts.w[np.argmax(pts.j >= n_modes)]
+        if guess_arr is None:
+            pts.add(_grid(top_w, max(8, 2 * n_modes)))
+
+    def wanted(jlo: np.ndarray) -> np.ndarray:
+        return jlo < n_modes if n_modes is not None else np.ones(jlo.shape, bool)
+
+    # ---- 2. isolate -----------------------------------------------------------------------
+    rounds = 0
+    while True:
+        lo, hi = pts.w[:-1], pts.w[1:]
+        jlo, jhi = pts.j[:-1], pts.j[1:]
+        jump = jhi - jlo
+        active = wanted(jlo) & (hi <= top_w) & (jump > 0)
+        multi = active & (jump >= 2) & (hi - lo > MULTIPLE_ROOT_TOLERANCE * hi)
+        at_zero = active & (lo == 0.0)
+        need = multi | at_zero
+        if not need.any():
+            break
+        rounds += 1
+        if rounds > max_rounds:
+            problems.append("isolation stopped at the round limit")
+            break
+        # Multisection: k interior points per bracket in one batch shrink it k+1-fold per
+        # round; a round costs about the same whatever the batch size.
+        k = np.minimum(4 * np.maximum(jump[need], 1) + 3, 15)
+        new = [np.linspace(l, h, kk + 2)[1:-1] for l, h, kk in zip(lo[need], hi[need], k)]
+        pts.add(np.concatenate(new))
+
+    # ---- 3. polish ------------------------------------------------------------------------
+    lo, hi = pts.w[:-1], pts.w[1:]
+    jlo, jhi = pts.j[:-1], pts.j[1:]
+    jump = jhi - jlo
+    active = wanted(jlo) & (hi <= top_w) & (jump > 0)
+    roots: list[tuple[float, int]] = []
+    singles = np.flatnonzero(active & (jump == 1))
+    for k in np.flatnonzero(active & (jump >= 2)):
+        roots.append((0.5 * (lo[k] + hi[k]), int(jump[k])))
+    if singles.size:
+        guess_for = None
+        if guess_arr is not None:
+            pos = np.searchsorted(guess_arr, lo[singles])
+            cand = guess_arr[np.clip(pos, 0, guess_arr.size - 1)]
+            inside = (cand > lo[singles]) & (cand < hi[singles])
+            guess_for = np.where(inside, cand, np.nan)
+        polished, failed = _polish(pts, singles, guess_for, rel_tol)
+        for k, w in zip(singles, polished):
+            roots.append((float(w), 1))
+        if failed:
+            problems.append(f"{failed} root(s) had no sign change of F in their bracket and "
+                            "were bisected on the count")
+    roots.sort()
+    omegas = np.array([w for w, m in roots for _ in range(m)])
+    mult = np.array([m for w, m in roots for _ in range(m)], dtype=np.int64)
+    # ---- proof ------------------------------------------------------------------------------
+    if active.any():
+        last = np.flatnonzero(active)[-1]
+        limit, count = float(hi[last]), int(jhi[last])
+    else:
+        limit = float(top_w)
+        count = int(pts.j[np.searchsorted(pts.w, top_w)])
+    if n_modes is None:
+        idx = np.searchsorted(pts.w, omega_max)
+        limit, count = float(omega_max), int(pts.j[idx])
+    verified = (count == omegas.size) and not pts.non_monotone
+    if pts.non_monotone:
+        problems.append("the eigenvalue count decreased somewhere: ill-conditioned layout")
+    return RootSet(omegas, mult, verified, limit, count, pts.n_evals, problems)
+
+
+def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
+            rel_tol: float) -> tuple[np.ndarray, int]:
+    """Polish one root in each bracket ``[w[k], w[k+1]]`` (indices into ``pts`` at call time).
+
+    Newton's method with the derivative of F from a second point close by, evaluated in the
+    same batch (a round costs about the same for one point or two), safeguarded by the bracket:
+    a Newton step that would leave it is replaced by an Illinois (modified regula falsi) step on
+    the bracket's end values, and every evaluation narrows the bracket. Values of F are carried
+    as ln|F| and sign and only ratios are formed, so nothing overflows.
+    """
+    a = pts.w[brackets].copy()
+    b = pts.w[brackets + 1].copy()
+    sa = pts.sign[brackets].copy()
+    sb = pts.sign[brackets + 1].copy()
+    la = pts.logf[brackets].copy()
+    lb = pts.logf[brackets + 1].copy()
+    no_change = ~(sa * sb < 0)
+    done = no_change.copy()
+    wa = np.zeros(a.size)            # Illinois: ln of the factor applied to a retained end
+    wb = np.zeros(a.size)
+    last = np.zeros(a.size, dtype=np.int8)
+
+    def falsi(idx: np.ndarray) -> np.ndarray:
+        ref = np.maximum(la[idx] + wa[idx], lb[idx] + wb[idx])
+        fa = sa[idx] * np.exp(la[idx] + wa[idx] - ref)
+        fb = sb[idx] * np.exp(lb[idx] + wb[idx] - ref)
+        with np.errstate(all="ignore"):
+            x = b[idx] - fb * (b[idx] - a[idx]) / (fb - fa)
+        ok = np.isfinite(x) & (x > a[idx]) & (x < b[idx])
+        return np.where(ok, x, 0.5 * (a[idx] + b[idx]))
+
+    every = np.arange(a.size)
+    x = falsi(every)
+    if guesses is not None:
+        x = np.where(np.isfinite(guesses) & (guesses > a) & (guesses < b), guesses, x)
+    root = x.copy()
+    hrel = np.full(a.size, 1e-7)
+    for _ in range(200):
+        act = np.flatnonzero(~done)
+        if act.size == 0:
+            break
+        xa = x[act]
+        h = hrel[act] * xa
+        ev = pts._evaluate(np.concatenate([xa, xa + h]))
+        pts.n_evals += 2 * act.size
+        n = act.size
+        s0, s1 = ev.sign_f[:n], ev.sign_f[n:]
+        l0, l1 = ev.log_abs_f[:n], ev.log_abs_f[n:]
+        exact = s0 == 0
+        a_old = a[act].copy()
+        # Narrow the bracket with both points where they fall inside it.
+        for xs, ss, ls in ((xa, s0, l0), (xa + h, s1, l1)):
+            inside = (xs > a[act]) & (xs < b[act]) & (ss != 0)
+            left = act[inside & (ss == sa[act])]
+            right = act[inside & (ss != sa[act])]
+            a[left], la[left] = xs[inside & (ss == sa[act])], ls[inside & (ss == sa[act])]
+            b[right], lb[right] = xs[inside & (ss != sa[act])], ls[inside & (ss != sa[act])]
+            sb[right] = ss[inside & (ss != sa[act])]
+        # Illinois bookkeeping: halve the value of an end that stays put twice running.
+        moved_a = a[act] != a_old
+        wa[act] = np.where(moved_a, 0.0, np.where(last[act] == 2, wa[act] - np.log(2), wa[act]))
+        wb[act] = np.where(~moved_a, 0.0, np.where(last[act] == 1, wb[act] - np.log(2), wb[act]))
+        last[act] = np.where(moved_a, 1, 2)
+        with np.errstate(all="ignore"):
+            ratio = s0 * s1 * np.exp(l1 - l0)            # F(x+h) / F(x)
+            step = -h / (ratio - 1.0)
+        xn = xa + step
+        aa, bb = a[act], b[act]
+        ok = np.isfinite(xn) & (xn > aa) & (xn < bb)
+        xn = np.where(ok, xn, falsi(act))
+        conv = ok & (np.abs(step) <= rel_tol * xa)
+        tight = (bb - aa) <= rel_tol * bb
+        fin = conv | tight | exact
+        root[act] = np.where(exact, xa, np.where(tight & ~conv, 0.5 * (aa + bb), xn))
+        done[act[fin]] = True
+        x[act] = xn
+        with np.errstate(all="ignore"):
+            hr = np.clip(1e-3 * np.abs(step) / xa, 1e-11, 1e-7)
+        hrel[act] = np.where(np.isfinite(hr), hr, 1e-7)
+    else:
+        root[~done] = 0.5 * (a[~done] + b[~done])
+    failed = int(no_change.sum())
+    for i in np.flatnonzero(no_change):
+        root[i] = _bisect_on_count(pts, a[i], b[i], rel_tol)
+    return root, failed
+
+
+def _bisect_on_count(pts: _Points, lo: float, hi: float, rel_tol: float) -> float:
+    """Narrow a one-root bracket on the count alone."""
+    ev_lo = pts._evaluate(np.array([lo]))
+    j_lo = int(ev_lo.count[0])
+    pts.n_evals += 1
+    while hi - lo > rel_tol * hi:
+        mid = 0.5 * (lo + hi)
+        ev = pts._evaluate(np.array([mid]))
+        pts.n_evals += 1
+        if ev.count[0] > j_lo:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)

@@ -1,0 +1,37 @@
+"""bridge_modal: an ament_python package that also installs with plain pip.
+
+The Wittrick–Williams counting kernel is a small C file loaded through ctypes; if it cannot be
+compiled the package still works on its numpy path (same results, slower).
+"""
+
+from glob import glob
+
+from setuptools import Extension, find_packages, setup
+
+PACKAGE = "bridge_modal"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    description="Natural frequencies of a continuous bridge under traffic, exact and complete",
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
+    ext_modules=[Extension(f"{PACKAGE}.core._wwkernel", [f"{PACKAGE}/core/_wwkernel.c"],
+                           extra_compile_args=["-O2"], libraries=["m"], optional=True)],
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/examples", glob("examples/*.yaml")),
+    ],
+    install_requires=["numpy", "scipy", "PyYAML"],
+    zip_safe=False,
+    maintainer="bridge_modal developers",
+    maintainer_email="bridge-modal@example.com",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    entry_points={
+        "console_scripts": [
+            "bridge-modal = bridge_modal.cli:main",
+        ],
+    },
+)

@@ -52,6 +52,9 @@ def number_dofs(layout: Layout) -> DofMap:
     ell[0], ell[-1] = L[0], L[-1]
     if nn > 2:
         ell[1:-1] = np.minimum(L[:-1], L[1:])
+    # Powers of two, so that scaling an entry is exact: a rounded scale would break the exact
+    # rigid-body null space of a very short section, whose entries are huge.
+    ell = np.exp2(np.round(np.log2(ell)))
     node_w = np.full(nn, -1, dtype=np.int64)
     node_theta = np.empty(nn, dtype=np.int64)
     vehicle = np.empty((len(layout.vehicles), 4), dtype=np.int64)
@@ -94,18 +97,33 @@ class DynamicStiffness:
         # Vehicles (w1, w2, Y_t1, Y_t2, Y_b, θ): static K and mass M.
         nv = len(layout.vehicles)
         if nv:
+            # 6×6 vehicle matrices on (w1, w2, Y_t1, Y_t2, Y_b, θ) spread onto (w, θ) of the
+            # wheel nodes through the rigid arm w_tyre = w + e·θ (layout.py).
             wn = layout.wheel_node
-            w_dofs = np.where(wn >= 0, dofs.node_w[np.clip(wn, 0, None)], -1)
-            vdofs = np.concatenate([w_dofs, dofs.vehicle], axis=1)   # (nv, 6)
+            nodes = np.clip(wn, 0, None)
             KM = [vehicle_matrices(v) for v in layout.vehicles]
-            kv = np.stack([k for k, _ in KM]).reshape(nv, 36)
-            mv = np.stack([m for _, m in KM]).reshape(nv, 36)
+            kv6 = np.stack([k for k, _ in KM])
+            mv6 = np.stack([m for _, m in KM])
+            # Expansion map: 8 columns (w1, θ1, w2, θ2, 4 vehicle DOFs) → the 6 local DOFs.
+            G = np.zeros((nv, 6, 8))
+            G[:, 0, 0] = 1.0
+            G[:, 0, 1] = layout.wheel_offset_m[:, 0]
+            G[:, 1, 2] = 1.0
+            G[:, 1, 3] = layout.wheel_offset_m[:, 1]
+            G[:, 2:, 4:] = np.eye(4)
+            kv8 = np.einsum("vai,vab,vbj->vij", G, kv6, G)
+            mv8 = np.einsum("vai,vab,vbj->vij", G, mv6, G)
+            w_d = np.where(wn >= 0, dofs.node_w[nodes], -1)
+            t_d = np.where((wn >= 0) & (layout.wheel_offset_m != 0), dofs.node_theta[nodes], -1)
+            vdofs = np.concatenate([np.stack([w_d[:, 0], t_d[:, 0], w_d[:, 1], t_d[:, 1]], 1),
+                                    dofs.vehicle], axis=1)                  # (nv, 8)
+            kv = kv8.reshape(nv, 64)
+            mv = mv8.reshape(nv, 64)
         else:
-            vdofs = np.zeros((0, 6), dtype=np.int64)
-            kv = mv = np.zeros((0, 36))
-        rows_v = np.repeat(vdofs, 6, axis=1)
-        cols_v = np.tile(vdofs, (1, 6))
-
+            vdofs = np.zeros((0, 8), dtype=np.int64)
+            kv = mv = np.zeros((0, 64))
+        rows_v = np.repeat(vdofs, 8, axis=1)
+        cols_v = np.tile(vdofs, (1, 8))
         valid_s = (rows_s >= 0) & (cols_s >= 0)
         valid_v = (rows_v >= 0) & (cols_v >= 0) & ((kv != 0) | (mv != 0))
         all_r = np.concatenate([rows_s[valid_s], rows_v[valid_v]])
@@ -156,7 +174,8 @@ class DynamicStiffness:
         vals = np.concatenate([vals_s.ravel(), vals_v.ravel()])
         bands = np.bincount(idx, weights=vals, minlength=nb * size).reshape(nb, self.n, self.ldab)
         j0 = clamped_count(lam, dsc).sum(axis=1)
-        log_abs_delta = np.log(np.abs(dsc)).sum(axis=1)
+        with np.errstate(divide="ignore"):
+            log_abs_delta = np.log(np.abs(dsc)).sum(axis=1)
         sign_delta = np.prod(np.sign(dsc), axis=1)
         return bands, j0, log_abs_delta, sign_delta
 

@@ -128,6 +128,9 @@ class CountingSystem:
         ell[0], ell[-1] = L[0], L[-1]
         if nn > 2:
             ell[1:-1] = np.minimum(L[:-1], L[1:])
+        # Powers of two, so that scaling an entry is exact: a rounded scale would break the exact
+        # rigid-body null space of a very short section, whose entries are huge.
+        ell = np.exp2(np.round(np.log2(ell)))
 
         # Storage: D blocks then E blocks (E[g] couples group g to g+1), per batch element.
         d_size = n_groups * s * s
@@ -188,17 +191,28 @@ class CountingSystem:
             self._log_scale_v = float(sum(
                 np.log([v.wheel_mass_1, v.wheel_mass_2, v.body_mass, v.body_pitch_inertia]).sum()
                 for v in layout.vehicles) - logdet_kvv.sum())
+            # Each tyre acts on w + e·θ of its node (rigid arm, e = wheel offset): the 2×2
+            # condensed stiffness in wheel space spreads onto (w, θ̂) of the two nodes with
+            # factors 1 and e/ℓ (θ̂ = θ·ℓ is the stored slope).
             nodes = np.clip(wn, 0, None)
-            locs = np.where(wn >= 0, w_local[nodes], -1)
-            # 2×2 condensed stiffness entries (a, b) for a, b in wheels {0, 1}.
-            a_idx = np.array([0, 0, 1, 1])
-            b_idx = np.array([0, 1, 0, 1])
-            flat_v, keep_v = place(nodes[:, a_idx], locs[:, a_idx], nodes[:, b_idx],
-                                   locs[:, b_idx])
+            on = wn >= 0
+            dof_loc = np.stack([np.where(on, w_local[nodes], -1),
+                                np.where(on & (layout.wheel_offset_m != 0), t_local[nodes], -1)],
+                               axis=-1)                                  # (nv, 2 wheels, 2)
+            fac = np.stack([np.ones_like(layout.wheel_offset_m),
+                            layout.wheel_offset_m / ell[nodes]], axis=-1)
+            ia, ib, pa, pb = (x.ravel() for x in np.meshgrid(
+                np.arange(2), np.arange(2), np.arange(2), np.arange(2), indexing="ij"))
+            node_a, node_b = nodes[:, ia], nodes[:, ib]
+            loc_a, loc_b = dof_loc[:, ia, pa], dof_loc[:, ib, pb]
+            flat_v, keep_v = place(node_a, loc_a, node_b, loc_b)
+            factor = fac[:, ia, pa] * fac[:, ib, pb]
             self._veh_keep = keep_v
             self._veh_flat = flat_v[keep_v]
-            self._veh_id, self._veh_comp = (a.astype(np.int64) for a in np.nonzero(keep_v))
-            self._veh_a, self._veh_b = a_idx, b_idx
+            self._veh_scale = factor[keep_v]
+            veh_id, combo = np.nonzero(keep_v)
+            self._veh_id = veh_id.astype(np.int64)
+            self._veh_comp = (2 * ia[combo] + ib[combo]).astype(np.int64)   # keff component
 
     def evaluate(self, omegas: np.ndarray) -> Evaluation:
         """J(ω) and F(ω) at a batch of trial frequencies (rad/s), by the compiled kernel when
@@ -217,10 +231,11 @@ class CountingSystem:
             mu4 = (self._m / self._EI) ** 0.25
             if self._nv:
                 veh = (self._nv, self._om2, self._phiphi, self._ka, self._log_scale_v,
-                       self._veh_flat.size, self._veh_id, self._veh_comp, self._veh_flat)
+                       self._veh_flat.size, self._veh_id, self._veh_comp, self._veh_flat,
+                       self._veh_scale)
             else:
                 empty_i, empty_d = np.zeros(1, np.int64), np.zeros(1)
-                veh = (0, empty_d, empty_d, empty_d, 0.0, 0, empty_i, empty_i, empty_i)
+                veh = (0, empty_d, empty_d, empty_d, 0.0, 0, empty_i, empty_i, empty_i, empty_d)
             arrays = (self._L.size, self._L, self._EI, mu4, _SERIES,
                       self._sec_flat.size, self._sec_id, self._sec_comp, self._sec_flat,
                       self._sec_scale, self._pad_flat.size,
@@ -277,8 +292,8 @@ class CountingSystem:
             keff = -(ka[None, :, :, None] * ka[None, :, None, :]) * ainv
             keff[:, :, 0, 0] += ka[None, :, 0]
             keff[:, :, 1, 1] += ka[None, :, 1]
-            kv = keff[:, :, self._veh_a, self._veh_b]             # (nb, nv, 4)
-            vals.append(kv[:, self._veh_keep].ravel())
+            kv = keff.reshape(nb, self._nv, 4)[:, self._veh_id, self._veh_comp]
+            vals.append((kv * self._veh_scale).ravel())
             idx.append((self._veh_flat[None, :] + offsets).ravel())
 
         store = np.bincount(np.concatenate(idx), weights=np.concatenate(vals),

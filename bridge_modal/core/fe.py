@@ -141,16 +141,22 @@ def solve_fe(scenario: Scenario, *, modes: int | None = None,
         n_samples: deck points at which mode shapes are sampled.
         verify_count: check completeness with a Sylvester count (dense, up to 3000 DOFs).
     """
-    layout = build_layout(scenario)
+    # FE meshes the wheels where they are (no rigid-arm merging): it is the independent check.
+    layout = build_layout(scenario, merge_tolerance_m=1e-9 * scenario.bridge.length_m)
     hint = modes if modes is not None else 20
     h = max_element_length_m or default_element_length(layout, hint)
     fe = FEModel(layout, h)
     sigma = -1.0
     n_dof = fe.n
     problems: list[str] = []
+    next_val = math.nan
     if modes is not None:
-        k = min(modes, n_dof - 2)
+        # One more than asked, so the completeness count can sit between the last two.
+        k = min(modes + 1, n_dof - 2)
         vals, vecs = _eigs(fe, k, sigma)
+        if vals.size > modes:
+            next_val = float(vals[modes])
+        vals, vecs = vals[:modes], vecs[:, :modes]
     else:
         assert max_frequency_hz is not None
         wmax = 2 * math.pi * max_frequency_hz
@@ -169,11 +175,12 @@ def solve_fe(scenario: Scenario, *, modes: int | None = None,
         problems.append(f"FE count not checked: {fe.n} DOFs is too many for the dense count")
         verify_count = False
     if verify_count and omegas.size:
-        if modes is not None and omegas.size > 1:
-            limit = float(omegas[-1] * (1 + 1e-9))
+        if max_frequency_hz is not None:
+            limit = 2 * math.pi * max_frequency_hz
+        elif math.isfinite(next_val):
+            limit = float(math.sqrt(omegas[-1] * math.sqrt(max(next_val, 0.0))))
         else:
-            limit = float(2 * math.pi * max_frequency_hz) if max_frequency_hz else float(
-                omegas[-1] * (1 + 1e-9))
+            limit = float(omegas[-1] * (1 + 1e-9))
         count = fe.count_below(limit)
         verified = count == omegas.size
         if not verified:

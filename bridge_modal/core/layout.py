@@ -12,8 +12,14 @@ what each becomes, all through the same assembly:
 * a wheel off the deck (on an approach): it rests on rigid ground, tyre spring to ground;
 * a vehicle with no wheel on the deck: left out of the model and reported.
 
-Positions closer than ``merge_tolerance_m`` (default 1e-9 of the deck length) are one node, so
-no section has zero length.
+Positions closer than ``merge_tolerance_m`` share one node, so that no section is very short.
+A section of length δ has stiffness entries ~(L_span/δ)³ larger than its neighbours and the
+elimination loses that many digits (measured with the long-double kernel on 40 m spans: 4e-7
+relative at δ = 1 mm, 2e-9 at 7.6 mm, falling as 1/δ³). A wheel merged into a node at distance
+e is attached through a rigid arm, its tyre acting on ``w + e·θ`` of the node, exact to O(e²):
+2e-11 at e = 1 mm, 1.3e-9 at 7.4 mm. The default tolerance, 2.5e-4 of the shortest span
+(7.5 mm on 30 m), sits where the two errors cross, so any layout is within ~2e-9 of exact;
+layouts without near-coincident wheels are exact to round-off.
 """
 
 from __future__ import annotations
@@ -24,8 +30,8 @@ import numpy as np
 
 from bridge_modal.core.model import Bridge, Scenario, Vehicle
 
-#: Relative (to the deck length) distance below which two positions are the same node.
-MERGE_TOLERANCE = 1e-9
+#: Relative (to the shortest span) distance below which two positions share a node.
+MERGE_TOLERANCE = 2.5e-4
 
 
 @dataclass(frozen=True)
@@ -51,6 +57,8 @@ class Layout:
         vehicles: the vehicles in the model (at least one wheel on the deck), in input order.
         wheel_node: shape (len(vehicles), 2); the node under wheel 1 and wheel 2, or −1 for a
             wheel on rigid ground off the deck.
+        wheel_offset_m: shape (len(vehicles), 2); the wheel's x minus its node's x (m), at most
+            the merge tolerance: the tyre acts on ``w + offset·θ`` of the node.
         left_out: vehicles not in the model.
     """
 
@@ -63,6 +71,7 @@ class Layout:
     section_span: np.ndarray
     vehicles: tuple[Vehicle, ...]
     wheel_node: np.ndarray
+    wheel_offset_m: np.ndarray
     left_out: tuple[LeftOutVehicle, ...]
 
     @property
@@ -87,12 +96,14 @@ def build_layout(scenario: Scenario, merge_tolerance_m: float | None = None) -> 
     Args:
         scenario: bridge and vehicles.
         merge_tolerance_m: positions closer than this (m) share a node; default
-            ``MERGE_TOLERANCE`` × deck length.
+            ``MERGE_TOLERANCE`` × the shortest span.
     """
     bridge = scenario.bridge
     supports = np.array(bridge.support_positions_m)
     length = float(supports[-1])
-    tol = MERGE_TOLERANCE * length if merge_tolerance_m is None else float(merge_tolerance_m)
+    tol = (MERGE_TOLERANCE * min(bridge.spans) if merge_tolerance_m is None
+           else float(merge_tolerance_m))
+    edge = 1e-12 * length          # on the deck: within round-off of the abutments
 
     included: list[Vehicle] = []
     left_out: list[LeftOutVehicle] = []
@@ -100,7 +111,7 @@ def build_layout(scenario: Scenario, merge_tolerance_m: float | None = None) -> 
     for v in scenario.vehicles:
         xs = []
         for x in (v.x, v.x2):
-            on = -tol <= x <= length + tol
+            on = -edge <= x <= length + edge
             xs.append(min(max(x, 0.0), length) if on else None)
         if xs[0] is None and xs[1] is None:
             left_out.append(LeftOutVehicle(v.id, "no wheel on the deck"))
@@ -120,23 +131,28 @@ def build_layout(scenario: Scenario, merge_tolerance_m: float | None = None) -> 
     node_of_candidate = np.empty(len(cand_x), dtype=np.int64)
     node_x: list[float] = []
     node_support: list[bool] = []
+    head_x = -np.inf
     for idx in order:
         x = cand_x[idx]
-        if node_x and x - node_x[-1] <= tol:
-            node_support[-1] = node_support[-1] or cand_support[idx]
+        if node_x and x - head_x <= tol and not (cand_support[idx] and node_support[-1]):
+            # Joins the previous node; a support arriving later becomes the node's position.
             if cand_support[idx]:
-                node_x[-1] = x
+                node_x[-1] = head_x = x
+                node_support[-1] = True
         else:
+            head_x = x
             node_x.append(x)
             node_support.append(cand_support[idx])
         node_of_candidate[idx] = len(node_x) - 1
 
     wheel_node = np.full((len(included), 2), -1, dtype=np.int64)
+    wheel_offset = np.zeros((len(included), 2))
     k = len(supports)
     for i, xs in enumerate(wheel_x):
         for j, x in enumerate(xs):
             if x is not None:
                 wheel_node[i, j] = node_of_candidate[k]
+                wheel_offset[i, j] = x - node_x[node_of_candidate[k]]
                 k += 1
 
     nx = np.array(node_x)
@@ -153,5 +169,6 @@ def build_layout(scenario: Scenario, merge_tolerance_m: float | None = None) -> 
         section_span=span,
         vehicles=tuple(included),
         wheel_node=wheel_node,
+        wheel_offset_m=wheel_offset,
         left_out=tuple(left_out),
     )

@@ -63,6 +63,11 @@ def _section_coefficients(ends: np.ndarray, beta: np.ndarray, L: np.ndarray) -> 
                   np.stack([s, c, e, one], -1),
                   np.stack([c, -s, -e, one], -1)], -2)
     rhs = np.stack([ends[..., 0], ends[..., 1] / beta, ends[..., 2], ends[..., 3] / beta], -1)
+    # Sections with tiny βL use the Hermite cubic instead (see _shape_at); keep their
+    # (nearly singular) systems out of the solve.
+    tiny = (lam < 1e-3)[..., None, None]
+    A = np.where(tiny, np.eye(4), A)
+    rhs = np.where(tiny[..., 0], 0.0, rhs)
     return np.linalg.solve(A, rhs[..., None])[..., 0]
 
 

@@ -1,0 +1,42 @@
+"""Shared test helpers: the anchor bridge and vehicles of shared/reference/validation-anchors.md."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from bridge_modal.core.model import Bridge, Scenario, Vehicle  # noqa: E402
+
+ANCHOR_VEHICLE = dict(wheel_mass_1=1.0e3, wheel_mass_2=1.0e3, body_mass=2.0e4,
+                      body_pitch_inertia=1.0e5, suspension_stiffness_1=1.0e6,
+                      suspension_stiffness_2=1.0e6, tyre_stiffness_1=3.5e6,
+                      tyre_stiffness_2=3.5e6, wheelbase=5.0, cg_fraction=0.5)
+
+
+def half_car(vid: str, x: float, **overrides) -> Vehicle:
+    """The anchors' half-car (section 3) with wheel 1 at x, optionally modified."""
+    params = dict(ANCHOR_VEHICLE)
+    params.update(overrides)
+    return Vehicle(id=vid, x=x, **params)
+
+
+def anchor_bridge() -> Bridge:
+    """30 + 40 + 30 m, EI = 1e11 N·m², m = 1e4 kg/m."""
+    return Bridge((30.0, 40.0, 30.0), 1.0e11, 1.0e4)
+
+
+@pytest.fixture
+def bridge3() -> Bridge:
+    return anchor_bridge()
+
+
+@pytest.fixture
+def scenario_ab() -> Scenario:
+    return Scenario(anchor_bridge(), (half_car("A", 12.5), half_car("B", 47.5)))

@@ -1,0 +1,106 @@
+"""Layouts the paper is silent on, each checked against the independent FE solver."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bridge_modal import solve
+from bridge_modal.core.model import Scenario
+from conftest import anchor_bridge, half_car
+
+H = 0.25   # FE element length, m: 1e-7 relative on these modes
+
+
+def check_against_fe(sc: Scenario, modes: int = 14, rtol: float = 3e-7):
+    ex = solve(sc, modes=modes)
+    fe = solve(sc, modes=modes, method="fe", max_element_length_m=H)
+    assert ex.count_verified, ex.problems
+    assert fe.count_verified
+    np.testing.assert_allclose(ex.omegas_rad_s, fe.omegas_rad_s, rtol=rtol)
+    # FE is a Rayleigh–Ritz upper bound.
+    assert np.all(fe.omegas_rad_s >= ex.omegas_rad_s * (1 - 1e-9))
+    return ex
+
+
+def test_support_between_the_wheels():
+    # Appendix A: support at 30 m between wheels at 28 and 33 m.
+    ex = check_against_fe(Scenario(anchor_bridge(), (half_car("A", 28.0),)))
+    assert ex.vehicles_on_deck == ("A",)
+
+
+@pytest.mark.parametrize("x", [30.0, 0.0, 100.0 - 5.0])
+def test_wheel_exactly_over_a_support_or_abutment(x):
+    ex = check_against_fe(Scenario(anchor_bridge(), (half_car("A", x),)))
+    assert ex.wheels_on_ground
+
+
+def test_bumper_to_bumper():
+    # Wheel 2 of A and wheel 1 of B at the same x.
+    check_against_fe(Scenario(anchor_bridge(), (half_car("A", 40.0), half_car("B", 45.0))))
+
+
+def test_overlapping_vehicles_in_two_lanes():
+    check_against_fe(Scenario(anchor_bridge(), (half_car("A", 40.0), half_car("B", 42.0),
+                                                half_car("C", 43.0, wheelbase=8.0))))
+
+
+def test_wheel_off_the_deck_rests_on_rigid_ground():
+    ex = check_against_fe(Scenario(anchor_bridge(), (half_car("A", -2.0),
+                                                     half_car("B", 97.5))))
+    assert set(ex.wheels_on_ground) == {"A:1", "B:2"}
+
+
+def test_vehicle_wholly_off_the_deck_is_left_out():
+    bare = solve(Scenario(anchor_bridge()), modes=8)
+    r = solve(Scenario(anchor_bridge(), (half_car("gone", 130.0), half_car("early", -20.0))),
+              modes=8)
+    assert r.vehicles_left_out == {"gone": "no wheel on the deck", "early": "no wheel on the deck"}
+    assert r.vehicles_on_deck == ()
+    np.testing.assert_allclose(r.omegas_rad_s, bare.omegas_rad_s, rtol=1e-13)
+
+
+def test_close_wheels_converge_to_coincident_wheels():
+    # Very short sections (wheels millimetres apart) have stiffness ~(30 m / δ)³ larger than
+    # their neighbours; the result must still move smoothly to the coincident layout. (A 1 mm
+    # FE element is itself ill-conditioned, so FE is the oracle only at 10 cm.)
+    def freqs(gap):
+        sc = Scenario(anchor_bridge(), (half_car("A", 40.0), half_car("B", 45.0 + gap)))
+        return solve(sc, modes=14)
+    base = freqs(0.0).omegas_rad_s
+    for gap in (1e-1, 1e-2, 1e-3, 1e-4):
+        r = freqs(gap)
+        assert r.count_verified
+        change = np.max(np.abs(r.omegas_rad_s / base - 1.0))
+        assert change < 2e-4 * gap / 1e-1 + 1e-9, (gap, change)
+    check_against_fe(Scenario(anchor_bridge(), (half_car("A", 40.0), half_car("B", 45.1))))
+
+
+def test_wheel_next_to_a_support():
+    check_against_fe(Scenario(anchor_bridge(), (half_car("A", 29.9),)))
+
+
+def test_per_span_properties():
+    from bridge_modal.core.model import Bridge
+    br = Bridge((30.0, 40.0, 30.0), (1.0e11, 2.0e11, 0.8e11), (1.0e4, 1.3e4, 0.9e4))
+    check_against_fe(Scenario(br, (half_car("A", 12.5), half_car("B", 47.5))))
+
+
+def test_energy_fractions_are_fractions(scenario_ab):
+    r = solve(scenario_ab, modes=16)
+    fr = np.array([m.bridge_energy_fraction for m in r.modes])
+    assert np.all((fr >= 0) & (fr <= 1))
+    fe = solve(scenario_ab, modes=16, method="fe", max_element_length_m=H)
+    fr_fe = np.array([m.bridge_energy_fraction for m in fe.modes])
+    np.testing.assert_allclose(fr, fr_fe, atol=2e-3)
+    assert [m.kind for m in r.modes] == [m.kind for m in fe.modes]
+
+
+def test_bare_single_span_shape_is_a_sine():
+    from bridge_modal.core.model import Bridge
+    r = solve(Scenario(Bridge((10.0,), 1.0e9, 1.0e3)), modes=2, n_samples=101)
+    m1, m2 = r.modes
+    x = m1.x_m
+    np.testing.assert_allclose(m1.deflection, np.sin(np.pi * x / 10.0), atol=1e-9)
+    np.testing.assert_allclose(np.abs(m2.deflection), np.abs(np.sin(2 * np.pi * x / 10.0)),
+                               atol=1e-9)

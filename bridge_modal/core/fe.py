@@ -196,7 +196,9 @@ def solve_fe(scenario: Scenario, *, modes: int | None = None,
 
 
 def _eigs(fe: FEModel, k: int, sigma: float) -> tuple[np.ndarray, np.ndarray]:
-    if fe.n <= 300:
+    # Shift-invert Lanczos even for small meshes: a dense generalized eigh has absolute errors
+    # ~eps·ω²_max, which spoil the lowest (vehicle) modes by up to 1e-5 relative.
+    if k >= fe.n - 1:
         vals, vecs = scipy.linalg.eigh(fe.K.toarray(), fe.M.toarray())
         return vals[:k], vecs[:, :k]
     vals, vecs = scipy.sparse.linalg.eigsh(fe.K.tocsc(), k=k, M=fe.M.tocsc(), sigma=sigma,

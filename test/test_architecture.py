@@ -1,0 +1,46 @@
+"""The pure core imports neither ROS nor MCAP, and does not read the wall clock."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+
+from conftest import ROOT
+
+CORE = ROOT / "bridge_modal" / "core"
+FORBIDDEN_MODULES = ("rclpy", "mcap", "mcap_ros2", "rosbags", "rosidl_runtime_py")
+
+
+def test_core_sources_import_only_numpy_scipy_and_the_project():
+    for path in CORE.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            for name in names:
+                top = name.split(".")[0]
+                assert top in {"numpy", "scipy", "bridge_modal", "__future__", "dataclasses",
+                               "typing", "math", "fractions", "ctypes", "os", "pathlib",
+                               "numbers"}, f"{path.name} imports {name}"
+                if top == "bridge_modal":
+                    assert name.startswith(("bridge_modal.core", "bridge_modal.errors")), \
+                        f"{path.name} imports {name}"
+
+
+def test_importing_the_core_loads_no_ros_or_mcap():
+    code = ("import sys, bridge_modal.core.exact, bridge_modal.core.fe, bridge_modal.core.indices;"
+            f"bad = [m for m in sys.modules if m.split('.')[0] in {FORBIDDEN_MODULES!r}];"
+            "print(bad); sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_core_never_reads_the_clock():
+    for path in CORE.glob("*.py"):
+        text = path.read_text()
+        for call in ("time.time(", "time.monotonic(", "datetime.now(", "perf_counter("):
+            assert call not in text, f"{path.name} calls {call}"

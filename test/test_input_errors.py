@@ -1,0 +1,80 @@
+"""Bad input: one project error type, a message naming the field and the value."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from bridge_modal import BridgeModalError, solve
+from bridge_modal.core.model import Bridge, Scenario, Vehicle
+from bridge_modal.io.scenario import scenario_from_mapping
+from conftest import ANCHOR_VEHICLE, half_car
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    (dict(spans=(), flexural_rigidity=1.0, mass_per_length=1.0), "bridge.spans"),
+    (dict(spans=(10.0, -1.0), flexural_rigidity=1.0, mass_per_length=1.0),
+     "bridge.spans[1]: must be > 0, got -1.0"),
+    (dict(spans=(10.0,), flexural_rigidity=math.nan, mass_per_length=1.0),
+     "bridge.flexural_rigidity: must be finite, got nan"),
+    (dict(spans=(10.0, 10.0), flexural_rigidity=(1.0, 2.0, 3.0), mass_per_length=1.0),
+     "bridge.flexural_rigidity: expected 1 or 2 values (one per span), got 3"),
+    (dict(spans=(10.0,), flexural_rigidity=1.0, mass_per_length="heavy"),
+     "bridge.mass_per_length: expected a number or a list of numbers, got 'heavy'"),
+])
+def test_bridge_errors(kwargs, needle):
+    with pytest.raises(BridgeModalError) as err:
+        Bridge(**kwargs)
+    assert needle in str(err.value)
+
+
+@pytest.mark.parametrize("key, value, needle", [
+    ("body_mass", 0.0, "vehicle 'v': body_mass: must be > 0, got 0.0"),
+    ("tyre_stiffness_2", -5.0, "vehicle 'v': tyre_stiffness_2: must be > 0, got -5.0"),
+    ("cg_fraction", 1.0, "vehicle 'v': cg_fraction: must lie in (0, 1), got 1.0"),
+    ("wheelbase", math.inf, "vehicle 'v': wheelbase: must be finite, got inf"),
+    ("x", "far", "vehicle 'v': x: expected a number, got 'far'"),
+    ("wheel_mass_1", True, "vehicle 'v': wheel_mass_1: expected a number, got True"),
+])
+def test_vehicle_errors(key, value, needle):
+    params = dict(ANCHOR_VEHICLE, x=1.0)
+    params[key] = value
+    with pytest.raises(BridgeModalError) as err:
+        Vehicle(id="v", **params)
+    assert needle in str(err.value)
+
+
+def test_duplicate_ids():
+    with pytest.raises(BridgeModalError, match="duplicate id 'a'"):
+        Scenario(Bridge((10.0,), 1.0, 1.0), (half_car("a", 1.0), half_car("a", 2.0)))
+
+
+@pytest.mark.parametrize("data, needle", [
+    ({"bridge": {"spans": [10], "flexural_rigidity": 1, "mass_per_length": 1, "EI": 2}},
+     "bridge: unknown key 'EI'"),
+    ({"bridge": {"spans": [10], "flexural_rigidity": 1}}, "bridge: missing key 'mass_per_length'"),
+    ({"bridge": {"spans": [10], "flexural_rigidity": 1, "mass_per_length": 1},
+      "vehicles": [{"id": "a"}]}, "vehicles[0]: missing key 'x'"),
+    ({"bridge": {"spans": [10], "flexural_rigidity": 1, "mass_per_length": 1},
+      "vehicles": {"id": "a"}}, "vehicles: expected a list, got dict"),
+    ({"bridges": {}}, "scenario: unknown key 'bridges'"),
+    ([1, 2], "scenario: expected a mapping, got list"),
+])
+def test_scenario_mapping_errors(data, needle):
+    with pytest.raises(BridgeModalError) as err:
+        scenario_from_mapping(data)
+    assert needle in str(err.value)
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    (dict(modes=0), "modes: expected a positive integer, got 0"),
+    (dict(modes=2.5), "modes: expected a positive integer, got 2.5"),
+    (dict(modes=3, max_frequency_hz=10.0), "give one of them, not both"),
+    (dict(max_frequency_hz=-1.0), "max_frequency_hz: expected a positive number, got -1.0"),
+    (dict(modes=3, method="magic"), "method: expected one of exact, fe, got 'magic'"),
+])
+def test_solve_request_errors(kwargs, needle):
+    with pytest.raises(BridgeModalError) as err:
+        solve(Scenario(Bridge((10.0,), 1.0, 1.0)), **kwargs)
+    assert needle in str(err.value)

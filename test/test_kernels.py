@@ -1,0 +1,73 @@
+"""The compiled counting kernel and the numpy reference agree, and both agree with a dense
+eigenvalue count of the uncondensed matrix."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bridge_modal.core import counting
+from bridge_modal.core.assembly import DynamicStiffness
+from bridge_modal.core.counting import CountingSystem
+from bridge_modal.core.layout import build_layout
+from bridge_modal.core.model import Bridge, Scenario
+from bridge_modal.core.section import clamped_count, frequency_parameter, stiffness_functions
+from conftest import half_car
+
+
+def random_scenarios(n: int, seed: int = 7):
+    rng = np.random.default_rng(seed)
+    br = Bridge((30.0, 40.0, 30.0), (1e11, 2e11, 1e11), (1e4, 1.2e4, 1e4))
+    for _ in range(n):
+        k = int(rng.integers(0, 9))
+        yield Scenario(br, tuple(half_car(f"v{i}", float(rng.uniform(-3, 100)),
+                                          wheelbase=float(rng.uniform(1, 12)))
+                                 for i in range(k)))
+
+
+def test_kernel_is_built():
+    # `make install` compiles it; the numpy path is the fallback, not the norm.
+    assert counting.KERNEL == "compiled"
+
+
+@pytest.mark.parametrize("sc", list(random_scenarios(8)))
+def test_compiled_equals_numpy(sc):
+    cs = CountingSystem(build_layout(sc))
+    w = np.linspace(0.5, 400.0, 400)
+    a, b = cs.evaluate(w), cs.evaluate_numpy(w)
+    np.testing.assert_array_equal(a.count, b.count)
+    np.testing.assert_array_equal(a.sign_f, b.sign_f)
+
+
+@pytest.mark.parametrize("sc", list(random_scenarios(5, seed=11)))
+def test_count_equals_dense_inertia(sc):
+    lay = build_layout(sc)
+    cs, ds = CountingSystem(lay), DynamicStiffness(lay)
+    w = np.linspace(1.0, 300.0, 60)
+    J = []
+    for om in w:
+        lam = frequency_parameter(om, lay.section_length_m, lay.section_flexural_rigidity,
+                                  lay.section_mass_per_length)
+        F, d = stiffness_functions(lam)
+        J.append(clamped_count(lam, d).sum() + np.count_nonzero(np.linalg.eigvalsh(ds.dense(om)) < 0))
+    np.testing.assert_array_equal(cs.evaluate(w).count, J)
+
+
+def test_section_functions_static_limit_and_continuity():
+    F, d = stiffness_functions(np.array([0.0, 1e-6]))
+    np.testing.assert_allclose(F[0], [12, 6, 4, 12, 6, 2], rtol=1e-15)
+    lo, _ = stiffness_functions(np.array([np.nextafter(1.5, 0)]))
+    hi, _ = stiffness_functions(np.array([1.5]))
+    np.testing.assert_allclose(lo, hi, rtol=1e-13)
+
+
+def test_section_clamped_frequencies():
+    # Clamped–clamped beam: λ = 4.73004074, 7.85320462, 10.9956078, …
+    lam = np.array([4.7300, 4.7301, 7.8532, 7.8533, 10.9956, 10.9957, 300.0])
+    _, d = stiffness_functions(lam)
+    np.testing.assert_array_equal(clamped_count(lam, d), [0, 1, 1, 2, 2, 3, 94])  # 94 = #{n: (n + 1/2)π < 300}
+
+
+def test_no_overflow_at_huge_lambda():
+    F, d = stiffness_functions(np.array([800.0, 5000.0]))
+    assert np.all(np.isfinite(F)) and np.all(np.isfinite(d))

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from bridge_modal import solve
@@ -32,6 +32,10 @@ def layouts(draw):
                                  suspension_stiffness_1=kt,
                                  suspension_stiffness_2=kt * draw(st.floats(0.5, 2.0)),
                                  cg_fraction=draw(st.floats(0.2, 0.8))))
+    # Keep every wheel ≥ 5 cm from other wheels and supports: FE elements of a few micrometres
+    # ruin FE itself (the exact solver's near-coincident case has its own convergence test).
+    xs = sorted([v.x for v in vehicles] + [v.x2 for v in vehicles] + list(bridge.support_positions_m))
+    assume(all(b - a >= 0.05 for a, b in zip(xs, xs[1:])))
     return Scenario(bridge, tuple(vehicles))
 
 

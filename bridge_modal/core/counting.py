@@ -22,7 +22,7 @@ O(log groups) vectorised numpy steps for a whole batch of trial frequencies, ins
 loop along the deck, and it needs no pivoting across blocks (the assembled matrix is symmetric
 and the blocks are the physical substructures Wittrick–Williams counts with).
 
-``F(ω) = det K_eff · Π_sections Δ/cosh λ · Π_vehicles det A / det K_vv`` has no poles; its zeros
+``F(ω) = det K_eff · Π_sections Δ/cosh λ · Π_vehicles Π_k (ω_k² − ω²)`` has no poles; its zeros
 are exactly the natural frequencies, and it changes sign across every simple one. Roots are
 polished on F; J proves that none is missed.
 """
@@ -35,12 +35,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import scipy.linalg
 
 from bridge_modal.core.layout import Layout
 from bridge_modal.core.section import (_SERIES, clamped_count, frequency_parameter,
                                        stiffness_functions)
-from bridge_modal.core.vehicle import vehicle_matrices
+from bridge_modal.core.vehicle import rigid_ground_modes
 
 
 @dataclass(frozen=True)
@@ -162,6 +161,10 @@ class CountingSystem:
         self._sec_scale = (sec_scale[:, ra] * sec_scale[:, ca])[keep]
         self._sec_id, self._sec_comp = (a.astype(np.int64) for a in np.nonzero(keep))
         self._L = L
+        # Sections much shorter than their span need the long-double kernel (see _wwkernel.c):
+        # in double a 1 % section already costs ~1e-10 relative.
+        span_len = np.array(layout.bridge.spans)[layout.section_span]
+        self.extended_precision = bool(np.min(L / span_len) < 0.01)
         self._EI = layout.section_flexural_rigidity
         self._m = layout.section_mass_per_length
 
@@ -177,15 +180,14 @@ class CountingSystem:
             ka = np.empty((nv, 2))
             phi_c = np.empty((nv, 2, 4))     # mass-normalised modes at the two wheel DOFs
             om2 = np.empty((nv, 4))
-            logdet_kvv = np.empty(nv)
             for iv, v in enumerate(layout.vehicles):
-                K, M = vehicle_matrices(v)
-                lam2, phi = scipy.linalg.eigh(K[2:, 2:], M[2:, 2:])
+                lam2, phi = rigid_ground_modes(v)
                 om2[iv] = lam2
                 phi_c[iv] = phi[:2, :]
                 ka[iv] = (v.tyre_stiffness_1, v.tyre_stiffness_2)
-                logdet_kvv[iv] = np.linalg.slogdet(K[2:, 2:])[1]
             self._ka, self._om2 = ka, om2
+            # F carries det A = det M_vv · Π (ω_k² − ω²); the constant factor is dropped.
+            self._log_scale_v = 0.0
             self._phiphi = phi_c[:, :, None, :] * phi_c[:, None, :, :]      # (nv, 2, 2, 4)
             # ln det M_vv − ln det K_vv: det A / det K_vv = Π (ω_k² − ω²) · det M / det K.
             self._log_scale_v = float(sum(
@@ -245,7 +247,8 @@ class CountingSystem:
             self._c_args = [a.ctypes.data_as(ctypes.c_void_p) if isinstance(a, np.ndarray)
                             else (ctypes.c_double(a) if isinstance(a, float)
                                   else ctypes.c_int64(a)) for a in keep]
-        rc = _KERNEL(ctypes.c_int64(nb), w.ctypes.data_as(ctypes.c_void_p), *self._c_args,
+        kernel = _KERNEL_LD if self.extended_precision else _KERNEL
+        rc = kernel(ctypes.c_int64(nb), w.ctypes.data_as(ctypes.c_void_p), *self._c_args,
                      ctypes.c_int64(self.n_groups), ctypes.c_int64(self.block_size),
                      count.ctypes.data_as(ctypes.c_void_p), logf.ctypes.data_as(ctypes.c_void_p),
                      signf.ctypes.data_as(ctypes.c_void_p))
@@ -342,19 +345,19 @@ def _load_kernel():
     """The compiled kernel (``_wwkernel*.so`` built by ``setup.py``), or None. Setting
     ``BRIDGE_MODAL_KERNEL=numpy`` forces the numpy path."""
     if os.environ.get("BRIDGE_MODAL_KERNEL", "").lower() == "numpy":
-        return None
+        return None, None
     here = Path(__file__).resolve().parent
     for lib in sorted(here.glob("_wwkernel*.so")) + sorted(here.glob("_wwkernel*.pyd")):
         try:
             dll = ctypes.CDLL(str(lib))
         except OSError:
             continue
-        fn = dll.ww_evaluate
-        fn.restype = ctypes.c_int
-        return fn
-    return None
+        fn, fn_ld = dll.ww_evaluate, dll.ww_evaluate_ld
+        fn.restype = fn_ld.restype = ctypes.c_int
+        return fn, fn_ld
+    return None, None
 
 
-_KERNEL = _load_kernel()
+_KERNEL, _KERNEL_LD = _load_kernel()
 #: "compiled" or "numpy": which implementation ``CountingSystem.evaluate`` uses.
 KERNEL = "compiled" if _KERNEL is not None else "numpy"

@@ -151,8 +151,9 @@ def solve_fe(scenario: Scenario, *, modes: int | None = None,
     problems: list[str] = []
     next_val = math.nan
     if modes is not None:
-        # One more than asked, so the completeness count can sit between the last two.
-        k = min(modes + 1, n_dof - 2)
+        # A few more than asked: the completeness count sits between the last wanted and the
+        # next one, and Lanczos is less likely to skip one of a close pair inside the range.
+        k = min(modes + 4, n_dof - 2)
         vals, vecs = _eigs(fe, k, sigma)
         if vals.size > modes:
             next_val = float(vals[modes])
@@ -202,7 +203,7 @@ def _eigs(fe: FEModel, k: int, sigma: float) -> tuple[np.ndarray, np.ndarray]:
         vals, vecs = scipy.linalg.eigh(fe.K.toarray(), fe.M.toarray())
         return vals[:k], vecs[:, :k]
     vals, vecs = scipy.sparse.linalg.eigsh(fe.K.tocsc(), k=k, M=fe.M.tocsc(), sigma=sigma,
-                                           which="LM")
+                                           which="LM", ncv=min(fe.n - 1, max(2 * k + 1, 40)))
     order = np.argsort(vals)
     return vals[order], vecs[:, order]
 

@@ -247,27 +247,34 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         x = np.where(np.isfinite(guesses) & (guesses > a) & (guesses < b), guesses, x)
     root = x.copy()
     hrel = np.full(a.size, 1e-7)
+    newton_ok = np.zeros(a.size, dtype=bool)
     for _ in range(200):
         act = np.flatnonzero(~done)
         if act.size == 0:
             break
         xa = x[act]
         h = hrel[act] * xa
-        ev = pts._evaluate(np.concatenate([xa, xa + h]))
-        pts.n_evals += 2 * act.size
         n = act.size
-        s0, s1 = ev.sign_f[:n], ev.sign_f[n:]
-        l0, l1 = ev.log_abs_f[:n], ev.log_abs_f[n:]
+        # Where Newton failed last round, three quartile points of the bracket ride along in
+        # the same batch: the bracket then shrinks at least fourfold per round.
+        slow = act[~newton_ok[act]]
+        quart = (a[slow, None] + (b[slow] - a[slow])[:, None] * np.array([0.25, 0.5, 0.75])
+                 ).ravel()
+        ev = pts._evaluate(np.concatenate([xa, xa + h, quart]))
+        pts.n_evals += 2 * n + quart.size
+        s0, s1 = ev.sign_f[:n], ev.sign_f[n:2 * n]
+        l0, l1 = ev.log_abs_f[:n], ev.log_abs_f[n:2 * n]
         exact = s0 == 0
         a_old = a[act].copy()
-        # Narrow the bracket with both points where they fall inside it.
-        for xs, ss, ls in ((xa, s0, l0), (xa + h, s1, l1)):
-            inside = (xs > a[act]) & (xs < b[act]) & (ss != 0)
-            left = act[inside & (ss == sa[act])]
-            right = act[inside & (ss != sa[act])]
-            a[left], la[left] = xs[inside & (ss == sa[act])], ls[inside & (ss == sa[act])]
-            b[right], lb[right] = xs[inside & (ss != sa[act])], ls[inside & (ss != sa[act])]
-            sb[right] = ss[inside & (ss != sa[act])]
+        # Narrow the brackets with every point that falls inside them.
+        owners = np.concatenate([act, act, np.repeat(slow, 3)])
+        xs_all = np.concatenate([xa, xa + h, quart])
+        for xs, ss, ls, own in zip(xs_all, ev.sign_f, ev.log_abs_f, owners):
+            if a[own] < xs < b[own] and ss != 0:
+                if ss == sa[own]:
+                    a[own], la[own] = xs, ls
+                else:
+                    b[own], lb[own], sb[own] = xs, ls, ss
         # Illinois bookkeeping: halve the value of an end that stays put twice running.
         moved_a = a[act] != a_old
         wa[act] = np.where(moved_a, 0.0, np.where(last[act] == 2, wa[act] - np.log(2), wa[act]))
@@ -279,8 +286,11 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         xn = xa + step
         aa, bb = a[act], b[act]
         ok = np.isfinite(xn) & (xn > aa) & (xn < bb)
+        newton_ok[act] = ok
         xn = np.where(ok, xn, falsi(act))
-        conv = ok & (np.abs(step) <= rel_tol * xa)
+        # A Newton step below 10·rel_tol means the error after it is far below rel_tol (the
+        # convergence is quadratic); waiting for a step below rel_tol itself only chases noise.
+        conv = ok & (np.abs(step) <= 10 * rel_tol * xa)
         tight = (bb - aa) <= rel_tol * bb
         fin = conv | tight | exact
         root[act] = np.where(exact, xa, np.where(tight & ~conv, 0.5 * (aa + bb), xn))

@@ -15,32 +15,61 @@ consistent relative displacement must give. The mass matrix is ``diag(0, 0, m_t1
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import scipy.linalg
 
-from bridge_modal.core.model import Vehicle
+from bridge_modal.core.model import VEHICLE_PARAMETER_KEYS, Vehicle
+
+
+@lru_cache(maxsize=4096)
+def _matrices(params: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    p = dict(zip(VEHICLE_PARAMETER_KEYS, params))
+    s1a = p["cg_fraction"] * p["wheelbase"]
+    s2a = (1.0 - p["cg_fraction"]) * p["wheelbase"]
+    springs = (
+        (p["tyre_stiffness_1"], np.array([-1.0, 0.0, 1.0, 0.0, 0.0, 0.0])),
+        (p["tyre_stiffness_2"], np.array([0.0, -1.0, 0.0, 1.0, 0.0, 0.0])),
+        (p["suspension_stiffness_1"], np.array([0.0, 0.0, -1.0, 0.0, 1.0, -s1a])),
+        (p["suspension_stiffness_2"], np.array([0.0, 0.0, 0.0, -1.0, 1.0, s2a])),
+    )
+    K = sum(k * np.outer(b, b) for k, b in springs)
+    M = np.diag([0.0, 0.0, p["wheel_mass_1"], p["wheel_mass_2"], p["body_mass"],
+                 p["body_pitch_inertia"]])
+    K.setflags(write=False)
+    M.setflags(write=False)
+    return K, M
+
+
+def _key(v: Vehicle) -> tuple[float, ...]:
+    return tuple(getattr(v, k) for k in VEHICLE_PARAMETER_KEYS)
 
 
 def vehicle_matrices(v: Vehicle) -> tuple[np.ndarray, np.ndarray]:
     """Static stiffness (N/m, N, N·m) and mass (kg, kg·m²) of one half-car, 6×6, DOFs
-    ``(w1, w2, Y_t1, Y_t2, Y_b, θ)``."""
-    s1a = v.cg_fraction * v.wheelbase
-    s2a = (1.0 - v.cg_fraction) * v.wheelbase
-    springs = (
-        (v.tyre_stiffness_1, np.array([-1.0, 0.0, 1.0, 0.0, 0.0, 0.0])),
-        (v.tyre_stiffness_2, np.array([0.0, -1.0, 0.0, 1.0, 0.0, 0.0])),
-        (v.suspension_stiffness_1, np.array([0.0, 0.0, -1.0, 0.0, 1.0, -s1a])),
-        (v.suspension_stiffness_2, np.array([0.0, 0.0, 0.0, -1.0, 1.0, s2a])),
-    )
-    K = sum(k * np.outer(b, b) for k, b in springs)
-    M = np.diag([0.0, 0.0, v.wheel_mass_1, v.wheel_mass_2, v.body_mass, v.body_pitch_inertia])
-    return K, M
+    ``(w1, w2, Y_t1, Y_t2, Y_b, θ)`` (read-only arrays, cached per parameter set: traffic
+    repeats the same vehicle classes)."""
+    return _matrices(_key(v))
+
+
+@lru_cache(maxsize=4096)
+def _rigid_ground_modes(params: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    K, M = _matrices(params)
+    lam2, phi = scipy.linalg.eigh(K[2:, 2:], M[2:, 2:])
+    lam2.setflags(write=False)
+    phi.setflags(write=False)
+    return lam2, phi
+
+
+def rigid_ground_modes(v: Vehicle) -> tuple[np.ndarray, np.ndarray]:
+    """ω² (rad²/s², ascending) and mass-normalised shapes (columns, DOFs Y_t1, Y_t2, Y_b, θ)
+    of the vehicle with both tyres on rigid ground."""
+    return _rigid_ground_modes(_key(v))
 
 
 def rigid_ground_frequencies(v: Vehicle) -> np.ndarray:
     """The vehicle's four natural frequencies with both tyres on rigid ground, in rad/s,
-    ascending (the paper's Table 4; also the poles a condensed vehicle would add)."""
-    K, M = vehicle_matrices(v)
-    eig = scipy.linalg.eigh(K[2:, 2:], M[2:, 2:], eigvals_only=True)
-    return np.sqrt(np.clip(eig, 0.0, None))
+    ascending (the paper's Table 4; also the poles a condensed vehicle adds to the count)."""
+    return np.sqrt(np.clip(rigid_ground_modes(v)[0], 0.0, None))
 

@@ -189,10 +189,6 @@ class CountingSystem:
             # F carries det A = det M_vv · Π (ω_k² − ω²); the constant factor is dropped.
             self._log_scale_v = 0.0
             self._phiphi = phi_c[:, :, None, :] * phi_c[:, None, :, :]      # (nv, 2, 2, 4)
-            # ln det M_vv − ln det K_vv: det A / det K_vv = Π (ω_k² − ω²) · det M / det K.
-            self._log_scale_v = float(sum(
-                np.log([v.wheel_mass_1, v.wheel_mass_2, v.body_mass, v.body_pitch_inertia]).sum()
-                for v in layout.vehicles) - logdet_kvv.sum())
             # Each tyre acts on w + e·θ of its node (rigid arm, e = wheel offset): the 2×2
             # condensed stiffness in wheel space spreads onto (w, θ̂) of the two nodes with
             # factors 1 and e/ℓ (θ̂ = θ·ℓ is the stored slope).

@@ -112,7 +112,8 @@ int FN(ww_evaluate)(
     int64_t n_ve, const int64_t *ve_veh, const int64_t *ve_comp, const int64_t *ve_flat,
     const double *ve_scale,
     int64_t ng, int64_t s,
-    int64_t *count, double *logf, double *signf) {
+    int64_t *count, double *logf, double *signf,
+    int64_t nrhs, const double *rhs, double *x) {
     if (s > MAX_S) return -1;
     if (!FN(ser_ready)) FN(build_series)();
     (void)series;
@@ -121,9 +122,13 @@ int FN(ww_evaluate)(
     real *store = malloc(sizeof(real) * (stride > 0 ? stride : 1));
     real *ksec = malloc(sizeof(real) * (ns > 0 ? ns * 16 : 1));
     real *keff = malloc(sizeof(real) * (nv > 0 ? nv * 4 : 1));
-    real S[MAX_S * MAX_S], W[MAX_S * MAX_S], T[MAX_S * MAX_S];
-    if (!store || !ksec || !keff) {
-        free(store); free(ksec); free(keff);
+    /* All pivot-block inverses are kept for the back substitution of a solve. */
+    real *Wall = malloc(sizeof(real) * (ng > 0 ? ng * s * s : 1));
+    int64_t n_cond = ng * s;
+    real *y = malloc(sizeof(real) * (nrhs > 0 ? n_cond * nrhs : 1));
+    real S[MAX_S * MAX_S], T[MAX_S * MAX_S], tmp[MAX_S];
+    if (!store || !ksec || !keff || !Wall || !y) {
+        free(store); free(ksec); free(keff); free(Wall); free(y);
         return -2;
     }
     for (int64_t b = 0; b < nb; b++) {
@@ -169,13 +174,16 @@ int FN(ww_evaluate)(
         }
         if (nv > 0) lf += log_scale_v;
         for (int64_t e = 0; e < n_ve; e++) store[ve_flat[e]] += keff[4 * ve_veh[e] + ve_comp[e]] * ve_scale[e];
-        /* Block L D L^T along the deck. */
+        /* Block L D L^T along the deck; with right-hand sides, forward elimination too. */
         int64_t neg = 0;
         real logdet = 0.0, sdet = 1.0;
+        if (nrhs > 0)
+            for (int64_t i = 0; i < n_cond * nrhs; i++) y[i] = rhs[b * n_cond * nrhs + i];
         for (int64_t g = 0; g < ng; g++) {
             memcpy(S, store + g * s * s, sizeof(real) * s * s);
             if (g > 0) {
                 const real *E = store + d_size + (g - 1) * s * s;   /* rows g-1, cols g */
+                const real *W = Wall + (g - 1) * s * s;
                 for (int i = 0; i < s; i++)           /* T = W E */
                     for (int j = 0; j < s; j++) {
                         real acc = 0.0;
@@ -188,13 +196,41 @@ int FN(ww_evaluate)(
                         for (int k = 0; k < s; k++) acc += E[k * s + i] * T[k * s + j];
                         S[i * s + j] -= acc;
                     }
+                for (int64_t r = 0; r < nrhs; r++)    /* y_g -= T^T y_{g-1} */
+                    for (int j = 0; j < s; j++) {
+                        real acc = 0.0;
+                        for (int k = 0; k < s; k++) acc += T[k * s + j] * y[((g - 1) * s + k) * nrhs + r];
+                        y[(g * s + j) * nrhs + r] -= acc;
+                    }
             }
-            FN(gauss_jordan)(S, W, (int)s, &neg, &logdet, &sdet);
+            FN(gauss_jordan)(S, Wall + g * s * s, (int)s, &neg, &logdet, &sdet);
+        }
+        if (nrhs > 0) {
+            /* Back substitution: x_g = W_g (y_g - E_g x_{g+1}). */
+            double *xb = x + b * n_cond * nrhs;
+            for (int64_t g = ng - 1; g >= 0; g--) {
+                const real *W = Wall + g * s * s;
+                for (int64_t r = 0; r < nrhs; r++) {
+                    for (int i = 0; i < s; i++) {
+                        real acc = y[(g * s + i) * nrhs + r];
+                        if (g + 1 < ng) {
+                            const real *E = store + d_size + g * s * s;
+                            for (int k = 0; k < s; k++) acc -= E[i * s + k] * xb[((g + 1) * s + k) * nrhs + r];
+                        }
+                        tmp[i] = acc;
+                    }
+                    for (int i = 0; i < s; i++) {
+                        real acc = 0.0;
+                        for (int k = 0; k < s; k++) acc += W[i * s + k] * tmp[k];
+                        xb[(g * s + i) * nrhs + r] = (double)acc;
+                    }
+                }
+            }
         }
         count[b] = j0 + neg;
         logf[b] = lf + logdet;
         signf[b] = sg * sdet;
     }
-    free(store); free(ksec); free(keff);
+    free(store); free(ksec); free(keff); free(Wall); free(y);
     return 0;
 }

@@ -119,6 +119,9 @@ class CountingSystem:
         s = int(fill.max())
         self.n_groups, self.block_size = n_groups, s
         self._group, self._w_local, self._t_local = group, w_local, t_local
+        #: For each node, the index of its w and θ̂ in the condensed vector (−1: held at zero).
+        self.node_w_index = np.where(w_local >= 0, group * s + w_local, -1)
+        self.node_theta_index = group * s + t_local
 
         # Slopes are scaled by the node's shorter neighbouring section (a congruence: inertia
         # and roots unchanged) so that the pivots of one block are of one order of magnitude.
@@ -130,6 +133,8 @@ class CountingSystem:
         # Powers of two, so that scaling an entry is exact: a rounded scale would break the exact
         # rigid-body null space of a very short section, whose entries are huge.
         ell = np.exp2(np.round(np.log2(ell)))
+        #: Stored slope θ̂ = θ·ℓ at each node: physical θ = stored / ℓ.
+        self.node_slope_scale = 1.0 / ell
 
         # Storage: D blocks then E blocks (E[g] couples group g to g+1), per batch element.
         d_size = n_groups * s * s
@@ -217,14 +222,10 @@ class CountingSystem:
         it is built, else by numpy (same numbers; see ``_wwkernel.c``)."""
         w = np.ascontiguousarray(np.atleast_1d(np.asarray(omegas, dtype=float)))
         if _KERNEL is not None and self.block_size <= 64:
-            return self._evaluate_compiled(w)
+            return self._call(w, None)[0]
         return self.evaluate_numpy(w)
 
-    def _evaluate_compiled(self, w: np.ndarray) -> Evaluation:
-        nb = w.size
-        count = np.empty(nb, dtype=np.int64)
-        logf = np.empty(nb)
-        signf = np.empty(nb)
+    def _c_arguments(self) -> list:
         if self._c_args is None:
             mu4 = (self._m / self._EI) ** 0.25
             if self._nv:
@@ -243,14 +244,43 @@ class CountingSystem:
             self._c_args = [a.ctypes.data_as(ctypes.c_void_p) if isinstance(a, np.ndarray)
                             else (ctypes.c_double(a) if isinstance(a, float)
                                   else ctypes.c_int64(a)) for a in keep]
+        return self._c_args
+
+    def _call(self, w: np.ndarray, rhs: np.ndarray | None) -> tuple[Evaluation, np.ndarray | None]:
+        nb = w.size
+        count = np.empty(nb, dtype=np.int64)
+        logf = np.empty(nb)
+        signf = np.empty(nb)
+        if rhs is None:
+            nrhs, rhs_p, x, x_p = 0, None, None, None
+        else:
+            rhs = np.ascontiguousarray(rhs, dtype=float)
+            nrhs = rhs.shape[-1]
+            x = np.empty_like(rhs)
+            rhs_p, x_p = rhs.ctypes.data_as(ctypes.c_void_p), x.ctypes.data_as(ctypes.c_void_p)
         kernel = _KERNEL_LD if self.extended_precision else _KERNEL
-        rc = kernel(ctypes.c_int64(nb), w.ctypes.data_as(ctypes.c_void_p), *self._c_args,
-                     ctypes.c_int64(self.n_groups), ctypes.c_int64(self.block_size),
-                     count.ctypes.data_as(ctypes.c_void_p), logf.ctypes.data_as(ctypes.c_void_p),
-                     signf.ctypes.data_as(ctypes.c_void_p))
+        rc = kernel(ctypes.c_int64(nb), w.ctypes.data_as(ctypes.c_void_p), *self._c_arguments(),
+                    ctypes.c_int64(self.n_groups), ctypes.c_int64(self.block_size),
+                    count.ctypes.data_as(ctypes.c_void_p), logf.ctypes.data_as(ctypes.c_void_p),
+                    signf.ctypes.data_as(ctypes.c_void_p), ctypes.c_int64(nrhs), rhs_p, x_p)
         if rc != 0:
-            return self.evaluate_numpy(w)
-        return Evaluation(w, count, logf, signf)
+            raise RuntimeError(f"counting kernel failed with code {rc}")
+        return Evaluation(w, count, logf, signf), x
+
+    def _evaluate_compiled(self, w: np.ndarray) -> Evaluation:
+        return self._call(w, None)[0]
+
+    def solve(self, omegas: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+        """Solve the condensed system K_eff(ω) x = rhs at each ω, or None without the kernel.
+
+        Args:
+            omegas: (nb,) rad/s.
+            rhs: (nb, n_groups·block_size, nrhs) in the kernel's group-local, scaled unknowns.
+        """
+        if _KERNEL is None or self.block_size > 64:
+            return None
+        w = np.ascontiguousarray(np.atleast_1d(np.asarray(omegas, dtype=float)))
+        return self._call(w, rhs)[1]
 
     def evaluate_numpy(self, omegas: np.ndarray) -> Evaluation:
         """J(ω) and F(ω) by numpy and block cyclic reduction (the reference path)."""

@@ -27,7 +27,6 @@ from typing import Sequence
 
 import numpy as np
 
-from bridge_modal.core.assembly import DynamicStiffness
 from bridge_modal.core.counting import CountingSystem
 from bridge_modal.core.layout import Layout, build_layout
 from bridge_modal.core.mode_shapes import exact_modes
@@ -72,8 +71,7 @@ def solve_exact(scenario: Scenario, *, modes: int | None = None,
     problems = list(roots.problems)
     mode_list = []
     if roots.omegas.size:
-        ds = DynamicStiffness(layout)
-        mode_list, notes = exact_modes(ds, roots.omegas, roots.multiplicity, n_samples)
+        mode_list, notes = exact_modes(layout, cs, roots.omegas, roots.multiplicity, n_samples)
         problems.extend(notes)
     return ModalResult(
         modes=tuple(mode_list),

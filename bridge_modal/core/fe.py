@@ -25,7 +25,7 @@ import scipy.sparse.linalg
 
 from bridge_modal.core.layout import Layout, build_layout
 from bridge_modal.core.model import Scenario
-from bridge_modal.core.results import BRIDGE_DOMINATED_FRACTION, Mode, ModalResult, VehicleAmplitude
+from bridge_modal.core.results import BRIDGE_DOMINATED_FRACTION, Mode, ModalResult
 from bridge_modal.core.vehicle import vehicle_matrices
 
 
@@ -241,7 +241,6 @@ def _fe_modes(fe: FEModel, omegas: np.ndarray, vecs: np.ndarray, n_samples: int)
             omega_rad_s=float(om), frequency_hz=float(om / (2 * math.pi)),
             bridge_energy_fraction=frac,
             kind="bridge" if frac >= BRIDGE_DOMINATED_FRACTION else "vehicle",
-            x_m=x, deflection=defl,
-            vehicles=tuple(VehicleAmplitude(v.id, *(float(a) for a in veh[iv]))
-                           for iv, v in enumerate(layout.vehicles))))
+            x_m=x, deflection=defl, vehicle_ids=tuple(v.id for v in layout.vehicles),
+            vehicle_dofs=veh))
     return out

@@ -14,11 +14,16 @@ deck integral by Gauss–Legendre quadrature on every section.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.linalg import lapack
 
 from bridge_modal.core.assembly import DynamicStiffness
-from bridge_modal.core.results import BRIDGE_DOMINATED_FRACTION, Mode, VehicleAmplitude
+from bridge_modal.core.counting import CountingSystem
+from bridge_modal.core.layout import Layout
+from bridge_modal.core.results import BRIDGE_DOMINATED_FRACTION, Mode
+from bridge_modal.core.vehicle import rigid_ground_modes
 
 
 def null_vectors(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndarray,
@@ -35,7 +40,9 @@ def null_vectors(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndar
     rows = []
     for k, i in enumerate(starts):
         m = int(multiplicity[i])
-        rhs = rng.standard_normal((ds.n, m + 1))
+        # One inverse-iteration solve: K(ω*)⁻¹ amplifies the null space by ~1/rel_tol. A
+        # repeated root takes one extra right-hand side, and an SVD picks its k directions.
+        rhs = rng.standard_normal((ds.n, m + 1 if m > 1 else 1))
         band, nudge = bands[k].T, 0.0
         for nudge in (0.0, 1e-13, 1e-11):
             if nudge:
@@ -47,9 +54,95 @@ def null_vectors(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndar
             notes.append(f"K(ω) exactly singular at ω = {distinct[k]:.12g} rad/s; "
                          f"solved at ω·(1 + {nudge:g})")
         x = x * ds.dofs.scale[:, None]
-        u, _, _ = np.linalg.svd(x, full_matrices=False)
-        rows.extend(u[:, :m].T)
+        if m == 1:
+            rows.append(x[:, 0] / np.linalg.norm(x[:, 0]))
+        else:
+            u, _, _ = np.linalg.svd(x, full_matrices=False)
+            rows.extend(u[:, :m].T)
     return np.array(rows), notes
+
+
+def _distinct(omegas: np.ndarray) -> np.ndarray:
+    return np.flatnonzero(np.r_[True, np.diff(omegas) != 0]) if omegas.size else np.zeros(0, int)
+
+
+def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity: np.ndarray,
+                           rng: np.random.Generator
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]] | None:
+    """Mode vectors from the condensed system solved by the compiled kernel.
+
+    The deck unknowns come from one inverse-iteration solve of K_eff(ω*) (block elimination
+    along the deck, as in the count); each vehicle's DOFs follow from its own equations,
+    ``Y = A⁻¹ diag(k_a) w_contact`` with ``A⁻¹ = Φ (Ω² − ω²)⁻¹ Φᵀ`` from its rigid-ground modes.
+    A vehicle that touches the deck only over supports is decoupled: at its own frequency the
+    mode is its rigid-ground mode and the deck is still.
+
+    Returns ``(w, θ, Y, notes)`` with shapes (modes, nodes), (modes, nodes), (modes, vehicles, 4),
+    or None when the kernel is not available.
+    """
+    layout = cs.layout
+    starts = _distinct(omegas)
+    n_cond = cs.n_groups * cs.block_size
+    nrhs = int(multiplicity.max()) + 1 if multiplicity.max() > 1 else 1
+    rhs = rng.standard_normal((starts.size, n_cond, nrhs))
+    x = cs.solve(omegas[starts], rhs)
+    if x is None:
+        return None
+    nv = len(layout.vehicles)
+    wn, off = layout.wheel_node, layout.wheel_offset_m
+    if nv:
+        lam2 = np.stack([rigid_ground_modes(v)[0] for v in layout.vehicles])     # (nv, 4)
+        phi = np.stack([rigid_ground_modes(v)[1] for v in layout.vehicles])      # (nv, 4, 4)
+        ka = np.array([[v.tyre_stiffness_1, v.tyre_stiffness_2] for v in layout.vehicles])
+        grounded = (wn < 0) | (layout.node_is_support[np.clip(wn, 0, None)] & (off == 0))
+        decoupled = grounded.all(axis=1)
+    # All distinct roots and right-hand sides at once: x is (roots, n_cond, nrhs).
+    nn = layout.n_nodes
+    w = np.where(cs.node_w_index[None, :, None] >= 0,
+                 x[:, np.clip(cs.node_w_index, 0, None), :], 0.0)            # (d, nodes, r)
+    th = x[:, cs.node_theta_index, :] * cs.node_slope_scale[None, :, None]
+    if nv:
+        om2 = (omegas[starts] ** 2)[:, None, None]
+        gap = lam2[None] - om2                                               # (d, nv, 4)
+        nodes = np.clip(wn, 0, None)
+        wc = np.where((wn >= 0)[None, :, :, None],
+                      w[:, nodes, :] + off[None, :, :, None] * th[:, nodes, :], 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = np.einsum("vak,dvar->dvkr", phi[:, :2, :], ka[None, :, :, None] * wc) \
+                / gap[..., None]
+        q = np.where(decoupled[None, :, None, None], 0.0, q)
+        y = np.einsum("vik,dvkr->dvir", phi, q)                              # (d, nv, 4, r)
+        hits = decoupled[None, :, None] & (np.abs(gap) <= 1e-8 * om2)
+    else:
+        y = np.zeros((starts.size, 0, 4, nrhs))
+        hits = np.zeros((starts.size, 0, 4), dtype=bool)
+    flat = np.concatenate([w, th, y.reshape(starts.size, nv * 4, nrhs)], axis=1)  # (d, n, r)
+    if not np.all(np.isfinite(flat[~hits.any(axis=(1, 2))])):
+        return None
+    rows = []
+    for k, i in enumerate(starts):
+        m = int(multiplicity[i])
+        if m == 1 and not hits[k].any():
+            v = flat[k, :, 0]
+            rows.append(v / np.linalg.norm(v))
+            continue
+        # A repeated root, or a decoupled vehicle at its own frequency.
+        own = []
+        for iv, kk in zip(*np.nonzero(hits[k])):
+            yv = np.zeros((nv, 4))
+            yv[iv] = phi[iv][:, kk]
+            own.append(np.concatenate([np.zeros(2 * nn), yv.ravel()]))
+        cand = np.array(own + [flat[k, :, r] for r in range(nrhs)
+                               if np.all(np.isfinite(flat[k, :, r]))])
+        _, _, vt = np.linalg.svd(cand, full_matrices=False)
+        rows.extend(vt[:m])
+    V = np.array(rows)
+    return V[:, :nn], V[:, nn:2 * nn], V[:, 2 * nn:].reshape(V.shape[0], nv, 4), []
+
+
+@lru_cache(maxsize=64)
+def _gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.polynomial.legendre.leggauss(n)
 
 
 def _section_coefficients(ends: np.ndarray, beta: np.ndarray, L: np.ndarray) -> np.ndarray:
@@ -85,29 +178,33 @@ def _shape_at(coef: np.ndarray, ends: np.ndarray, beta: np.ndarray, L: np.ndarra
     return np.where(beta * L < 1e-3, herm, exact)
 
 
-def exact_modes(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndarray,
-                n_samples: int = 201) -> tuple[list[Mode], list[str]]:
+def exact_modes(layout: Layout, cs: CountingSystem | None, omegas: np.ndarray,
+                multiplicity: np.ndarray, n_samples: int = 201) -> tuple[list[Mode], list[str]]:
     """Modes (shapes, vehicle amplitudes, energy fractions) at the given roots (rad/s).
 
     Args:
-        ds: the assembled layout.
+        layout: the layout.
+        cs: its counting system, whose compiled kernel gives the null vectors; without it (or
+            if it cannot) the uncondensed banded system is assembled and solved instead.
         omegas: roots, ascending, repeated roots repeated.
         multiplicity: multiplicity of each entry.
         n_samples: deck points at which the deflection is sampled (uniform, both ends included).
     """
-    layout = ds.layout
-    dofs = ds.dofs
     rng = np.random.default_rng(20240531)   # fixed: shapes of repeated roots are reproducible
     if omegas.size == 0:
         return [], []
-    V, problems = null_vectors(ds, omegas, multiplicity, rng)
-    nm = V.shape[0]
-
-    def node_values(dof_index: np.ndarray) -> np.ndarray:
-        return np.where(dof_index >= 0, V[:, np.clip(dof_index, 0, None)], 0.0)
-
-    w = node_values(dofs.node_w)                        # (modes, nodes)
-    th = node_values(dofs.node_theta)
+    got = condensed_null_vectors(cs, omegas, multiplicity, rng) if cs is not None else None
+    if got is not None:
+        w, th, veh, problems = got
+    else:
+        ds = DynamicStiffness(layout)
+        V, problems = null_vectors(ds, omegas, multiplicity, rng)
+        dofs = ds.dofs
+        w = np.where(dofs.node_w >= 0, V[:, np.clip(dofs.node_w, 0, None)], 0.0)
+        th = V[:, dofs.node_theta]
+        veh = V[:, dofs.vehicle.reshape(-1)].reshape(V.shape[0], -1, 4) if layout.vehicles \
+            else np.zeros((V.shape[0], 0, 4))
+    nm = w.shape[0]
     ends = np.stack([w[:, :-1], th[:, :-1], w[:, 1:], th[:, 1:]], -1)   # (modes, sections, 4)
     L = layout.section_length_m
     mpl = layout.section_mass_per_length
@@ -117,14 +214,12 @@ def exact_modes(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndarr
 
     # Kinetic energy of the deck by Gauss–Legendre on each section.
     n_q = int(min(64, 8 + 2 * np.ceil((beta * L).max())))
-    gx, gw = np.polynomial.legendre.leggauss(n_q)
+    gx, gw = _gauss_legendre(n_q)
     xi = 0.5 * (gx[None, :] + 1.0) * L[:, None]         # (sections, q)
     phi_q = _shape_at(coef[..., None, :], ends[..., None, :], beta[..., None], L[None, :, None],
                       xi[None, :, :])
     t_bridge = (phi_q ** 2 * gw[None, None, :]).sum(-1) @ (0.5 * L * mpl)
 
-    veh = V[:, dofs.vehicle.reshape(-1)].reshape(nm, -1, 4) if layout.vehicles else \
-        np.zeros((nm, 0, 4))
     vm = np.array([[v.wheel_mass_1, v.wheel_mass_2, v.body_mass, v.body_pitch_inertia]
                    for v in layout.vehicles]).reshape(-1, 4)
     t_veh = (veh ** 2 * vm[None, :, :]).sum(axis=(1, 2))
@@ -143,12 +238,11 @@ def exact_modes(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndarr
     defl = defl / peak[:, None]
     veh = veh / peak[:, None, None]
 
+    ids = tuple(v.id for v in layout.vehicles)
     modes = []
     for k in range(nm):
         om = float(omegas[k])
         frac = float(fraction[k])
-        amps = tuple(VehicleAmplitude(v.id, *(float(a) for a in veh[k, iv]))
-                     for iv, v in enumerate(layout.vehicles))
         modes.append(Mode(
             omega_rad_s=om,
             frequency_hz=om / (2.0 * np.pi),
@@ -156,7 +250,8 @@ def exact_modes(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndarr
             kind="bridge" if frac >= BRIDGE_DOMINATED_FRACTION else "vehicle",
             x_m=x,
             deflection=defl[k],
-            vehicles=amps,
+            vehicle_ids=ids,
+            vehicle_dofs=veh[k],
             multiplicity=int(multiplicity[k]),
         ))
     return modes, problems

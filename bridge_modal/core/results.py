@@ -44,7 +44,9 @@ class Mode:
         x_m: positions along the deck (m) at which ``deflection`` is sampled.
         deflection: deck deflection at ``x_m``; the mode is scaled so that the largest
             translation in it (deck or vehicle) is +1.
-        vehicles: the vehicles' DOF amplitudes, same scale.
+        vehicle_ids: ids of the vehicles in the model, in the order of ``vehicle_dofs``.
+        vehicle_dofs: shape (vehicles, 4): Y_t1, Y_t2, Y_b (m) and θ (rad) of each vehicle,
+            same scale as ``deflection``; ``vehicles`` gives them as named records.
         multiplicity: how many modes share this frequency (a repeated root is listed that many
             times, each entry with its own shape).
     """
@@ -55,8 +57,15 @@ class Mode:
     kind: str
     x_m: np.ndarray = field(repr=False)
     deflection: np.ndarray = field(repr=False)
-    vehicles: tuple[VehicleAmplitude, ...] = field(repr=False, default=())
+    vehicle_ids: tuple[str, ...] = field(repr=False, default=())
+    vehicle_dofs: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 4)))
     multiplicity: int = 1
+
+    @property
+    def vehicles(self) -> tuple[VehicleAmplitude, ...]:
+        """The vehicles' part of the mode as named records (built on access)."""
+        return tuple(VehicleAmplitude(vid, *(float(a) for a in row))
+                     for vid, row in zip(self.vehicle_ids, self.vehicle_dofs))
 
     def to_dict(self, shapes: bool = False) -> dict:
         """A JSON-ready dict (frequencies and fraction; shapes only if ``shapes``)."""

@@ -215,7 +215,8 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
     """Polish one root in each bracket ``[w[k], w[k+1]]`` (indices into ``pts`` at call time).
 
     Newton's method with the derivative of F from a second point close by, evaluated in the
-    same batch (a round costs about the same for one point or two), safeguarded by the bracket:
+    same batch (a round costs about the same for one point or two), with the Ehrlich–Aberth
+    correction for the other roots polished alongside, and safeguarded by the bracket:
     a Newton step that would leave it is replaced by an Illinois (modified regula falsi) step on
     the bracket's end values, and every evaluation narrows the bracket. Values of F are carried
     as ln|F| and sign and only ratios are formed, so nothing overflows.
@@ -247,7 +248,7 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         x = np.where(np.isfinite(guesses) & (guesses > a) & (guesses < b), guesses, x)
     root = x.copy()
     hrel = np.full(a.size, 1e-7)
-    newton_ok = np.zeros(a.size, dtype=bool)
+    newton_ok = np.ones(a.size, dtype=bool)      # quartiles only once Newton has failed
     for _ in range(200):
         act = np.flatnonzero(~done)
         if act.size == 0:
@@ -282,7 +283,13 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         last[act] = np.where(moved_a, 1, 2)
         with np.errstate(all="ignore"):
             ratio = s0 * s1 * np.exp(l1 - l0)            # F(x+h) / F(x)
-            step = -h / (ratio - 1.0)
+            step = -h / (ratio - 1.0)                    # Newton: −F/F'
+            # Ehrlich–Aberth: divide out the other roots being polished, so a cluster of
+            # close roots (identical vehicles) converges as fast as an isolated one.
+            diff = xa[:, None] - x[None, :]
+            diff[np.arange(n), act] = np.inf
+            others = (1.0 / diff).sum(axis=1)
+            step = step / (1.0 + step * others)
         xn = xa + step
         aa, bb = a[act], b[act]
         ok = np.isfinite(xn) & (xn > aa) & (xn < bb)
@@ -290,10 +297,11 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         xn = np.where(ok, xn, falsi(act))
         # A Newton step below 10·rel_tol means the error after it is far below rel_tol (the
         # convergence is quadratic); waiting for a step below rel_tol itself only chases noise.
-        conv = ok & (np.abs(step) <= 10 * rel_tol * xa)
+        conv = np.isfinite(step) & (np.abs(step) <= 10 * rel_tol * xa)
         tight = (bb - aa) <= rel_tol * bb
         fin = conv | tight | exact
-        root[act] = np.where(exact, xa, np.where(tight & ~conv, 0.5 * (aa + bb), xn))
+        root[act] = np.where(exact, xa, np.where(conv, np.clip(xa + step, aa, bb),
+                                                 np.where(tight, 0.5 * (aa + bb), xn)))
         done[act[fin]] = True
         x[act] = xn
         with np.errstate(all="ignore"):

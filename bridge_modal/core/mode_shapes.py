@@ -96,7 +96,10 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
         ka = np.array([[v.tyre_stiffness_1, v.tyre_stiffness_2] for v in layout.vehicles])
         grounded = (wn < 0) | (layout.node_is_support[np.clip(wn, 0, None)] & (off == 0))
         decoupled = grounded.all(axis=1)
-    # All distinct roots and right-hand sides at once: x is (roots, n_cond, nrhs).
+    # All distinct roots and right-hand sides at once: x is (roots, n_cond, nrhs). At a root
+    # the solution is huge (that is the point of inverse iteration): rescale it first.
+    with np.errstate(all="ignore"):
+        x = x / np.max(np.abs(x), axis=1, keepdims=True)
     nn = layout.n_nodes
     w = np.where(cs.node_w_index[None, :, None] >= 0,
                  x[:, np.clip(cs.node_w_index, 0, None), :], 0.0)            # (d, nodes, r)
@@ -105,8 +108,9 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
         om2 = (omegas[starts] ** 2)[:, None, None]
         gap = lam2[None] - om2                                               # (d, nv, 4)
         nodes = np.clip(wn, 0, None)
-        wc = np.where((wn >= 0)[None, :, :, None],
-                      w[:, nodes, :] + off[None, :, :, None] * th[:, nodes, :], 0.0)
+        with np.errstate(all="ignore"):
+            wc = np.where((wn >= 0)[None, :, :, None],
+                          w[:, nodes, :] + off[None, :, :, None] * th[:, nodes, :], 0.0)
         with np.errstate(divide="ignore", invalid="ignore"):
             q = np.einsum("vak,dvar->dvkr", phi[:, :2, :], ka[None, :, :, None] * wc) \
                 / gap[..., None]

@@ -47,16 +47,19 @@ static void FN(section_functions)(real lam, real F[6], real *dsc) {
         for (int k = 0; k < 6; k++) F[k] = ser[k] / ser[6];
         *dsc = z * ser[6] / COSH(lam);
     } else {
-        real c = COS(lam), s = SIN(lam), e = EXP(-((real)2) * lam);
-        real t = (((real)1) - e) / (((real)1) + e), h = ((real)2) * EXP(-lam) / (((real)1) + e);
-        real ct = c * t, sh = s * h, d = h - c;
-        real l2 = lam * lam, l3 = l2 * lam;
+        /* Closed forms in double in both builds: only short sections (small λ, series
+         * above) have the huge entries whose consistency needs long double. */
+        double ld_ = (double)lam;
+        double c = cos(ld_), s = sin(ld_), e = exp(-2.0 * ld_);
+        double t = (1.0 - e) / (1.0 + e), h = 2.0 * exp(-ld_) / (1.0 + e);
+        double ct = c * t, sh = s * h, d = h - c;
+        double l2 = ld_ * ld_, l3 = l2 * ld_;
         F[0] = l3 * (ct + s) / d;
         F[1] = l2 * (s * t) / d;
-        F[2] = lam * (s - ct) / d;
+        F[2] = ld_ * (s - ct) / d;
         F[3] = l3 * (sh + t) / d;
-        F[4] = l2 * (((real)1) - c * h) / d;
-        F[5] = lam * (t - sh) / d;
+        F[4] = l2 * (1.0 - c * h) / d;
+        F[5] = ld_ * (t - sh) / d;
         *dsc = d;
     }
 }
@@ -111,20 +114,19 @@ int FN(ww_evaluate)(
     int64_t nv, const double *om2, const double *phiphi, const double *ka, double log_scale_v,
     int64_t n_ve, const int64_t *ve_veh, const int64_t *ve_comp, const int64_t *ve_flat,
     const double *ve_scale,
-    int64_t ng, int64_t s,
+    int64_t ng, const int64_t *gsize, const int64_t *doff, const int64_t *eoff,
+    const int64_t *coff, int64_t stride, int64_t n_cond,
     int64_t *count, double *logf, double *signf,
     int64_t nrhs, const double *rhs, double *x) {
-    if (s > MAX_S) return -1;
+    for (int64_t g = 0; g < ng; g++) if (gsize[g] > MAX_S) return -1;
     if (!FN(ser_ready)) FN(build_series)();
     (void)series;
-    int64_t d_size = ng * s * s;
-    int64_t stride = d_size + (ng > 1 ? (ng - 1) * s * s : 0);
+    int64_t d_size = ng > 0 ? doff[ng - 1] + gsize[ng - 1] * gsize[ng - 1] : 0;
     real *store = malloc(sizeof(real) * (stride > 0 ? stride : 1));
     real *ksec = malloc(sizeof(real) * (ns > 0 ? ns * 16 : 1));
     real *keff = malloc(sizeof(real) * (nv > 0 ? nv * 4 : 1));
     /* All pivot-block inverses are kept for the back substitution of a solve. */
-    real *Wall = malloc(sizeof(real) * (ng > 0 ? ng * s * s : 1));
-    int64_t n_cond = ng * s;
+    real *Wall = malloc(sizeof(real) * (d_size > 0 ? d_size : 1));
     real *y = malloc(sizeof(real) * (nrhs > 0 ? n_cond * nrhs : 1));
     real S[MAX_S * MAX_S], T[MAX_S * MAX_S], tmp[MAX_S];
     if (!store || !ksec || !keff || !Wall || !y) {
@@ -180,49 +182,53 @@ int FN(ww_evaluate)(
         if (nrhs > 0)
             for (int64_t i = 0; i < n_cond * nrhs; i++) y[i] = rhs[b * n_cond * nrhs + i];
         for (int64_t g = 0; g < ng; g++) {
-            memcpy(S, store + g * s * s, sizeof(real) * s * s);
+            const int s = (int)gsize[g];
+            memcpy(S, store + doff[g], sizeof(real) * s * s);
             if (g > 0) {
-                const real *E = store + d_size + (g - 1) * s * s;   /* rows g-1, cols g */
-                const real *W = Wall + (g - 1) * s * s;
-                for (int i = 0; i < s; i++)           /* T = W E */
+                const int p = (int)gsize[g - 1];
+                const real *E = store + d_size + eoff[g - 1];   /* p × s: rows g-1, cols g */
+                const real *W = Wall + doff[g - 1];              /* p × p */
+                for (int i = 0; i < p; i++)           /* T = W E  (p × s) */
                     for (int j = 0; j < s; j++) {
                         real acc = 0.0;
-                        for (int k = 0; k < s; k++) acc += W[i * s + k] * E[k * s + j];
+                        for (int k = 0; k < p; k++) acc += W[i * p + k] * E[k * s + j];
                         T[i * s + j] = acc;
                     }
                 for (int i = 0; i < s; i++)           /* S -= E^T T */
                     for (int j = 0; j < s; j++) {
                         real acc = 0.0;
-                        for (int k = 0; k < s; k++) acc += E[k * s + i] * T[k * s + j];
+                        for (int k = 0; k < p; k++) acc += E[k * s + i] * T[k * s + j];
                         S[i * s + j] -= acc;
                     }
                 for (int64_t r = 0; r < nrhs; r++)    /* y_g -= T^T y_{g-1} */
                     for (int j = 0; j < s; j++) {
                         real acc = 0.0;
-                        for (int k = 0; k < s; k++) acc += T[k * s + j] * y[((g - 1) * s + k) * nrhs + r];
-                        y[(g * s + j) * nrhs + r] -= acc;
+                        for (int k = 0; k < p; k++) acc += T[k * s + j] * y[(coff[g - 1] + k) * nrhs + r];
+                        y[(coff[g] + j) * nrhs + r] -= acc;
                     }
             }
-            FN(gauss_jordan)(S, Wall + g * s * s, (int)s, &neg, &logdet, &sdet);
+            FN(gauss_jordan)(S, Wall + doff[g], s, &neg, &logdet, &sdet);
         }
         if (nrhs > 0) {
             /* Back substitution: x_g = W_g (y_g - E_g x_{g+1}). */
             double *xb = x + b * n_cond * nrhs;
             for (int64_t g = ng - 1; g >= 0; g--) {
-                const real *W = Wall + g * s * s;
+                const int s = (int)gsize[g];
+                const real *W = Wall + doff[g];
                 for (int64_t r = 0; r < nrhs; r++) {
                     for (int i = 0; i < s; i++) {
-                        real acc = y[(g * s + i) * nrhs + r];
+                        real acc = y[(coff[g] + i) * nrhs + r];
                         if (g + 1 < ng) {
-                            const real *E = store + d_size + g * s * s;
-                            for (int k = 0; k < s; k++) acc -= E[i * s + k] * xb[((g + 1) * s + k) * nrhs + r];
+                            const int q = (int)gsize[g + 1];
+                            const real *E = store + d_size + eoff[g];
+                            for (int k = 0; k < q; k++) acc -= E[i * q + k] * xb[(coff[g + 1] + k) * nrhs + r];
                         }
                         tmp[i] = acc;
                     }
                     for (int i = 0; i < s; i++) {
                         real acc = 0.0;
                         for (int k = 0; k < s; k++) acc += W[i * s + k] * tmp[k];
-                        xb[(g * s + i) * nrhs + r] = (double)acc;
+                        xb[(coff[g] + i) * nrhs + r] = (double)acc;
                     }
                 }
             }

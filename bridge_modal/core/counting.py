@@ -118,10 +118,14 @@ class CountingSystem:
             fill[g] += 1
         s = int(fill.max())
         self.n_groups, self.block_size = n_groups, s
+        self.max_group_size = s
+        #: Number of unknowns of the condensed system (without padding).
+        self.n_unknowns = int(fill.sum())
         self._group, self._w_local, self._t_local = group, w_local, t_local
         #: For each node, the index of its w and θ̂ in the condensed vector (−1: held at zero).
-        self.node_w_index = np.where(w_local >= 0, group * s + w_local, -1)
-        self.node_theta_index = group * s + t_local
+        goff = np.concatenate([[0], np.cumsum(fill)[:-1]])
+        self.node_w_index = np.where(w_local >= 0, goff[group] + w_local, -1)
+        self.node_theta_index = goff[group] + t_local
 
         # Slopes are scaled by the node's shorter neighbouring section (a congruence: inertia
         # and roots unchanged) so that the pivots of one block are of one order of magnitude.
@@ -138,6 +142,15 @@ class CountingSystem:
 
         # Storage: D blocks then E blocks (E[g] couples group g to g+1), per batch element.
         d_size = n_groups * s * s
+        sq = fill * fill
+        c_doff = np.concatenate([[0], np.cumsum(sq)[:-1]]).astype(np.int64)
+        c_dsize = int(sq.sum())
+        prod = fill[:-1] * fill[1:]
+        c_eoff = np.concatenate([[0], np.cumsum(prod)[:-1]]).astype(np.int64) if prod.size \
+            else np.zeros(1, np.int64)
+        self._c_groups = (fill.astype(np.int64), c_doff, c_eoff,
+                          np.concatenate([[0], np.cumsum(fill)[:-1]]).astype(np.int64),
+                          c_dsize + int(prod.sum()), int(fill.sum()))
         self._stride = d_size + max(n_groups - 1, 0) * s * s
 
         def place(node_a: np.ndarray, loc_a: np.ndarray, node_b: np.ndarray, loc_b: np.ndarray
@@ -149,7 +162,12 @@ class CountingSystem:
             same = ga == gb
             flat = np.where(same, (ga * s + loc_a) * s + loc_b,
                             d_size + (ga * s + loc_a) * s + loc_b)
-            return flat, keep
+            # The compiled kernel stores blocks at their own sizes, without padding.
+            gb_next = np.minimum(ga + 1, n_groups - 1)
+            flat_c = np.where(same, c_doff[ga] + loc_a * fill[ga] + loc_b,
+                              c_dsize + c_eoff[np.minimum(ga, max(n_groups - 2, 0))]
+                              + loc_a * fill[gb_next] + loc_b)
+            return flat, keep, flat_c
 
         # Sections: entries (r, c) of the 4×4 with DOFs (w1, θ1, w2, θ2).
         left = np.arange(nn - 1)
@@ -160,7 +178,9 @@ class CountingSystem:
                              axis=1)
         ra = np.repeat(np.arange(4), 4)
         ca = np.tile(np.arange(4), 4)
-        flat, keep = place(sec_node[:, ra], sec_loc[:, ra], sec_node[:, ca], sec_loc[:, ca])
+        flat, keep, flat_c = place(sec_node[:, ra], sec_loc[:, ra], sec_node[:, ca],
+                                   sec_loc[:, ca])
+        self._sec_flat_c = flat_c[keep]
         self._sec_keep = keep
         self._sec_flat = flat[keep]
         self._sec_scale = (sec_scale[:, ra] * sec_scale[:, ca])[keep]
@@ -208,7 +228,8 @@ class CountingSystem:
                 np.arange(2), np.arange(2), np.arange(2), np.arange(2), indexing="ij"))
             node_a, node_b = nodes[:, ia], nodes[:, ib]
             loc_a, loc_b = dof_loc[:, ia, pa], dof_loc[:, ib, pb]
-            flat_v, keep_v = place(node_a, loc_a, node_b, loc_b)
+            flat_v, keep_v, flat_vc = place(node_a, loc_a, node_b, loc_b)
+            self._veh_flat_c = flat_vc[keep_v]
             factor = fac[:, ia, pa] * fac[:, ib, pb]
             self._veh_keep = keep_v
             self._veh_flat = flat_v[keep_v]
@@ -221,7 +242,7 @@ class CountingSystem:
         """J(ω) and F(ω) at a batch of trial frequencies (rad/s), by the compiled kernel when
         it is built, else by numpy (same numbers; see ``_wwkernel.c``)."""
         w = np.ascontiguousarray(np.atleast_1d(np.asarray(omegas, dtype=float)))
-        if _KERNEL is not None and self.block_size <= 64:
+        if _KERNEL is not None and self.max_group_size <= 64:
             return self._call(w, None)[0]
         return self.evaluate_numpy(w)
 
@@ -230,15 +251,16 @@ class CountingSystem:
             mu4 = (self._m / self._EI) ** 0.25
             if self._nv:
                 veh = (self._nv, self._om2, self._phiphi, self._ka, self._log_scale_v,
-                       self._veh_flat.size, self._veh_id, self._veh_comp, self._veh_flat,
+                       self._veh_flat_c.size, self._veh_id, self._veh_comp, self._veh_flat_c,
                        self._veh_scale)
             else:
                 empty_i, empty_d = np.zeros(1, np.int64), np.zeros(1)
                 veh = (0, empty_d, empty_d, empty_d, 0.0, 0, empty_i, empty_i, empty_i, empty_d)
+            gsize, doff, eoff, coff, stride, n_cond = self._c_groups
             arrays = (self._L.size, self._L, self._EI, mu4, _SERIES,
-                      self._sec_flat.size, self._sec_id, self._sec_comp, self._sec_flat,
-                      self._sec_scale, self._pad_flat.size,
-                      self._pad_flat if self._pad_flat.size else np.zeros(1, np.int64)) + veh
+                      self._sec_flat_c.size, self._sec_id, self._sec_comp, self._sec_flat_c,
+                      self._sec_scale, 0, np.zeros(1, np.int64)) + veh + (
+                      self.n_groups, gsize, doff, eoff, coff, stride, n_cond)
             keep = [np.ascontiguousarray(a) if isinstance(a, np.ndarray) else a for a in arrays]
             self._c_keep = keep
             self._c_args = [a.ctypes.data_as(ctypes.c_void_p) if isinstance(a, np.ndarray)
@@ -260,7 +282,6 @@ class CountingSystem:
             rhs_p, x_p = rhs.ctypes.data_as(ctypes.c_void_p), x.ctypes.data_as(ctypes.c_void_p)
         kernel = _KERNEL_LD if self.extended_precision else _KERNEL
         rc = kernel(ctypes.c_int64(nb), w.ctypes.data_as(ctypes.c_void_p), *self._c_arguments(),
-                    ctypes.c_int64(self.n_groups), ctypes.c_int64(self.block_size),
                     count.ctypes.data_as(ctypes.c_void_p), logf.ctypes.data_as(ctypes.c_void_p),
                     signf.ctypes.data_as(ctypes.c_void_p), ctypes.c_int64(nrhs), rhs_p, x_p)
         if rc != 0:
@@ -275,9 +296,9 @@ class CountingSystem:
 
         Args:
             omegas: (nb,) rad/s.
-            rhs: (nb, n_groups·block_size, nrhs) in the kernel's group-local, scaled unknowns.
+            rhs: (nb, n_unknowns, nrhs) in the kernel's group-local, scaled unknowns.
         """
-        if _KERNEL is None or self.block_size > 64:
+        if _KERNEL is None or self.max_group_size > 64:
             return None
         w = np.ascontiguousarray(np.atleast_1d(np.asarray(omegas, dtype=float)))
         return self._call(w, rhs)[1]

@@ -82,7 +82,7 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     """
     layout = cs.layout
     starts = _distinct(omegas)
-    n_cond = cs.n_groups * cs.block_size
+    n_cond = cs.n_unknowns
     nrhs = int(multiplicity.max()) + 1 if multiplicity.max() > 1 else 1
     rhs = rng.standard_normal((starts.size, n_cond, nrhs))
     x = cs.solve(omegas[starts], rhs)

@@ -33,6 +33,8 @@ Evaluator = Callable[[np.ndarray], Evaluation]
 
 #: Brackets narrower than this (relative) that still hold several roots are a repeated root.
 MULTIPLE_ROOT_TOLERANCE = 1e-12
+#: Every polished root is checked by the count at root·(1 ± this).
+VERIFY_TOLERANCE = 1e-10
 
 
 @dataclass
@@ -189,8 +191,8 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         for k, w in zip(singles, polished):
             roots.append((float(w), 1))
         if failed:
-            problems.append(f"{failed} root(s) had no sign change of F in their bracket and "
-                            "were bisected on the count")
+            problems.append(f"{failed} root(s) were finished by bisection on the count (F had "
+                            "no sign change or its Newton iteration did not verify)")
     roots.sort()
     omegas = np.array([w for w, m in roots for _ in range(m)])
     mult = np.array([m for w, m in roots for _ in range(m)], dtype=np.int64)
@@ -283,13 +285,13 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         last[act] = np.where(moved_a, 1, 2)
         with np.errstate(all="ignore"):
             ratio = s0 * s1 * np.exp(l1 - l0)            # F(x+h) / F(x)
-            step = -h / (ratio - 1.0)                    # Newton: −F/F'
+            newton = -h / (ratio - 1.0)                  # Newton: −F/F'
             # Ehrlich–Aberth: divide out the other roots being polished, so a cluster of
             # close roots (identical vehicles) converges as fast as an isolated one.
             diff = xa[:, None] - x[None, :]
             diff[np.arange(n), act] = np.inf
             others = (1.0 / diff).sum(axis=1)
-            step = step / (1.0 + step * others)
+            step = newton / (1.0 + newton * others)
         xn = xa + step
         aa, bb = a[act], b[act]
         ok = np.isfinite(xn) & (xn > aa) & (xn < bb)
@@ -297,7 +299,9 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         xn = np.where(ok, xn, falsi(act))
         # A Newton step below 10·rel_tol means the error after it is far below rel_tol (the
         # convergence is quadratic); waiting for a step below rel_tol itself only chases noise.
-        conv = np.isfinite(step) & (np.abs(step) <= 10 * rel_tol * xa)
+        # Converged only when the plain Newton step is tiny, i.e. F itself is ~0 here: the
+        # Aberth step is also tiny when two estimates sit on one another, which proves nothing.
+        conv = np.isfinite(step) & (np.abs(newton) <= 10 * rel_tol * xa)
         tight = (bb - aa) <= rel_tol * bb
         fin = conv | tight | exact
         root[act] = np.where(exact, xa, np.where(conv, np.clip(xa + step, aa, bb),
@@ -309,23 +313,40 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         hrel[act] = np.where(np.isfinite(hr), hr, 1e-7)
     else:
         root[~done] = 0.5 * (a[~done] + b[~done])
-    failed = int(no_change.sum())
-    for i in np.flatnonzero(no_change):
-        root[i] = _bisect_on_count(pts, a[i], b[i], rel_tol)
-    return root, failed
+    # The count has the last word: a root is accepted only if J steps up across it. Newton
+    # can be fooled where F is noisy (ill-conditioned blocks) and a step looks converged;
+    # those roots, and brackets without a sign change, are finished by bisection on J.
+    lo_count = pts.j[brackets]
+    probe = np.concatenate([root * (1 - VERIFY_TOLERANCE), root * (1 + VERIFY_TOLERANCE)])
+    ev = pts._evaluate(probe)
+    pts.n_evals += probe.size
+    m = root.size
+    good = (ev.count[:m] == lo_count) & (ev.count[m:] == lo_count + 1)
+    bad = np.flatnonzero(~good | no_change)
+    if bad.size:
+        root[bad] = _multisect_on_count(pts, np.minimum(a[bad], pts.w[brackets[bad]]),
+                                        np.maximum(b[bad], pts.w[brackets[bad] + 1]),
+                                        lo_count[bad], rel_tol)
+    return root, int(bad.size)
 
 
-def _bisect_on_count(pts: _Points, lo: float, hi: float, rel_tol: float) -> float:
-    """Narrow a one-root bracket on the count alone."""
-    ev_lo = pts._evaluate(np.array([lo]))
-    j_lo = int(ev_lo.count[0])
-    pts.n_evals += 1
-    while hi - lo > rel_tol * hi:
-        mid = 0.5 * (lo + hi)
-        ev = pts._evaluate(np.array([mid]))
-        pts.n_evals += 1
-        if ev.count[0] > j_lo:
-            hi = mid
-        else:
-            lo = mid
-    return 0.5 * (lo + hi)
+def _multisect_on_count(pts: _Points, lo: np.ndarray, hi: np.ndarray, j_lo: np.ndarray,
+                        rel_tol: float) -> np.ndarray:
+    """Narrow one-root brackets on the count alone, all at once, 16-fold per round."""
+    lo, hi = lo.astype(float).copy(), hi.astype(float).copy()
+    lo = np.maximum(lo, 0.0)
+    frac = np.arange(1, 16) / 16.0
+    while True:
+        act = np.flatnonzero(hi - lo > rel_tol * hi)
+        if act.size == 0:
+            return 0.5 * (lo + hi)
+        grid = lo[act, None] + (hi[act] - lo[act])[:, None] * frac[None, :]
+        ev = pts._evaluate(grid.ravel())
+        pts.n_evals += grid.size
+        above = ev.count.reshape(grid.shape) > j_lo[act, None]
+        first = np.argmax(above, axis=1)              # first point above the root
+        has = above.any(axis=1)
+        new_hi = np.where(has, grid[np.arange(act.size), first], hi[act])
+        new_lo = np.where(has & (first > 0), grid[np.arange(act.size), np.maximum(first - 1, 0)],
+                          np.where(has, lo[act], grid[:, -1]))
+        lo[act], hi[act] = new_lo, new_hi

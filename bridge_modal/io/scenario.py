@@ -137,3 +137,26 @@ def load_scenario(path: str | Path) -> Scenario:
         return scenario_from_mapping(data)
     except BridgeModalError as exc:
         raise BridgeModalError(f"{path}: {exc}") from None
+
+
+def vehicle_classes_from_mapping(data: Any, where: str = "vehicle classes") -> dict[str, dict]:
+    """Named parameter sets ``{class: {key: value}}``, each checked by building a vehicle."""
+    data = _mapping(data, where)
+    out: dict[str, dict] = {}
+    for name, params in data.items():
+        here = f"{where}: class {name!r}"
+        params = _mapping(params, here)
+        _check_keys(params, VEHICLE_PARAMETER_KEYS, VEHICLE_PARAMETER_KEYS, here)
+        v = Vehicle(id=str(name), x=0.0, **{k: params[k] for k in VEHICLE_PARAMETER_KEYS})
+        out[str(name)] = v.parameters()
+    return out
+
+
+def load_vehicle_classes(path: str | Path) -> dict[str, dict]:
+    """Read a vehicle classes file (YAML or JSON): ``{class: {parameter: value}}``."""
+    try:
+        return vehicle_classes_from_mapping(read_structured(path))
+    except BridgeModalError as exc:
+        if str(path) in str(exc):
+            raise
+        raise BridgeModalError(f"{path}: {exc}") from None

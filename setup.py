@@ -16,9 +16,8 @@ setup(
     description="Natural frequencies of a continuous bridge under traffic, exact and complete",
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     ext_modules=[Extension(f"{PACKAGE}.core._wwkernel", [f"{PACKAGE}/core/_wwkernel.c"],
-                           depends=[f"{PACKAGE}/core/_wwkernel_body.h"],
                            extra_compile_args=["-O2"], libraries=["m"], optional=True)],
-    package_data={f"{PACKAGE}.core": ["_wwkernel.c", "_wwkernel_body.h"]},
+    package_data={f"{PACKAGE}.core": ["_wwkernel.c"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

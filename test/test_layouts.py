@@ -60,19 +60,21 @@ def test_vehicle_wholly_off_the_deck_is_left_out():
     np.testing.assert_allclose(r.omegas_rad_s, bare.omegas_rad_s, rtol=1e-13)
 
 
-def test_close_wheels_converge_to_coincident_wheels():
-    # Very short sections (wheels millimetres apart) have stiffness ~(30 m / δ)³ larger than
-    # their neighbours; the result must still move smoothly to the coincident layout. (A 1 mm
-    # FE element is itself ill-conditioned, so FE is the oracle only at 10 cm.)
+def test_close_wheels_are_exact_at_every_gap():
+    # A section δ long has stiffness ~(30 m / δ)³ larger than its neighbours; in node unknowns
+    # its rigid-body motion would be a difference of huge numbers. Oracle: a cubic fit of the
+    # frequencies against the gap through gaps 0, 5, 10 and 15 cm (smooth in the gap); FE is
+    # no help here, as a millimetre element ruins FE itself.
     def freqs(gap):
         sc = Scenario(anchor_bridge(), (half_car("A", 40.0), half_car("B", 45.0 + gap)))
-        return solve(sc, modes=14)
-    base = freqs(0.0).omegas_rad_s
-    for gap in (1e-1, 1e-2, 1e-3, 1e-4):
-        r = freqs(gap)
-        assert r.count_verified
-        change = np.max(np.abs(r.omegas_rad_s / base - 1.0))
-        assert change < 2e-4 * gap / 1e-1 + 1e-9, (gap, change)
+        r = solve(sc, modes=14)
+        assert r.count_verified, (gap, r.problems)
+        return r.omegas_rad_s
+    g = np.array([0.0, 0.05, 0.10, 0.15])
+    F = np.array([freqs(x) for x in g])
+    for gap in (2e-2, 5e-3, 1e-3, 1e-4, 1e-6):
+        fit = np.array([np.polyval(np.polyfit(g, F[:, k], 3), gap) for k in range(F.shape[1])])
+        np.testing.assert_allclose(freqs(gap), fit, rtol=2e-11)
     check_against_fe(Scenario(anchor_bridge(), (half_car("A", 40.0), half_car("B", 45.1))))
 
 

@@ -1,12 +1,13 @@
 /*
- * Compiled kernel of counting.CountingSystem.evaluate: the Wittrick–Williams count J(ω) and the
- * pole-free characteristic function F(ω) of one layout at a batch of trial frequencies.
+ * Compiled kernel of counting.CountingSystem: the Wittrick–Williams count J(ω) and the
+ * pole-free characteristic function F(ω) of one layout at a batch of trial frequencies, and,
+ * given right-hand sides, the solution of the condensed system (for mode shapes).
  *
- * It does exactly what the numpy path in counting.py does (same section functions, same
- * condensed vehicles, same block-tridiagonal storage), except that the blocks are eliminated
- * one after another along the deck (block L D L^T) instead of by cyclic reduction: both are
- * congruences, so the inertia is the same, and in C the sequential sweep is the cheaper one.
- * The numpy path stays as the reference; tests check that both agree.
+ * It does what the numpy path in counting.py does — same section functions (section.py), same
+ * rigid-link unknowns for short sections, same condensed vehicles, same block-tridiagonal
+ * storage — except that the blocks, at their own sizes, are eliminated one after another along
+ * the deck (block L D L^T) instead of by cyclic reduction: both are congruences, so the inertia
+ * is the same. The numpy path stays as the reference; tests check that both agree.
  *
  * Plain C with pointer arguments, loaded through ctypes: no Python or numpy headers needed.
  */
@@ -15,46 +16,243 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* The kernel is compiled twice from _wwkernel_body.h: in double (ww_evaluate) and in long
- * double, 80-bit on x86-64 (ww_evaluate_ld). A very short section (two wheels a few
- * millimetres apart, a wheel next to a support) has stiffness entries ~(L_span/L)^3 larger than
- * its neighbours and the Schur complements cancel that many digits; counting.py picks the long
- * double kernel for such layouts only, because it is about three times slower. */
 #define SMALL_LAMBDA 1.5
 #define N_TERMS 10
 #define MAX_S 64
+#define TINY 2.2250738585072014e-308
 
+/* Power series in z = λ⁴ of N1…N6 and D = Δ/λ⁴, as passed from section._SERIES (terms × 7). */
+static void section_functions(double lam, const double *series, double F[6], double *dsc,
+                              double *dz) {
+    if (lam < SMALL_LAMBDA) {
+        double z = lam * lam * lam * lam, ser[7] = {0, 0, 0, 0, 0, 0, 0};
+        for (int t = N_TERMS - 1; t >= 0; t--)
+            for (int k = 0; k < 7; k++) ser[k] = ser[k] * z + series[t * 7 + k];
+        for (int k = 0; k < 6; k++) F[k] = ser[k] / ser[6];
+        *dsc = z * ser[6] / cosh(lam);
+        *dz = ser[6];
+    } else {
+        double c = cos(lam), s = sin(lam), e = exp(-2.0 * lam);
+        double t = (1.0 - e) / (1.0 + e), h = 2.0 * exp(-lam) / (1.0 + e);
+        double ct = c * t, sh = s * h, d = h - c;
+        double l2 = lam * lam, l3 = l2 * lam;
+        F[0] = l3 * (ct + s) / d;
+        F[1] = l2 * (s * t) / d;
+        F[2] = lam * (s - ct) / d;
+        F[3] = l3 * (sh + t) / d;
+        F[4] = l2 * (1.0 - c * h) / d;
+        F[5] = lam * (t - sh) / d;
+        *dsc = d;
+        *dz = 0.0;
+    }
+}
 
-#define real double
-#define FN(name) name
-#define COS cos
-#define SIN sin
-#define EXP exp
-#define COSH cosh
-#define FLOOR floor
-#define LOG log
-#define FABS fabs
-#define SQRT sqrt
-#include "_wwkernel_body.h"
-#undef real
-#undef FN
-#undef COS
-#undef SIN
-#undef EXP
-#undef COSH
-#undef FLOOR
-#undef LOG
-#undef FABS
-#undef SQRT
+static int64_t clamped_count(double lam, double dsc) {
+    int64_t i = (int64_t)floor(lam / M_PI);
+    double parity = (i % 2 == 0) ? 1.0 : -1.0;
+    double sg = (dsc > 0) - (dsc < 0);
+    return i - (int64_t)floor((1.0 - parity * sg) / 2.0);
+}
 
-#define real long double
-#define FN(name) name##_ld
-#define COS cosl
-#define SIN sinl
-#define EXP expl
-#define COSH coshl
-#define FLOOR floorl
-#define LOG logl
-#define FABS fabsl
-#define SQRT sqrtl
-#include "_wwkernel_body.h"
+/* Gauss–Jordan without pivoting of the s×s block A (row-major) into inv, accumulating the
+ * negative-pivot count, ln|pivot| and the sign. */
+static void gauss_jordan(double *A, double *inv, int s, int64_t *neg, double *logabs,
+                         double *sign) {
+    memset(inv, 0, sizeof(double) * s * s);
+    for (int i = 0; i < s; i++) inv[i * s + i] = 1.0;
+    for (int k = 0; k < s; k++) {
+        double p = A[k * s + k];
+        if (p < 0) (*neg)++;
+        if (p == 0.0) {
+            *sign = 0.0;
+            *logabs = -INFINITY;
+            p = TINY;
+        } else {
+            *logabs += log(fabs(p));
+            if (p < 0) *sign = -*sign;
+        }
+        double r = 1.0 / p;
+        for (int j = 0; j < s; j++) {
+            A[k * s + j] *= r;
+            inv[k * s + j] *= r;
+        }
+        for (int i = 0; i < s; i++) {
+            if (i == k) continue;
+            double f = A[i * s + k];
+            if (f == 0.0) continue;
+            for (int j = 0; j < s; j++) {
+                A[i * s + j] -= f * A[k * s + j];
+                inv[i * s + j] -= f * inv[k * s + j];
+            }
+        }
+    }
+}
+
+/* Rigid-link bases (section._LINK), row-major 4×4: kind 1 = child right, 2 = child left. */
+static const double LINK[2][16] = {
+    {1, 0, 0, 0, 0, 1, 0, 0, 1, 1, 1, 0, 0, 1, 0, 1},
+    {1, 0, 1, -1, 0, 1, 0, 1, 0, 0, 1, 0, 0, 0, 0, 1},
+};
+
+static void section_matrix(double lam, double L, double EI, int64_t kind, const double *series,
+                           const double *short_series, double *K, int64_t *j0, double *lf,
+                           double *sg) {
+    double F[6], dsc, dz, Kn[16], Kt[16];
+    section_functions(lam, series, F, &dsc, &dz);
+    *j0 += clamped_count(lam, dsc);
+    *lf += log(fabs(dsc));
+    if (dsc < 0) *sg = -*sg; else if (dsc == 0) *sg = 0;
+    /* Nondimensional unknowns (w1, Lθ1, w2, Lθ2). */
+    Kn[0] = F[0]; Kn[1] = F[1]; Kn[2] = -F[3]; Kn[3] = F[4];
+    Kn[4] = F[1]; Kn[5] = F[2]; Kn[6] = -F[4]; Kn[7] = F[5];
+    Kn[8] = -F[3]; Kn[9] = -F[4]; Kn[10] = F[0]; Kn[11] = -F[1];
+    Kn[12] = F[4]; Kn[13] = F[5]; Kn[14] = -F[1]; Kn[15] = F[2];
+    if (kind == 0) {
+        memcpy(Kt, Kn, sizeof Kt);
+    } else if (lam < SMALL_LAMBDA) {
+        /* Exact series of G^T Kn G: the rigid-body terms cancelled in rational arithmetic. */
+        double z = lam * lam * lam * lam;
+        const double *ss = short_series + (kind - 1) * N_TERMS * 16;
+        for (int e = 0; e < 16; e++) {
+            double acc = 0.0;
+            for (int t = N_TERMS - 1; t >= 0; t--) acc = acc * z + ss[t * 16 + e];
+            Kt[e] = acc / dz;
+        }
+    } else {
+        const double *G = LINK[kind - 1];
+        for (int i = 0; i < 4; i++)
+            for (int j = 0; j < 4; j++) {
+                double acc = 0.0;
+                for (int a = 0; a < 4; a++)
+                    for (int b = 0; b < 4; b++) acc += G[a * 4 + i] * Kn[a * 4 + b] * G[b * 4 + j];
+                Kt[i * 4 + j] = acc;
+            }
+    }
+    const double P[4] = {1.0, L, 1.0, L};
+    const double c = EI / (L * L * L);
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 4; j++) K[i * 4 + j] = c * Kt[i * 4 + j] * P[i] * P[j];
+}
+
+int ww_evaluate(
+    int64_t nb, const double *omegas,
+    int64_t ns, const double *L, const double *EI, const double *mu4,
+    const int64_t *sec_kind, const double *short_series, const double *series,
+    int64_t n_se, const int64_t *se_sec, const int64_t *se_comp, const int64_t *se_flat,
+    const double *se_scale,
+    int64_t nv, const double *om2, const double *phiphi, const double *ka,
+    int64_t n_ve, const int64_t *ve_veh, const int64_t *ve_comp, const int64_t *ve_flat,
+    const double *ve_scale,
+    int64_t ng, const int64_t *gsize, const int64_t *doff, const int64_t *eoff,
+    const int64_t *coff, int64_t stride, int64_t n_cond,
+    int64_t *count, double *logf, double *signf,
+    int64_t nrhs, const double *rhs, double *x) {
+    for (int64_t g = 0; g < ng; g++) if (gsize[g] > MAX_S) return -1;
+    int64_t d_size = ng > 0 ? doff[ng - 1] + gsize[ng - 1] * gsize[ng - 1] : 0;
+    double *store = malloc(sizeof(double) * (stride > 0 ? stride : 1));
+    double *ksec = malloc(sizeof(double) * (ns > 0 ? ns * 16 : 1));
+    double *keff = malloc(sizeof(double) * (nv > 0 ? nv * 4 : 1));
+    /* All pivot-block inverses are kept for the back substitution of a solve. */
+    double *Wall = malloc(sizeof(double) * (d_size > 0 ? d_size : 1));
+    double *y = malloc(sizeof(double) * (nrhs > 0 ? n_cond * nrhs : 1));
+    double S[MAX_S * MAX_S], T[MAX_S * MAX_S], tmp[MAX_S];
+    if (!store || !ksec || !keff || !Wall || !y) {
+        free(store); free(ksec); free(keff); free(Wall); free(y);
+        return -2;
+    }
+    for (int64_t b = 0; b < nb; b++) {
+        double w = omegas[b], sq = sqrt(fabs(w)), w2 = w * w;
+        int64_t j0 = 0;
+        double lf = 0.0, sg = 1.0;
+        for (int64_t i = 0; i < ns; i++)
+            section_matrix(L[i] * sq * mu4[i], L[i], EI[i], sec_kind[i], series, short_series,
+                           ksec + 16 * i, &j0, &lf, &sg);
+        memset(store, 0, sizeof(double) * stride);
+        for (int64_t e = 0; e < n_se; e++)
+            store[se_flat[e]] += ksec[16 * se_sec[e] + se_comp[e]] * se_scale[e];
+        for (int64_t v = 0; v < nv; v++) {
+            double rg[4];
+            for (int k = 0; k < 4; k++) {
+                double gap = om2[4 * v + k] - w2;
+                if (gap < 0) { j0++; sg = -sg; }
+                if (gap == 0) { sg = 0; lf = -INFINITY; gap = TINY; }
+                else lf += log(fabs(gap));
+                rg[k] = 1.0 / gap;
+            }
+            for (int ab = 0; ab < 4; ab++) {
+                int a = ab / 2, bq = ab % 2;
+                const double *pp = phiphi + 16 * v + 4 * ab;
+                double ainv = pp[0] * rg[0] + pp[1] * rg[1] + pp[2] * rg[2] + pp[3] * rg[3];
+                double kv = -ka[2 * v + a] * ka[2 * v + bq] * ainv;
+                if (a == bq) kv += ka[2 * v + a];
+                keff[4 * v + ab] = kv;
+            }
+        }
+        for (int64_t e = 0; e < n_ve; e++)
+            store[ve_flat[e]] += keff[4 * ve_veh[e] + ve_comp[e]] * ve_scale[e];
+        /* Block L D L^T along the deck; with right-hand sides, forward elimination too. */
+        int64_t neg = 0;
+        double logdet = 0.0, sdet = 1.0;
+        if (nrhs > 0)
+            for (int64_t i = 0; i < n_cond * nrhs; i++) y[i] = rhs[b * n_cond * nrhs + i];
+        for (int64_t g = 0; g < ng; g++) {
+            const int s = (int)gsize[g];
+            memcpy(S, store + doff[g], sizeof(double) * s * s);
+            if (g > 0) {
+                const int p = (int)gsize[g - 1];
+                const double *E = store + d_size + eoff[g - 1];   /* p × s: rows g-1, cols g */
+                const double *W = Wall + doff[g - 1];              /* p × p */
+                for (int i = 0; i < p; i++)           /* T = W E  (p × s) */
+                    for (int j = 0; j < s; j++) {
+                        double acc = 0.0;
+                        for (int k = 0; k < p; k++) acc += W[i * p + k] * E[k * s + j];
+                        T[i * s + j] = acc;
+                    }
+                for (int i = 0; i < s; i++)           /* S -= E^T T */
+                    for (int j = 0; j < s; j++) {
+                        double acc = 0.0;
+                        for (int k = 0; k < p; k++) acc += E[k * s + i] * T[k * s + j];
+                        S[i * s + j] -= acc;
+                    }
+                for (int64_t r = 0; r < nrhs; r++)    /* y_g -= T^T y_{g-1} */
+                    for (int j = 0; j < s; j++) {
+                        double acc = 0.0;
+                        for (int k = 0; k < p; k++)
+                            acc += T[k * s + j] * y[(coff[g - 1] + k) * nrhs + r];
+                        y[(coff[g] + j) * nrhs + r] -= acc;
+                    }
+            }
+            gauss_jordan(S, Wall + doff[g], s, &neg, &logdet, &sdet);
+        }
+        if (nrhs > 0) {
+            /* Back substitution: x_g = W_g (y_g - E_g x_{g+1}). */
+            double *xb = x + b * n_cond * nrhs;
+            for (int64_t g = ng - 1; g >= 0; g--) {
+                const int s = (int)gsize[g];
+                const double *W = Wall + doff[g];
+                for (int64_t r = 0; r < nrhs; r++) {
+                    for (int i = 0; i < s; i++) {
+                        double acc = y[(coff[g] + i) * nrhs + r];
+                        if (g + 1 < ng) {
+                            const int q = (int)gsize[g + 1];
+                            const double *E = store + d_size + eoff[g];
+                            for (int k = 0; k < q; k++)
+                                acc -= E[i * q + k] * xb[(coff[g + 1] + k) * nrhs + r];
+                        }
+                        tmp[i] = acc;
+                    }
+                    for (int i = 0; i < s; i++) {
+                        double acc = 0.0;
+                        for (int k = 0; k < s; k++) acc += W[i * s + k] * tmp[k];
+                        xb[(coff[g] + i) * nrhs + r] = acc;
+                    }
+                }
+            }
+        }
+        count[b] = j0 + neg;
+        logf[b] = lf + logdet;
+        signf[b] = sg * sdet;
+    }
+    free(store); free(ksec); free(keff); free(Wall); free(y);
+    return 0;
+}

@@ -37,7 +37,8 @@ from pathlib import Path
 import numpy as np
 
 from bridge_modal.core.layout import Layout
-from bridge_modal.core.section import (_SERIES, clamped_count, frequency_parameter,
+from bridge_modal.core.section import (_SERIES, _SHORT_SERIES, clamped_count,
+                                       frequency_parameter, short_section_matrices,
                                        stiffness_functions)
 from bridge_modal.core.vehicle import rigid_ground_modes
 
@@ -86,6 +87,17 @@ def _small_ldl_inverse(D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return inv, pivots
 
 
+#: A section shorter than this fraction of its span is carried in rigid-link unknowns.
+SHORT_SECTION = 0.02
+
+
+def _depth(parent: np.ndarray, k: int) -> int:
+    d = 0
+    while parent[k] >= 0:
+        k, d = parent[k], d + 1
+    return d
+
+
 class CountingSystem:
     """The condensed, block-tridiagonal form of one layout, ready to be evaluated at batches of ω.
 
@@ -98,14 +110,47 @@ class CountingSystem:
         self.layout = layout
         self._c_args: list | None = None
         nn = layout.n_nodes
-        # Group nodes so that a vehicle's wheel nodes lie in one group or in neighbouring ones.
+        L = layout.section_length_m
+        ns = L.size
+
+        # Short sections (< SHORT_SECTION of their span) are carried in rigid-link unknowns
+        # (section.short_section_matrices). Each run of consecutive short sections forms a
+        # tree rooted at its support, if it has one, else at its leftmost node; every other
+        # node of the run is a child whose own unknowns are its deformation relative to its
+        # parent, the neighbour towards the root.
+        span_len = np.array(layout.bridge.spans)[layout.section_span]
+        short = L < SHORT_SECTION * span_len
+        parent = np.full(nn, -1, dtype=np.int64)
+        kind = np.zeros(ns, dtype=np.int64)               # 0 plain, 1 child right, 2 child left
         merge_into_prev = np.zeros(nn, dtype=bool)
-        for i, j in layout.wheel_node:
-            if i >= 0 and j >= 0 and j - i >= 2:
-                merge_into_prev[i + 2:j + 1] = True
+        i = 0
+        while i < ns:
+            if not short[i]:
+                i += 1
+                continue
+            j = i
+            while j + 1 < ns and short[j + 1]:
+                j += 1
+            lo, hi = i, j + 1                              # nodes lo..hi
+            sup = [k for k in range(lo, hi + 1) if layout.node_is_support[k]]
+            root = sup[0] if sup else lo
+            stop_r = sup[1] if len(sup) > 1 else hi + 1    # a second support starts anew
+            for k in range(root + 1, stop_r):
+                parent[k], kind[k - 1] = k - 1, 1
+            for k in range(lo, root):
+                parent[k], kind[k] = k + 1, 2
+            merge_into_prev[lo + 1:hi + 1] = True
+            i = j + 1
+        self.short_sections = int(np.count_nonzero(kind))
+
+        # Group nodes so that a vehicle's wheel nodes lie in one group or in neighbouring ones.
+        for a_, b_ in layout.wheel_node:
+            if a_ >= 0 and b_ >= 0 and b_ - a_ >= 2:
+                merge_into_prev[a_ + 2:b_ + 1] = True
         group = np.cumsum(~merge_into_prev) - 1
         n_groups = int(group[-1]) + 1
-        # Local numbering of the free DOFs inside each group: w (if free), θ for each node.
+        # Local numbering of the free unknowns inside each group: w (if free), θ for each node
+        # (for a child node: its deformation w and θ).
         w_local = np.full(nn, -1, dtype=np.int64)
         t_local = np.empty(nn, dtype=np.int64)
         fill = np.zeros(n_groups, dtype=np.int64)
@@ -122,23 +167,48 @@ class CountingSystem:
         #: Number of unknowns of the condensed system (without padding).
         self.n_unknowns = int(fill.sum())
         self._group, self._w_local, self._t_local = group, w_local, t_local
-        #: For each node, the index of its w and θ̂ in the condensed vector (−1: held at zero).
         goff = np.concatenate([[0], np.cumsum(fill)[:-1]])
-        self.node_w_index = np.where(w_local >= 0, goff[group] + w_local, -1)
-        self.node_theta_index = goff[group] + t_local
 
         # Slopes are scaled by the node's shorter neighbouring section (a congruence: inertia
-        # and roots unchanged) so that the pivots of one block are of one order of magnitude.
-        L = layout.section_length_m
+        # and roots unchanged) so that the pivots of one block are of one order of magnitude;
+        # powers of two, so that the scaling itself is exact.
         ell = np.empty(nn)
         ell[0], ell[-1] = L[0], L[-1]
         if nn > 2:
             ell[1:-1] = np.minimum(L[:-1], L[1:])
-        # Powers of two, so that scaling an entry is exact: a rounded scale would break the exact
-        # rigid-body null space of a very short section, whose entries are huge.
         ell = np.exp2(np.round(np.log2(ell)))
-        #: Stored slope θ̂ = θ·ℓ at each node: physical θ = stored / ℓ.
-        self.node_slope_scale = 1.0 / ell
+
+        # Every physical w and θ of a node as a sum of terms factor × stored unknown, each
+        # unknown named by (node, local index). A child's terms are its parent's carried
+        # rigidly plus its own deformation.
+        w_terms: list[list[tuple[int, int, float]]] = [[] for _ in range(nn)]
+        t_terms: list[list[tuple[int, int, float]]] = [[] for _ in range(nn)]
+        order = sorted(range(nn), key=lambda k: _depth(parent, k))
+        for k in order:
+            own_w = [(k, int(w_local[k]), 1.0)] if w_local[k] >= 0 else []
+            own_t = [(k, int(t_local[k]), 1.0 / ell[k])]
+            p_ = parent[k]
+            if p_ < 0:
+                w_terms[k], t_terms[k] = own_w, own_t
+            else:
+                e = layout.node_x_m[k] - layout.node_x_m[p_]
+                w_terms[k] = w_terms[p_] + [(n_, l_, f_ * e) for n_, l_, f_ in t_terms[p_]] + own_w
+                t_terms[k] = t_terms[p_] + own_t
+        M = max(max(len(t) for t in w_terms), max(len(t) for t in t_terms), 1)
+
+        def pack(terms: list[list[tuple[int, int, float]]]) -> tuple[np.ndarray, ...]:
+            node = np.zeros((len(terms), M), dtype=np.int64)
+            loc = np.full((len(terms), M), -1, dtype=np.int64)
+            fac = np.zeros((len(terms), M))
+            for r, tl in enumerate(terms):
+                for m_, (n_, l_, f_) in enumerate(tl):
+                    node[r, m_], loc[r, m_], fac[r, m_] = n_, l_, f_
+            return node, loc, fac
+
+        self._w_terms, self._t_terms = pack(w_terms), pack(t_terms)
+        own_w_pack = pack([[(k, int(w_local[k]), 1.0)] if w_local[k] >= 0 else []
+                           for k in range(nn)])
+        own_t_pack = pack([[(k, int(t_local[k]), 1.0 / ell[k])] for k in range(nn)])
 
         # Storage: D blocks then E blocks (E[g] couples group g to g+1), per batch element.
         d_size = n_groups * s * s
@@ -148,53 +218,72 @@ class CountingSystem:
         prod = fill[:-1] * fill[1:]
         c_eoff = np.concatenate([[0], np.cumsum(prod)[:-1]]).astype(np.int64) if prod.size \
             else np.zeros(1, np.int64)
-        self._c_groups = (fill.astype(np.int64), c_doff, c_eoff,
-                          np.concatenate([[0], np.cumsum(fill)[:-1]]).astype(np.int64),
+        self._c_groups = (fill.astype(np.int64), c_doff, c_eoff, goff.astype(np.int64),
                           c_dsize + int(prod.sum()), int(fill.sum()))
         self._stride = d_size + max(n_groups - 1, 0) * s * s
+        self._cond_index = (goff, group)
 
-        def place(node_a: np.ndarray, loc_a: np.ndarray, node_b: np.ndarray, loc_b: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray]:
-            """Flat storage index of entry (a, b) and a mask of the entries to keep
-            (constrained DOFs and the lower copy of inter-group couplings are dropped)."""
+        def place(node_a, loc_a, node_b, loc_b):
+            """Flat storage index of entry (a, b) (padded numpy layout and compact kernel
+            layout) and a mask of the entries to keep (unused terms and the lower copy of
+            inter-group couplings are dropped)."""
             ga, gb = group[node_a], group[node_b]
             keep = (loc_a >= 0) & (loc_b >= 0) & (gb >= ga)
             same = ga == gb
             flat = np.where(same, (ga * s + loc_a) * s + loc_b,
                             d_size + (ga * s + loc_a) * s + loc_b)
-            # The compiled kernel stores blocks at their own sizes, without padding.
             gb_next = np.minimum(ga + 1, n_groups - 1)
             flat_c = np.where(same, c_doff[ga] + loc_a * fill[ga] + loc_b,
                               c_dsize + c_eoff[np.minimum(ga, max(n_groups - 2, 0))]
                               + loc_a * fill[gb_next] + loc_b)
             return flat, keep, flat_c
 
-        # Sections: entries (r, c) of the 4×4 with DOFs (w1, θ1, w2, θ2).
+        def expand(dof_node, dof_loc, dof_fac, rows, cols):
+            """Entries (rows × cols of a small matrix per element) spread over their terms."""
+            na, nb_ = dof_node[:, rows, :, None], dof_node[:, cols, None, :]
+            la, lb = dof_loc[:, rows, :, None], dof_loc[:, cols, None, :]
+            fa, fb = dof_fac[:, rows, :, None], dof_fac[:, cols, None, :]
+            shape = np.broadcast_shapes(na.shape, nb_.shape)
+            na, nb_, la, lb = (np.broadcast_to(a_, shape) for a_ in (na, nb_, la, lb))
+            flat, keep, flat_c = place(na, la, nb_, lb)
+            factor = np.broadcast_to(fa * fb, shape)
+            return flat, keep, flat_c, factor
+
+        # Section unknowns (4 per section, each a term list).
         left = np.arange(nn - 1)
         right = left + 1
-        sec_node = np.stack([left, left, right, right], axis=1)
-        sec_loc = np.stack([w_local[left], t_local[left], w_local[right], t_local[right]], axis=1)
-        sec_scale = np.stack([np.ones(nn - 1), 1 / ell[left], np.ones(nn - 1), 1 / ell[right]],
-                             axis=1)
+        Wn, Wl, Wf = self._w_terms
+        Tn, Tl, Tf = self._t_terms
+        On, Ol, Of = own_w_pack
+        Qn, Ql, Qf = own_t_pack
+        sec_node = np.stack([Wn[left], Tn[left], Wn[right], Tn[right]], axis=1)  # (ns, 4, M)
+        sec_loc = np.stack([Wl[left], Tl[left], Wl[right], Tl[right]], axis=1)
+        sec_fac = np.stack([Wf[left], Tf[left], Wf[right], Tf[right]], axis=1)
+        # A short section's child end enters by its own deformation unknowns only.
+        for sel, end in ((kind == 1, right), (kind == 2, left)):
+            idx = np.flatnonzero(sel)
+            if idx.size:
+                slot = 2 if end is right else 0
+                e_ = end[idx]
+                sec_node[idx, slot], sec_loc[idx, slot], sec_fac[idx, slot] = On[e_], Ol[e_], Of[e_]
+                sec_node[idx, slot + 1], sec_loc[idx, slot + 1], sec_fac[idx, slot + 1] = \
+                    Qn[e_], Ql[e_], Qf[e_]
         ra = np.repeat(np.arange(4), 4)
         ca = np.tile(np.arange(4), 4)
-        flat, keep, flat_c = place(sec_node[:, ra], sec_loc[:, ra], sec_node[:, ca],
-                                   sec_loc[:, ca])
-        self._sec_flat_c = flat_c[keep]
+        flat, keep, flat_c, factor = expand(sec_node, sec_loc, sec_fac, ra, ca)
         self._sec_keep = keep
         self._sec_flat = flat[keep]
-        self._sec_scale = (sec_scale[:, ra] * sec_scale[:, ca])[keep]
-        self._sec_id, self._sec_comp = (a.astype(np.int64) for a in np.nonzero(keep))
+        self._sec_flat_c = flat_c[keep]
+        self._sec_scale = factor[keep]
+        sec_id, comp, _, _ = np.nonzero(keep)
+        self._sec_id, self._sec_comp = sec_id.astype(np.int64), comp.astype(np.int64)
+        self._sec_kind = kind
         self._L = L
-        # Sections much shorter than their span need the long-double kernel (see _wwkernel.c):
-        # in double a 1 % section already costs ~1e-10 relative.
-        span_len = np.array(layout.bridge.spans)[layout.section_span]
-        self.extended_precision = bool(np.min(L / span_len) < 0.01)
         self._EI = layout.section_flexural_rigidity
         self._m = layout.section_mass_per_length
 
-        # Padding: unit diagonal on unused block positions (positive pivots, det 1).
-        pad = [(g * s + p) * s + p for g in range(n_groups) for p in range(fill[g], s)]
+        # Padding of the numpy layout: unit diagonal on unused block positions.
+        pad = [(g * s + p_) * s + p_ for g in range(n_groups) for p_ in range(fill[g], s)]
         self._pad_flat = np.array(pad, dtype=np.int64)
 
         # Vehicles: rigid-ground modes for the closed-form condensation.
@@ -212,31 +301,46 @@ class CountingSystem:
                 ka[iv] = (v.tyre_stiffness_1, v.tyre_stiffness_2)
             self._ka, self._om2 = ka, om2
             # F carries det A = det M_vv · Π (ω_k² − ω²); the constant factor is dropped.
-            self._log_scale_v = 0.0
             self._phiphi = phi_c[:, :, None, :] * phi_c[:, None, :, :]      # (nv, 2, 2, 4)
-            # Each tyre acts on w + e·θ of its node (rigid arm, e = wheel offset): the 2×2
-            # condensed stiffness in wheel space spreads onto (w, θ̂) of the two nodes with
-            # factors 1 and e/ℓ (θ̂ = θ·ℓ is the stored slope).
+            # Each tyre acts on w + e·θ of its node (rigid arm, e = wheel offset), each of
+            # which is a term list: the 2×2 condensed stiffness in wheel space spreads over
+            # those terms.
             nodes = np.clip(wn, 0, None)
-            on = wn >= 0
-            dof_loc = np.stack([np.where(on, w_local[nodes], -1),
-                                np.where(on & (layout.wheel_offset_m != 0), t_local[nodes], -1)],
-                               axis=-1)                                  # (nv, 2 wheels, 2)
-            fac = np.stack([np.ones_like(layout.wheel_offset_m),
-                            layout.wheel_offset_m / ell[nodes]], axis=-1)
-            ia, ib, pa, pb = (x.ravel() for x in np.meshgrid(
-                np.arange(2), np.arange(2), np.arange(2), np.arange(2), indexing="ij"))
-            node_a, node_b = nodes[:, ia], nodes[:, ib]
-            loc_a, loc_b = dof_loc[:, ia, pa], dof_loc[:, ib, pb]
-            flat_v, keep_v, flat_vc = place(node_a, loc_a, node_b, loc_b)
-            self._veh_flat_c = flat_vc[keep_v]
-            factor = fac[:, ia, pa] * fac[:, ib, pb]
+            on = (wn >= 0)[..., None]
+            e = layout.wheel_offset_m[..., None]
+            wheel_node = np.concatenate([Wn[nodes], Tn[nodes]], axis=-1)        # (nv, 2, 2M)
+            wheel_loc = np.where(on, np.concatenate([Wl[nodes], np.where(e != 0, Tl[nodes], -1)],
+                                                    axis=-1), -1)
+            wheel_fac = np.concatenate([Wf[nodes], e * Tf[nodes]], axis=-1)
+            ia = np.repeat(np.arange(2), 2)
+            ib = np.tile(np.arange(2), 2)
+            flat_v, keep_v, flat_vc, factor_v = expand(wheel_node, wheel_loc, wheel_fac, ia, ib)
             self._veh_keep = keep_v
             self._veh_flat = flat_v[keep_v]
-            self._veh_scale = factor[keep_v]
-            veh_id, combo = np.nonzero(keep_v)
+            self._veh_flat_c = flat_vc[keep_v]
+            self._veh_scale = factor_v[keep_v]
+            veh_id, combo, _, _ = np.nonzero(keep_v)
             self._veh_id = veh_id.astype(np.int64)
             self._veh_comp = (2 * ia[combo] + ib[combo]).astype(np.int64)   # keff component
+
+    def node_values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Physical node deflections w (m) and slopes θ (rad) from vectors of stored unknowns.
+
+        Args:
+            x: (..., n_unknowns) in the kernel's compact numbering.
+
+        Returns:
+            ``(w, θ)``, each (..., nodes).
+        """
+        goff, group = self._cond_index
+
+        def combine(terms):
+            node, loc, fac = terms
+            idx = goff[group[node]] + np.clip(loc, 0, None)
+            vals = x[..., idx] * np.where(loc >= 0, fac, 0.0)
+            return vals.sum(axis=-1)
+
+        return combine(self._w_terms), combine(self._t_terms)
 
     def evaluate(self, omegas: np.ndarray) -> Evaluation:
         """J(ω) and F(ω) at a batch of trial frequencies (rad/s), by the compiled kernel when
@@ -249,18 +353,19 @@ class CountingSystem:
     def _c_arguments(self) -> list:
         if self._c_args is None:
             mu4 = (self._m / self._EI) ** 0.25
+            short = np.concatenate([_SHORT_SERIES["R"].ravel(), _SHORT_SERIES["L"].ravel()])
             if self._nv:
-                veh = (self._nv, self._om2, self._phiphi, self._ka, self._log_scale_v,
+                veh = (self._nv, self._om2, self._phiphi, self._ka,
                        self._veh_flat_c.size, self._veh_id, self._veh_comp, self._veh_flat_c,
                        self._veh_scale)
             else:
                 empty_i, empty_d = np.zeros(1, np.int64), np.zeros(1)
-                veh = (0, empty_d, empty_d, empty_d, 0.0, 0, empty_i, empty_i, empty_i, empty_d)
+                veh = (0, empty_d, empty_d, empty_d, 0, empty_i, empty_i, empty_i, empty_d)
             gsize, doff, eoff, coff, stride, n_cond = self._c_groups
-            arrays = (self._L.size, self._L, self._EI, mu4, _SERIES,
-                      self._sec_flat_c.size, self._sec_id, self._sec_comp, self._sec_flat_c,
-                      self._sec_scale, 0, np.zeros(1, np.int64)) + veh + (
-                      self.n_groups, gsize, doff, eoff, coff, stride, n_cond)
+            arrays = ((self._L.size, self._L, self._EI, mu4, self._sec_kind, short, _SERIES,
+                       self._sec_flat_c.size, self._sec_id, self._sec_comp, self._sec_flat_c,
+                       self._sec_scale) + veh
+                      + (self.n_groups, gsize, doff, eoff, coff, stride, n_cond))
             keep = [np.ascontiguousarray(a) if isinstance(a, np.ndarray) else a for a in arrays]
             self._c_keep = keep
             self._c_args = [a.ctypes.data_as(ctypes.c_void_p) if isinstance(a, np.ndarray)
@@ -280,8 +385,7 @@ class CountingSystem:
             nrhs = rhs.shape[-1]
             x = np.empty_like(rhs)
             rhs_p, x_p = rhs.ctypes.data_as(ctypes.c_void_p), x.ctypes.data_as(ctypes.c_void_p)
-        kernel = _KERNEL_LD if self.extended_precision else _KERNEL
-        rc = kernel(ctypes.c_int64(nb), w.ctypes.data_as(ctypes.c_void_p), *self._c_arguments(),
+        rc = _KERNEL(ctypes.c_int64(nb), w.ctypes.data_as(ctypes.c_void_p), *self._c_arguments(),
                     count.ctypes.data_as(ctypes.c_void_p), logf.ctypes.data_as(ctypes.c_void_p),
                     signf.ctypes.data_as(ctypes.c_void_p), ctypes.c_int64(nrhs), rhs_p, x_p)
         if rc != 0:
@@ -322,7 +426,12 @@ class CountingSystem:
         k22, k23, k24, k34 = c * F3, -b * F5, c * F6, -b * F2
         Ks = np.stack([k11, k12, k13, k14, k12, k22, k23, k24,
                        k13, k23, k11, k34, k14, k24, k34, k22], axis=-1)
-        vals = [(Ks[:, self._sec_keep] * self._sec_scale).ravel()]
+        for code, name in ((1, "R"), (2, "L")):
+            idx = np.flatnonzero(self._sec_kind == code)
+            if idx.size:
+                Ks[:, idx, :] = short_section_matrices(lam[:, idx], L[idx], EI[idx],
+                                                       name).reshape(nb, idx.size, 16)
+        vals = [(Ks[:, self._sec_id, self._sec_comp] * self._sec_scale).ravel()]
         offsets = (np.arange(nb) * self._stride)[:, None]
         idx = [(self._sec_flat[None, :] + offsets).ravel()]
         idx.append((self._pad_flat[None, :] + offsets).ravel())
@@ -333,7 +442,7 @@ class CountingSystem:
             gap = self._om2[None, :, :] - w2[:, None, None]          # (nb, nv, 4)
             j0 = j0 + np.count_nonzero(gap < 0, axis=(1, 2))
             with np.errstate(divide="ignore"):
-                log_f = log_f + np.log(np.abs(gap)).sum(axis=(1, 2)) + self._log_scale_v
+                log_f = log_f + np.log(np.abs(gap)).sum(axis=(1, 2))
                 rgap = 1.0 / gap
             sign_f = sign_f * np.prod(np.sign(gap), axis=(1, 2))
             # (A⁻¹)_ab = Σ_k φ_ak φ_bk / (ω_k² − ω²) for the two wheel DOFs.
@@ -392,19 +501,19 @@ def _load_kernel():
     """The compiled kernel (``_wwkernel*.so`` built by ``setup.py``), or None. Setting
     ``BRIDGE_MODAL_KERNEL=numpy`` forces the numpy path."""
     if os.environ.get("BRIDGE_MODAL_KERNEL", "").lower() == "numpy":
-        return None, None
+        return None
     here = Path(__file__).resolve().parent
     for lib in sorted(here.glob("_wwkernel*.so")) + sorted(here.glob("_wwkernel*.pyd")):
         try:
             dll = ctypes.CDLL(str(lib))
         except OSError:
             continue
-        fn, fn_ld = dll.ww_evaluate, dll.ww_evaluate_ld
-        fn.restype = fn_ld.restype = ctypes.c_int
-        return fn, fn_ld
-    return None, None
+        fn = dll.ww_evaluate
+        fn.restype = ctypes.c_int
+        return fn
+    return None
 
 
-_KERNEL, _KERNEL_LD = _load_kernel()
+_KERNEL = _load_kernel()
 #: "compiled" or "numpy": which implementation ``CountingSystem.evaluate`` uses.
 KERNEL = "compiled" if _KERNEL is not None else "numpy"

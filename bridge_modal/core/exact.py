@@ -66,8 +66,10 @@ def solve_exact(scenario: Scenario, *, modes: int | None = None,
     guesses = None
     if warm_start is not None and len(warm_start):
         guesses = np.asarray(warm_start, dtype=float)
+    poles = [w for v in layout.vehicles for w in rigid_ground_frequencies(v)]
     roots = find_roots(cs.evaluate, n_modes=modes, omega_max=omega_max,
-                       omega_scale=lowest_frequency_scale(layout), guesses=guesses)
+                       omega_scale=lowest_frequency_scale(layout), guesses=guesses,
+                       avoid=np.unique(poles) if poles else None)
     problems = list(roots.problems)
     mode_list = []
     if roots.omegas.size:

@@ -12,14 +12,12 @@ what each becomes, all through the same assembly:
 * a wheel off the deck (on an approach): it rests on rigid ground, tyre spring to ground;
 * a vehicle with no wheel on the deck: left out of the model and reported.
 
-Positions closer than ``merge_tolerance_m`` share one node, so that no section is very short.
-A section of length δ has stiffness entries ~(L_span/δ)³ larger than its neighbours and the
-elimination loses that many digits (measured with the long-double kernel on 40 m spans: 4e-7
-relative at δ = 1 mm, 2e-9 at 7.6 mm, falling as 1/δ³). A wheel merged into a node at distance
-e is attached through a rigid arm, its tyre acting on ``w + e·θ`` of the node, exact to O(e²):
-2e-11 at e = 1 mm, 1.3e-9 at 7.4 mm. The default tolerance, 2.5e-4 of the shortest span
-(7.5 mm on 30 m), sits where the two errors cross, so any layout is within ~2e-9 of exact;
-layouts without near-coincident wheels are exact to round-off.
+Positions closer than ``merge_tolerance_m`` (1e-9 of the shortest span) share one node, so no
+section has zero length; a wheel merged into a node at distance e acts on ``w + e·θ`` there
+(a rigid arm, exact to O(e²), i.e. to round-off at this tolerance). Sections that are short but
+not zero — wheels a few millimetres apart, a wheel next to a support — are handled exactly by
+the rigid-link unknowns of ``section.short_section_matrices``: measured against a smooth fit of
+the frequencies over the gap, 2e-12 relative or better at every gap from 2 cm down to 1 µm.
 """
 
 from __future__ import annotations
@@ -31,7 +29,7 @@ import numpy as np
 from bridge_modal.core.model import Bridge, Scenario, Vehicle
 
 #: Relative (to the shortest span) distance below which two positions share a node.
-MERGE_TOLERANCE = 2.5e-4
+MERGE_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)

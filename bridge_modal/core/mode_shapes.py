@@ -101,9 +101,8 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     with np.errstate(all="ignore"):
         x = x / np.max(np.abs(x), axis=1, keepdims=True)
     nn = layout.n_nodes
-    w = np.where(cs.node_w_index[None, :, None] >= 0,
-                 x[:, np.clip(cs.node_w_index, 0, None), :], 0.0)            # (d, nodes, r)
-    th = x[:, cs.node_theta_index, :] * cs.node_slope_scale[None, :, None]
+    w, th = cs.node_values(np.swapaxes(x, 1, 2))                             # (d, r, nodes)
+    w, th = np.swapaxes(w, 1, 2), np.swapaxes(th, 1, 2)                      # (d, nodes, r)
     if nv:
         om2 = (omegas[starts] ** 2)[:, None, None]
         gap = lam2[None] - om2                                               # (d, nv, 4)

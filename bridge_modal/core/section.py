@@ -71,17 +71,17 @@ def _add(a: list[Fraction], b: list[Fraction], sign: int = 1) -> list[Fraction]:
     return [x + sign * y for x, y in zip(a, b)]
 
 
-def _series_in_z(coeffs: list[Fraction], power: int, n_terms: int) -> np.ndarray:
-    """``coeffs`` divided by λ^power, as coefficients of powers of z = λ⁴ (every one of these
-    series has only powers of λ⁴ left; the dropped and skipped terms must be exactly zero)."""
+def _series_in_z(coeffs: list[Fraction], power: int, n_terms: int) -> list[Fraction]:
+    """``coeffs`` divided by λ^power, as exact coefficients of powers of z = λ⁴ (every one of
+    these series has only powers of λ⁴ left; the dropped and skipped terms must be zero)."""
     assert all(c == 0 for c in coeffs[:power]), "leading terms must vanish"
     shifted = coeffs[power:]
     assert all(c == 0 for i, c in enumerate(shifted[:4 * n_terms]) if i % 4), "powers of λ⁴ only"
-    return np.array([float(shifted[4 * i]) for i in range(n_terms)])
+    return [shifted[4 * i] for i in range(n_terms)]
 
 
-def _build_series() -> np.ndarray:
-    """(terms, 7) coefficients in z = λ⁴ of the numerators N1…N6 and of D = Δ/λ⁴."""
+def _build_series() -> list[list[Fraction]]:
+    """Exact coefficients in z = λ⁴ of the numerators N1…N6 and of D = Δ/λ⁴ (7 lists)."""
     d = _SERIES_DEGREE
     s, c, sh, ch = (_taylor(k, d) for k in ("sin", "cos", "sinh", "cosh"))
     one = [Fraction(1)] + [Fraction(0)] * d
@@ -94,11 +94,49 @@ def _build_series() -> np.ndarray:
         (_add(sh, s, -1), 3),                     # S − s ~ λ³/3
         (_add(one, _mul(c, ch), -1), 4),          # Δ = 1 − cC ~ λ⁴/6
     ]
-    return np.stack([_series_in_z(cf, p, _SERIES_TERMS) for cf, p in series], axis=1)
+    return [_series_in_z(cf, p, _SERIES_TERMS) for cf, p in series]
 
 
-_SERIES = _build_series()
+_EXACT = _build_series()
+_SERIES = np.array([[float(c) for c in col] for col in _EXACT]).T          # (terms, 7)
 _POWERS = np.array([3, 2, 1, 3, 2, 1])
+
+# K in nondimensional unknowns (w1, Lθ1, w2, Lθ2) is (EI/L³)·Kn with Kn a signed pattern of
+# F1…F6; as integer weights over (N1…N6) (each F_k = N_k / D):
+_KN = np.zeros((4, 4, 6), dtype=np.int64)
+for (i, j), (k, sign) in {(0, 0): (0, 1), (0, 1): (1, 1), (0, 2): (3, -1), (0, 3): (4, 1),
+                          (1, 1): (2, 1), (1, 2): (4, -1), (1, 3): (5, 1), (2, 2): (0, 1),
+                          (2, 3): (1, -1), (3, 3): (2, 1)}.items():
+    _KN[i, j, k] = _KN[j, i, k] = sign
+
+#: Rigid-link bases of a short section (see ``short_section_matrices``): the child end's
+#: nondimensional unknowns are the parent's carried rigidly plus a deformation.
+#: "R": child on the right, unknowns (parent, deformation); "L": child on the left,
+#: unknowns (deformation, parent).
+_LINK = {
+    "R": np.array([[1, 0, 0, 0], [0, 1, 0, 0], [1, 1, 1, 0], [0, 1, 0, 1]], dtype=np.int64),
+    "L": np.array([[1, 0, 1, -1], [0, 1, 0, 1], [0, 0, 1, 0], [0, 0, 0, 1]], dtype=np.int64),
+}
+
+
+def _short_series(kind: str) -> np.ndarray:
+    """(terms, 16) coefficients in z of the numerators of Gᵀ Kn G (over the common D), summed
+    in exact arithmetic: the large rigid-body terms cancel here, not in floating point."""
+    G = _LINK[kind]
+    weights = np.einsum("ai,bj,abk->ijk", G, G, _KN)                      # (4, 4, 6)
+    out = np.zeros((_SERIES_TERMS, 16))
+    for idx in range(16):
+        i, j = divmod(idx, 4)
+        acc = [Fraction(0)] * _SERIES_TERMS
+        for k in range(6):
+            wgt = int(weights[i, j, k])
+            if wgt:
+                acc = [a + wgt * b for a, b in zip(acc, _EXACT[k])]
+        out[:, idx] = [float(a) for a in acc]
+    return out
+
+
+_SHORT_SERIES = {kind: _short_series(kind) for kind in _LINK}
 
 
 def frequency_parameter(omega_rad_s: np.ndarray, length_m: np.ndarray,
@@ -209,3 +247,34 @@ def section_shape(end_values: np.ndarray, beta: float, length_m: float,
     bx = beta * xi
     return (coef[0] * np.sin(bx) + coef[1] * np.cos(bx)
             + coef[2] * np.exp(-bx) + coef[3] * np.exp(-beta * (L - xi)))
+
+
+def short_section_matrices(lam: np.ndarray, length_m: np.ndarray, flexural_rigidity: np.ndarray,
+                           kind: str) -> np.ndarray:
+    """Dynamic stiffness (…, 4, 4) of short sections in rigid-link unknowns.
+
+    A section much shorter than its span is nearly rigid: its entries are ~(span/L)³ larger
+    than its neighbours', and in node unknowns the rigid-body part of its motion is a
+    difference of huge numbers. Here the child end's unknowns are replaced by the parent's
+    carried rigidly (``w_c = w_p + (x_c − x_p)·θ_p``, ``θ_c = θ_p``) plus a deformation ``d``,
+    so the huge stiffness acts on ``d`` alone, and the entries are summed from exact series
+    where λ < SMALL_LAMBDA (above it, from the closed forms). Unknown order: (parent w, θ,
+    deformation w, θ) for ``kind="R"`` (child on the right), (deformation w, θ, parent w, θ)
+    for ``kind="L"``. Units as :func:`section_stiffness_matrices`.
+    """
+    lam = np.asarray(lam, dtype=float)
+    L = np.asarray(length_m, dtype=float)
+    EI = np.asarray(flexural_rigidity, dtype=float)
+    G = _LINK[kind].astype(float)
+    small = lam < SMALL_LAMBDA
+    with np.errstate(all="ignore"):
+        ls = np.minimum(lam, SMALL_LAMBDA)
+        zp = (ls ** 4)[..., None] ** np.arange(_SERIES_TERMS)
+        kn_small = (zp @ _SHORT_SERIES[kind]) / (zp @ _SERIES[:, 6])[..., None]
+        F, _ = stiffness_functions(lam)
+        kn = np.einsum("...k,ijk->...ij", F, _KN.astype(float))
+        kn_large = np.einsum("ai,...ab,bj->...ij", G, kn, G).reshape(lam.shape + (16,))
+    kt = np.where(small[..., None], kn_small, kn_large).reshape(lam.shape + (4, 4))
+    # Back from (w, Lθ) to (w, θ): scale θ rows and columns by L.
+    P = np.stack([np.ones_like(L), L, np.ones_like(L), L], axis=-1)
+    return (EI / L ** 3)[..., None, None] * kt * P[..., :, None] * P[..., None, :]

@@ -35,6 +35,8 @@ Evaluator = Callable[[np.ndarray], Evaluation]
 MULTIPLE_ROOT_TOLERANCE = 1e-12
 #: Every polished root is checked by the count at root·(1 ± this).
 VERIFY_TOLERANCE = 1e-10
+#: Bracketing points keep at least this relative distance from vehicle poles.
+POLE_CLEARANCE = 1e-6
 
 
 @dataclass
@@ -64,8 +66,9 @@ class RootSet:
 class _Points:
     """Evaluated trial points, kept sorted by ω."""
 
-    def __init__(self, evaluate: Evaluator):
+    def __init__(self, evaluate: Evaluator, avoid: np.ndarray | None = None):
         self._evaluate = evaluate
+        self._avoid = np.sort(np.asarray(avoid, dtype=float)) if avoid is not None else None
         self.w = np.zeros(1)
         self.j = np.zeros(1, dtype=np.int64)
         self.logf = np.full(1, np.nan)
@@ -73,7 +76,18 @@ class _Points:
         self.n_evals = 0
 
     def add(self, omegas: np.ndarray) -> None:
-        omegas = np.unique(np.asarray(omegas, dtype=float))
+        omegas = np.asarray(omegas, dtype=float)
+        if self._avoid is not None and self._avoid.size:
+            # Bracketing points are ours to choose: keep them off the vehicles' rigid-ground
+            # frequencies, where the condensed vehicle stiffness is nearly singular and the
+            # elimination loses digits (the count there can be wrong).
+            i = np.clip(np.searchsorted(self._avoid, omegas), 1, self._avoid.size) - 1
+            near = [self._avoid[i], self._avoid[np.minimum(i + 1, self._avoid.size - 1)]]
+            for pole in near:
+                close = np.abs(omegas - pole) < POLE_CLEARANCE * pole
+                side = np.where(omegas >= pole, 1.0, -1.0)
+                omegas = np.where(close, pole * (1.0 + side * POLE_CLEARANCE), omegas)
+        omegas = np.unique(omegas)
         omegas = omegas[(omegas > 0) & ~np.isin(omegas, self.w)]
         if omegas.size == 0:
             return
@@ -99,7 +113,7 @@ def _grid(top: float, n: int) -> np.ndarray:
 def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
                omega_max: float | None = None, omega_scale: float = 1.0,
                guesses: Sequence[float] | None = None, rel_tol: float = 1e-13,
-               max_rounds: int = 200) -> RootSet:
+               max_rounds: int = 200, avoid: Sequence[float] | None = None) -> RootSet:
     """All natural frequencies up to ``n_modes`` roots or up to ``omega_max`` (rad/s).
 
     Args:
@@ -110,10 +124,11 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         guesses: previous roots (rad/s) for a warm start.
         rel_tol: relative width to which roots are polished.
         max_rounds: safety cap on bisection rounds.
+        avoid: frequencies (rad/s) that bracketing points should not sit on (vehicle poles).
     """
     if (n_modes is None) == (omega_max is None):
         raise ValueError("give exactly one of n_modes and omega_max")
-    pts = _Points(evaluate)
+    pts = _Points(evaluate, None if avoid is None else np.asarray(avoid, dtype=float))
     problems: list[str] = []
 
     # ---- 1. bracket -----------------------------------------------------------------------

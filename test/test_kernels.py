@@ -71,3 +71,25 @@ def test_section_clamped_frequencies():
 def test_no_overflow_at_huge_lambda():
     F, d = stiffness_functions(np.array([800.0, 5000.0]))
     assert np.all(np.isfinite(F)) and np.all(np.isfinite(d))
+
+
+def test_count_next_to_vehicle_poles():
+    # Where ω is within a hair of a vehicle's rigid-ground frequency its condensed stiffness
+    # blows up; the kernel keeps that mode as an explicit unknown instead. Oracle: the dense
+    # inertia of the uncondensed matrix (no condensation, no poles).
+    from bridge_modal.core.vehicle import rigid_ground_frequencies
+    sc = Scenario(Bridge((30.0, 40.0, 30.0), 1e11, 1e4),
+                  (half_car("A", 40.0), half_car("B", 45.05), half_car("C", 70.0,
+                                                                       body_mass=3000.0)))
+    lay = build_layout(sc)
+    cs, ds = CountingSystem(lay), DynamicStiffness(lay)
+    poles = np.unique(np.concatenate([rigid_ground_frequencies(v) for v in sc.vehicles]))
+    offsets = np.array([1e-3, 1e-6, 1e-9, 1e-12])
+    w = np.concatenate([poles[:, None] * (1 + offsets), poles[:, None] * (1 - offsets)]).ravel()
+    J = []
+    for om in w:
+        lam = frequency_parameter(om, lay.section_length_m, lay.section_flexural_rigidity,
+                                  lay.section_mass_per_length)
+        F, d = stiffness_functions(lam)
+        J.append(clamped_count(lam, d).sum() + np.count_nonzero(np.linalg.eigvalsh(ds.dense(om)) < 0))
+    np.testing.assert_array_equal(cs.evaluate(w).count, J)

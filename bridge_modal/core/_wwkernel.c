@@ -134,46 +134,87 @@ static void section_matrix(double lam, double L, double EI, int64_t kind, const 
         for (int j = 0; j < 4; j++) K[i * 4 + j] = c * Kt[i * 4 + j] * P[i] * P[j];
 }
 
+/* Flat index of entry (row la of group ga, column lb of group ga or ga+1) in the per-ω layout:
+ * D blocks at doff, then E blocks (group g rows × group g+1 columns) at dsize + eoff. */
+static inline int64_t flat_index(int64_t ga, int64_t la, int64_t lb, int64_t same,
+                                 const int64_t *fill, const int64_t *doff, const int64_t *eoff,
+                                 int64_t dsize) {
+    return same ? doff[ga] + la * fill[ga] + lb : dsize + eoff[ga] + la * fill[ga + 1] + lb;
+}
+
 int ww_evaluate(
     int64_t nb, const double *omegas,
     int64_t ns, const double *L, const double *EI, const double *mu4,
     const int64_t *sec_kind, const double *short_series, const double *series,
-    int64_t n_se, const int64_t *se_sec, const int64_t *se_comp, const int64_t *se_flat,
-    const double *se_scale,
+    int64_t n_se, const int64_t *se_sec, const int64_t *se_comp, const int64_t *se_g,
+    const int64_t *se_a, const int64_t *se_b, const int64_t *se_same, const double *se_scale,
     int64_t nv, const double *om2, const double *phiphi, const double *ka,
-    int64_t n_ve, const int64_t *ve_veh, const int64_t *ve_comp, const int64_t *ve_flat,
-    const double *ve_scale,
-    int64_t ng, const int64_t *gsize, const int64_t *doff, const int64_t *eoff,
-    const int64_t *coff, int64_t stride, int64_t n_cond,
+    int64_t n_ve, const int64_t *ve_veh, const int64_t *ve_comp, const int64_t *ve_g,
+    const int64_t *ve_a, const int64_t *ve_b, const int64_t *ve_same, const double *ve_scale,
+    int64_t n_terms, const int64_t *wt_g, const int64_t *wt_l, const double *wt_f,
+    const int64_t *host, const double *phi_w,
+    int64_t ng, const int64_t *gsize, double pole_near,
     int64_t *count, double *logf, double *signf,
     int64_t nrhs, const double *rhs, double *x) {
-    for (int64_t g = 0; g < ng; g++) if (gsize[g] > MAX_S) return -1;
-    int64_t d_size = ng > 0 ? doff[ng - 1] + gsize[ng - 1] * gsize[ng - 1] : 0;
-    double *store = malloc(sizeof(double) * (stride > 0 ? stride : 1));
+    /* Static layout (what rhs and x use) and the per-ω one, which adds the explicit vehicle
+     * modes at the end of their host group. */
+    int64_t *fill = malloc(sizeof(int64_t) * (ng > 0 ? ng : 1) * 5);
+    char *near = malloc(nv > 0 ? nv * 4 : 1);
+    if (!fill || !near) { free(fill); free(near); return -2; }
+    int64_t *doff = fill + ng, *eoff = fill + 2 * ng, *coff = fill + 3 * ng, *coff0 = fill + 4 * ng;
+    int64_t n_cond = 0, max_fill = 0;
+    for (int64_t g = 0; g < ng; g++) { coff0[g] = n_cond; n_cond += gsize[g]; }
+    int64_t cap_store = 0, cap_w = 0, cap_y = 0;
+    double *store = NULL, *Wall = NULL, *y = NULL;
     double *ksec = malloc(sizeof(double) * (ns > 0 ? ns * 16 : 1));
     double *keff = malloc(sizeof(double) * (nv > 0 ? nv * 4 : 1));
-    /* All pivot-block inverses are kept for the back substitution of a solve. */
-    double *Wall = malloc(sizeof(double) * (d_size > 0 ? d_size : 1));
-    double *y = malloc(sizeof(double) * (nrhs > 0 ? n_cond * nrhs : 1));
     double S[MAX_S * MAX_S], T[MAX_S * MAX_S], tmp[MAX_S];
-    if (!store || !ksec || !keff || !Wall || !y) {
-        free(store); free(ksec); free(keff); free(Wall); free(y);
-        return -2;
-    }
+    int rc = 0;
+    if (!ksec || !keff) { rc = -2; goto done; }
     for (int64_t b = 0; b < nb; b++) {
         double w = omegas[b], sq = sqrt(fabs(w)), w2 = w * w;
         int64_t j0 = 0;
         double lf = 0.0, sg = 1.0;
+        /* Which vehicle modes are near their pole at this ω. */
+        for (int64_t g = 0; g < ng; g++) fill[g] = gsize[g];
+        for (int64_t v = 0; v < nv; v++)
+            for (int k = 0; k < 4; k++) {
+                double gap = om2[4 * v + k] - w2;
+                near[4 * v + k] = fabs(gap) < pole_near * w2 && host[v] >= 0;
+                if (near[4 * v + k]) fill[host[v]]++;
+            }
+        int64_t dsize = 0, esize = 0, ncw = 0;
+        max_fill = 0;
+        for (int64_t g = 0; g < ng; g++) {
+            doff[g] = dsize; dsize += fill[g] * fill[g];
+            coff[g] = ncw; ncw += fill[g];
+            if (fill[g] > max_fill) max_fill = fill[g];
+        }
+        for (int64_t g = 0; g + 1 < ng; g++) { eoff[g] = esize; esize += fill[g] * fill[g + 1]; }
+        if (max_fill > MAX_S) { rc = -1; goto done; }
+        int64_t stride = dsize + esize;
+        if (stride > cap_store) { free(store); cap_store = 2 * stride; store = malloc(sizeof(double) * cap_store); }
+        if (dsize > cap_w) { free(Wall); cap_w = 2 * dsize; Wall = malloc(sizeof(double) * cap_w); }
+        if (nrhs > 0 && ncw * nrhs > cap_y) { free(y); cap_y = 2 * ncw * nrhs; y = malloc(sizeof(double) * cap_y); }
+        if (!store || !Wall || (nrhs > 0 && !y)) { rc = -2; goto done; }
+
         for (int64_t i = 0; i < ns; i++)
             section_matrix(L[i] * sq * mu4[i], L[i], EI[i], sec_kind[i], series, short_series,
                            ksec + 16 * i, &j0, &lf, &sg);
         memset(store, 0, sizeof(double) * stride);
         for (int64_t e = 0; e < n_se; e++)
-            store[se_flat[e]] += ksec[16 * se_sec[e] + se_comp[e]] * se_scale[e];
+            store[flat_index(se_g[e], se_a[e], se_b[e], se_same[e], fill, doff, eoff, dsize)] +=
+                ksec[16 * se_sec[e] + se_comp[e]] * se_scale[e];
+        int64_t *extra = coff0;   /* reuse: running count of explicit modes per group */
+        int64_t *run = malloc(sizeof(int64_t) * (ng > 0 ? ng : 1));
+        if (!run) { rc = -2; goto done; }
+        for (int64_t g = 0; g < ng; g++) run[g] = gsize[g];
+        (void)extra;
         for (int64_t v = 0; v < nv; v++) {
             double rg[4];
             for (int k = 0; k < 4; k++) {
                 double gap = om2[4 * v + k] - w2;
+                if (near[4 * v + k]) { rg[k] = 0.0; continue; }   /* counted by its pivot */
                 if (gap < 0) { j0++; sg = -sg; }
                 if (gap == 0) { sg = 0; lf = -INFINITY; gap = TINY; }
                 else lf += log(fabs(gap));
@@ -187,20 +228,51 @@ int ww_evaluate(
                 if (a == bq) kv += ka[2 * v + a];
                 keff[4 * v + ab] = kv;
             }
+            /* Explicit modes: unknown q with pivot ω_k² − ω², coupled to the wheels by
+             * −k_a φ_ak through each wheel's terms. */
+            for (int k = 0; k < 4; k++) {
+                if (!near[4 * v + k]) continue;
+                int64_t gq = host[v], lq = run[gq]++;
+                store[doff[gq] + lq * fill[gq] + lq] += om2[4 * v + k] - w2;
+                for (int a = 0; a < 2; a++) {
+                    double c = -ka[2 * v + a] * phi_w[8 * v + 4 * a + k];
+                    for (int64_t t = 0; t < n_terms; t++) {
+                        int64_t idx = (2 * v + a) * n_terms + t;
+                        int64_t gt = wt_g[idx];
+                        if (gt < 0 || wt_f[idx] == 0.0) continue;
+                        double val = c * wt_f[idx];
+                        int64_t lt = wt_l[idx];
+                        if (gt == gq) {
+                            store[doff[gq] + lt * fill[gq] + lq] += val;
+                            store[doff[gq] + lq * fill[gq] + lt] += val;
+                        } else {                                  /* gt == gq - 1 */
+                            store[dsize + eoff[gt] + lt * fill[gq] + lq] += val;
+                        }
+                    }
+                }
+            }
         }
+        free(run);
         for (int64_t e = 0; e < n_ve; e++)
-            store[ve_flat[e]] += keff[4 * ve_veh[e] + ve_comp[e]] * ve_scale[e];
+            store[flat_index(ve_g[e], ve_a[e], ve_b[e], ve_same[e], fill, doff, eoff, dsize)] +=
+                keff[4 * ve_veh[e] + ve_comp[e]] * ve_scale[e];
+
         /* Block L D L^T along the deck; with right-hand sides, forward elimination too. */
         int64_t neg = 0;
         double logdet = 0.0, sdet = 1.0;
-        if (nrhs > 0)
-            for (int64_t i = 0; i < n_cond * nrhs; i++) y[i] = rhs[b * n_cond * nrhs + i];
+        if (nrhs > 0) {
+            for (int64_t i = 0; i < ncw * nrhs; i++) y[i] = 0.0;
+            for (int64_t g = 0; g < ng; g++)
+                for (int64_t l = 0; l < gsize[g]; l++)
+                    for (int64_t r = 0; r < nrhs; r++)
+                        y[(coff[g] + l) * nrhs + r] = rhs[(b * n_cond + coff0[g] + l) * nrhs + r];
+        }
         for (int64_t g = 0; g < ng; g++) {
-            const int s = (int)gsize[g];
+            const int s = (int)fill[g];
             memcpy(S, store + doff[g], sizeof(double) * s * s);
             if (g > 0) {
-                const int p = (int)gsize[g - 1];
-                const double *E = store + d_size + eoff[g - 1];   /* p × s: rows g-1, cols g */
+                const int p = (int)fill[g - 1];
+                const double *E = store + dsize + eoff[g - 1];    /* p × s: rows g-1, cols g */
                 const double *W = Wall + doff[g - 1];              /* p × p */
                 for (int i = 0; i < p; i++)           /* T = W E  (p × s) */
                     for (int j = 0; j < s; j++) {
@@ -225,34 +297,38 @@ int ww_evaluate(
             gauss_jordan(S, Wall + doff[g], s, &neg, &logdet, &sdet);
         }
         if (nrhs > 0) {
-            /* Back substitution: x_g = W_g (y_g - E_g x_{g+1}). */
-            double *xb = x + b * n_cond * nrhs;
+            /* Back substitution x_g = W_g (y_g - E_g x_{g+1}), in place in y. */
             for (int64_t g = ng - 1; g >= 0; g--) {
-                const int s = (int)gsize[g];
+                const int s = (int)fill[g];
                 const double *W = Wall + doff[g];
                 for (int64_t r = 0; r < nrhs; r++) {
                     for (int i = 0; i < s; i++) {
                         double acc = y[(coff[g] + i) * nrhs + r];
                         if (g + 1 < ng) {
-                            const int q = (int)gsize[g + 1];
-                            const double *E = store + d_size + eoff[g];
+                            const int q = (int)fill[g + 1];
+                            const double *E = store + dsize + eoff[g];
                             for (int k = 0; k < q; k++)
-                                acc -= E[i * q + k] * xb[(coff[g + 1] + k) * nrhs + r];
+                                acc -= E[i * q + k] * y[(coff[g + 1] + k) * nrhs + r];
                         }
                         tmp[i] = acc;
                     }
                     for (int i = 0; i < s; i++) {
                         double acc = 0.0;
                         for (int k = 0; k < s; k++) acc += W[i * s + k] * tmp[k];
-                        xb[(coff[g] + i) * nrhs + r] = acc;
+                        y[(coff[g] + i) * nrhs + r] = acc;
                     }
                 }
             }
+            for (int64_t g = 0; g < ng; g++)
+                for (int64_t l = 0; l < gsize[g]; l++)
+                    for (int64_t r = 0; r < nrhs; r++)
+                        x[(b * n_cond + coff0[g] + l) * nrhs + r] = y[(coff[g] + l) * nrhs + r];
         }
         count[b] = j0 + neg;
         logf[b] = lf + logdet;
         signf[b] = sg * sdet;
     }
-    free(store); free(ksec); free(keff); free(Wall); free(y);
-    return 0;
+done:
+    free(fill); free(near); free(store); free(ksec); free(keff); free(Wall); free(y);
+    return rc;
 }

@@ -89,6 +89,10 @@ def _small_ldl_inverse(D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 #: A section shorter than this fraction of its span is carried in rigid-link unknowns.
 SHORT_SECTION = 0.02
+#: The kernel keeps a vehicle mode as an explicit unknown instead of condensing it when the
+#: trial ω² is within this fraction of the mode's ω_k² (its condensed stiffness would be
+#: ~1/fraction times the tyre stiffness, and the elimination would lose that many digits).
+POLE_NEAR = 1e-2
 
 
 def _depth(parent: np.ndarray, k: int) -> int:
@@ -224,19 +228,16 @@ class CountingSystem:
         self._cond_index = (goff, group)
 
         def place(node_a, loc_a, node_b, loc_b):
-            """Flat storage index of entry (a, b) (padded numpy layout and compact kernel
-            layout) and a mask of the entries to keep (unused terms and the lower copy of
-            inter-group couplings are dropped)."""
+            """Flat storage index of entry (a, b) in the padded numpy layout, a mask of the
+            entries to keep (unused terms and the lower copy of inter-group couplings are
+            dropped), and (group, row, column, same-group) for the compiled kernel, which lays
+            out its blocks itself."""
             ga, gb = group[node_a], group[node_b]
             keep = (loc_a >= 0) & (loc_b >= 0) & (gb >= ga)
             same = ga == gb
             flat = np.where(same, (ga * s + loc_a) * s + loc_b,
                             d_size + (ga * s + loc_a) * s + loc_b)
-            gb_next = np.minimum(ga + 1, n_groups - 1)
-            flat_c = np.where(same, c_doff[ga] + loc_a * fill[ga] + loc_b,
-                              c_dsize + c_eoff[np.minimum(ga, max(n_groups - 2, 0))]
-                              + loc_a * fill[gb_next] + loc_b)
-            return flat, keep, flat_c
+            return flat, keep, (ga, loc_a, loc_b, same)
 
         def expand(dof_node, dof_loc, dof_fac, rows, cols):
             """Entries (rows × cols of a small matrix per element) spread over their terms."""
@@ -245,9 +246,9 @@ class CountingSystem:
             fa, fb = dof_fac[:, rows, :, None], dof_fac[:, cols, None, :]
             shape = np.broadcast_shapes(na.shape, nb_.shape)
             na, nb_, la, lb = (np.broadcast_to(a_, shape) for a_ in (na, nb_, la, lb))
-            flat, keep, flat_c = place(na, la, nb_, lb)
+            flat, keep, where = place(na, la, nb_, lb)
             factor = np.broadcast_to(fa * fb, shape)
-            return flat, keep, flat_c, factor
+            return flat, keep, where, factor
 
         # Section unknowns (4 per section, each a term list).
         left = np.arange(nn - 1)
@@ -270,10 +271,10 @@ class CountingSystem:
                     Qn[e_], Ql[e_], Qf[e_]
         ra = np.repeat(np.arange(4), 4)
         ca = np.tile(np.arange(4), 4)
-        flat, keep, flat_c, factor = expand(sec_node, sec_loc, sec_fac, ra, ca)
+        flat, keep, where, factor = expand(sec_node, sec_loc, sec_fac, ra, ca)
         self._sec_keep = keep
         self._sec_flat = flat[keep]
-        self._sec_flat_c = flat_c[keep]
+        self._sec_where = [np.ascontiguousarray(a[keep], dtype=np.int64) for a in where]
         self._sec_scale = factor[keep]
         sec_id, comp, _, _ = np.nonzero(keep)
         self._sec_id, self._sec_comp = sec_id.astype(np.int64), comp.astype(np.int64)
@@ -302,6 +303,7 @@ class CountingSystem:
             self._ka, self._om2 = ka, om2
             # F carries det A = det M_vv · Π (ω_k² − ω²); the constant factor is dropped.
             self._phiphi = phi_c[:, :, None, :] * phi_c[:, None, :, :]      # (nv, 2, 2, 4)
+            self._phi_wheels = phi_c                                          # (nv, 2, 4)
             # Each tyre acts on w + e·θ of its node (rigid arm, e = wheel offset), each of
             # which is a term list: the 2×2 condensed stiffness in wheel space spreads over
             # those terms.
@@ -314,10 +316,20 @@ class CountingSystem:
             wheel_fac = np.concatenate([Wf[nodes], e * Tf[nodes]], axis=-1)
             ia = np.repeat(np.arange(2), 2)
             ib = np.tile(np.arange(2), 2)
-            flat_v, keep_v, flat_vc, factor_v = expand(wheel_node, wheel_loc, wheel_fac, ia, ib)
+            flat_v, keep_v, where_v, factor_v = expand(wheel_node, wheel_loc, wheel_fac, ia, ib)
             self._veh_keep = keep_v
             self._veh_flat = flat_v[keep_v]
-            self._veh_flat_c = flat_vc[keep_v]
+            self._veh_where = [np.ascontiguousarray(a[keep_v], dtype=np.int64) for a in where_v]
+            # For the kernel's explicit treatment of a vehicle mode near its pole: each
+            # wheel's terms (group, local index, factor) and the host group of the vehicle's
+            # extra unknowns (the later of its wheels' groups).
+            tg = np.where(wheel_loc >= 0, group[wheel_node], -1)
+            self._wheel_terms = (np.ascontiguousarray(tg, dtype=np.int64),
+                                 np.ascontiguousarray(np.where(wheel_loc >= 0, wheel_loc, 0),
+                                                      dtype=np.int64),
+                                 np.ascontiguousarray(np.where(wheel_loc >= 0, wheel_fac, 0.0)))
+            self._host_group = np.ascontiguousarray(tg.reshape(nv, -1).max(axis=1),
+                                                    dtype=np.int64)
             self._veh_scale = factor_v[keep_v]
             veh_id, combo, _, _ = np.nonzero(keep_v)
             self._veh_id = veh_id.astype(np.int64)
@@ -354,18 +366,21 @@ class CountingSystem:
         if self._c_args is None:
             mu4 = (self._m / self._EI) ** 0.25
             short = np.concatenate([_SHORT_SERIES["R"].ravel(), _SHORT_SERIES["L"].ravel()])
+            sg, sa, sb, ss = self._sec_where
             if self._nv:
+                vg, va, vb, vs = self._veh_where
+                tg, tl, tf = self._wheel_terms
                 veh = (self._nv, self._om2, self._phiphi, self._ka,
-                       self._veh_flat_c.size, self._veh_id, self._veh_comp, self._veh_flat_c,
-                       self._veh_scale)
+                       vg.size, self._veh_id, self._veh_comp, vg, va, vb, vs, self._veh_scale,
+                       tg.shape[-1], tg, tl, tf, self._host_group, np.ascontiguousarray(
+                           np.transpose(self._phi_wheels, (0, 1, 2))))
             else:
-                empty_i, empty_d = np.zeros(1, np.int64), np.zeros(1)
-                veh = (0, empty_d, empty_d, empty_d, 0, empty_i, empty_i, empty_i, empty_d)
-            gsize, doff, eoff, coff, stride, n_cond = self._c_groups
+                ei, ed = np.zeros(1, np.int64), np.zeros(1)
+                veh = (0, ed, ed, ed, 0, ei, ei, ei, ei, ei, ei, ed, 0, ei, ei, ed, ei, ed)
+            gsize = self._c_groups[0]
             arrays = ((self._L.size, self._L, self._EI, mu4, self._sec_kind, short, _SERIES,
-                       self._sec_flat_c.size, self._sec_id, self._sec_comp, self._sec_flat_c,
-                       self._sec_scale) + veh
-                      + (self.n_groups, gsize, doff, eoff, coff, stride, n_cond))
+                       sg.size, self._sec_id, self._sec_comp, sg, sa, sb, ss, self._sec_scale)
+                      + veh + (self.n_groups, gsize, POLE_NEAR))
             keep = [np.ascontiguousarray(a) if isinstance(a, np.ndarray) else a for a in arrays]
             self._c_keep = keep
             self._c_args = [a.ctypes.data_as(ctypes.c_void_p) if isinstance(a, np.ndarray)

@@ -75,12 +75,12 @@ class _Points:
         self.sign = np.zeros(1)
         self.n_evals = 0
 
-    def add(self, omegas: np.ndarray) -> None:
+    def add(self, omegas: np.ndarray, keep_off_poles: bool = True) -> None:
         omegas = np.asarray(omegas, dtype=float)
-        if self._avoid is not None and self._avoid.size:
-            # Bracketing points are ours to choose: keep them off the vehicles' rigid-ground
-            # frequencies, where the condensed vehicle stiffness is nearly singular and the
-            # elimination loses digits (the count there can be wrong).
+        if keep_off_poles and self._avoid is not None and self._avoid.size:
+            # Initial bracketing points are ours to choose: keep them off the vehicles'
+            # rigid-ground frequencies, where the condensed vehicle stiffness is nearly
+            # singular and the elimination loses digits.
             i = np.clip(np.searchsorted(self._avoid, omegas), 1, self._avoid.size) - 1
             near = [self._avoid[i], self._avoid[np.minimum(i + 1, self._avoid.size - 1)]]
             for pole in near:
@@ -184,7 +184,8 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         # round; a round costs about the same whatever the batch size.
         k = np.minimum(4 * np.maximum(jump[need], 1) + 3, 15)
         new = [np.linspace(l, h, kk + 2)[1:-1] for l, h, kk in zip(lo[need], hi[need], k)]
-        pts.add(np.concatenate(new))
+        # Refinement must be free to approach a pole: vehicle modes cluster right next to it.
+        pts.add(np.concatenate(new), keep_off_poles=False)
 
     # ---- 3. polish ------------------------------------------------------------------------
     lo, hi = pts.w[:-1], pts.w[1:]

@@ -73,8 +73,8 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     print(f"kernel: {counting.KERNEL}; OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}")
-    header = (f"| {'layout':<31} | {'method':<22} | {'modes':>5} | {'time (ms)':>10} | "
-              f"{'speed-up':>8} | {'max rel. error':>14} | {'missed':>6} |")
+    header = (f"| {'layout':<31} | {'method':<26} | {'modes':>5} | {'time (ms)':>10} | "
+              f"{'vs exact':>8} | {'max rel. error':>14} | {'missed':>6} |")
     print(header)
     print("|" + "|".join("-" * (len(c)) for c in header.split("|")[1:-1]) + "|")
     for name, sc, modes in layouts():
@@ -102,9 +102,9 @@ def main() -> int:
                      0 if warm.count_verified else -1))
         for method, t, err, missed in rows:
             speed = t / t_cold
-            print(f"| {name:<31} | {method:<22} | {modes:>5} | {t * 1e3:>10.2f} | "
+            print(f"| {name:<31} | {method:<26} | {modes:>5} | {t * 1e3:>10.2f} | "
                   f"{speed:>7.1f}x | {err:>14.1e} | {missed:>6} |")
-    print("\nspeed-up: time relative to the exact cold solve (larger = slower than exact).")
+    print("\nvs exact: time relative to the exact cold solve of the same layout (20x = 20 times slower).")
     print("missed: roots below the last wanted one that the method did not return "
           "(exact rows: 0 = count-verified).")
     return 0

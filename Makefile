@@ -26,7 +26,7 @@ test: install
 	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( $$$$ % 90 + 5 ))} $(PY) -m pytest -q test
 
 demo: install
-	$(VENV)/bin/bridge-modal solve examples/three_span_two_vehicles.yaml
+	$(VENV)/bin/bridge-modal solve examples/three_span_two_vehicles.yaml --modes 16
 
 bench: install
 	$(PY) bench/solver_bench.py

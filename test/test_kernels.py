@@ -25,6 +25,18 @@ def random_scenarios(n: int, seed: int = 7):
                                  for i in range(k)))
 
 
+def dense_count(lay, ds, omegas):
+    """J from the dense inertia of the uncondensed matrix (no condensation, no kernel)."""
+    J = []
+    for om in omegas:
+        lam = frequency_parameter(om, lay.section_length_m, lay.section_flexural_rigidity,
+                                  lay.section_mass_per_length)
+        F, d = stiffness_functions(lam)
+        J.append(clamped_count(lam, d).sum()
+                 + np.count_nonzero(np.linalg.eigvalsh(ds.dense(om)) < 0))
+    return np.array(J)
+
+
 def test_kernel_is_built():
     # `make install` compiles it; the numpy path is the fallback, not the norm.
     assert counting.KERNEL == "compiled"
@@ -44,13 +56,7 @@ def test_count_equals_dense_inertia(sc):
     lay = build_layout(sc)
     cs, ds = CountingSystem(lay), DynamicStiffness(lay)
     w = np.linspace(1.0, 300.0, 60)
-    J = []
-    for om in w:
-        lam = frequency_parameter(om, lay.section_length_m, lay.section_flexural_rigidity,
-                                  lay.section_mass_per_length)
-        F, d = stiffness_functions(lam)
-        J.append(clamped_count(lam, d).sum() + np.count_nonzero(np.linalg.eigvalsh(ds.dense(om)) < 0))
-    np.testing.assert_array_equal(cs.evaluate(w).count, J)
+    np.testing.assert_array_equal(cs.evaluate(w).count, dense_count(lay, ds, w))
 
 
 def test_section_functions_static_limit_and_continuity():
@@ -86,10 +92,4 @@ def test_count_next_to_vehicle_poles():
     poles = np.unique(np.concatenate([rigid_ground_frequencies(v) for v in sc.vehicles]))
     offsets = np.array([1e-3, 1e-6, 1e-9, 1e-12])
     w = np.concatenate([poles[:, None] * (1 + offsets), poles[:, None] * (1 - offsets)]).ravel()
-    J = []
-    for om in w:
-        lam = frequency_parameter(om, lay.section_length_m, lay.section_flexural_rigidity,
-                                  lay.section_mass_per_length)
-        F, d = stiffness_functions(lam)
-        J.append(clamped_count(lam, d).sum() + np.count_nonzero(np.linalg.eigvalsh(ds.dense(om)) < 0))
-    np.testing.assert_array_equal(cs.evaluate(w).count, J)
+    np.testing.assert_array_equal(cs.evaluate(w).count, dense_count(lay, ds, w))

@@ -240,7 +240,9 @@ class CountingSystem:
             return flat, keep, (ga, loc_a, loc_b, same)
 
         def expand(dof_node, dof_loc, dof_fac, rows, cols):
-            """Entries (rows × cols of a small matrix per element) spread over their terms."""
+            """Entries (rows × cols of a small matrix per element) spread over their terms;
+            returns, for the kept ones, the numpy flat index, the kernel's (group, row,
+            column, same-group), the factor, and which element and component each came from."""
             na, nb_ = dof_node[:, rows, :, None], dof_node[:, cols, None, :]
             la, lb = dof_loc[:, rows, :, None], dof_loc[:, cols, None, :]
             fa, fb = dof_fac[:, rows, :, None], dof_fac[:, cols, None, :]
@@ -248,7 +250,9 @@ class CountingSystem:
             na, nb_, la, lb = (np.broadcast_to(a_, shape) for a_ in (na, nb_, la, lb))
             flat, keep, where = place(na, la, nb_, lb)
             factor = np.broadcast_to(fa * fb, shape)
-            return flat, keep, where, factor
+            elem, comp, _, _ = np.nonzero(keep)
+            return (flat[keep], [np.ascontiguousarray(a[keep], dtype=np.int64) for a in where],
+                    factor[keep], elem.astype(np.int64), comp.astype(np.int64))
 
         # Section unknowns (4 per section, each a term list).
         left = np.arange(nn - 1)
@@ -271,13 +275,8 @@ class CountingSystem:
                     Qn[e_], Ql[e_], Qf[e_]
         ra = np.repeat(np.arange(4), 4)
         ca = np.tile(np.arange(4), 4)
-        flat, keep, where, factor = expand(sec_node, sec_loc, sec_fac, ra, ca)
-        self._sec_keep = keep
-        self._sec_flat = flat[keep]
-        self._sec_where = [np.ascontiguousarray(a[keep], dtype=np.int64) for a in where]
-        self._sec_scale = factor[keep]
-        sec_id, comp, _, _ = np.nonzero(keep)
-        self._sec_id, self._sec_comp = sec_id.astype(np.int64), comp.astype(np.int64)
+        (self._sec_flat, self._sec_where, self._sec_scale, self._sec_id,
+         self._sec_comp) = expand(sec_node, sec_loc, sec_fac, ra, ca)
         self._sec_kind = kind
         self._L = L
         self._EI = layout.section_flexural_rigidity
@@ -316,10 +315,9 @@ class CountingSystem:
             wheel_fac = np.concatenate([Wf[nodes], e * Tf[nodes]], axis=-1)
             ia = np.repeat(np.arange(2), 2)
             ib = np.tile(np.arange(2), 2)
-            flat_v, keep_v, where_v, factor_v = expand(wheel_node, wheel_loc, wheel_fac, ia, ib)
-            self._veh_keep = keep_v
-            self._veh_flat = flat_v[keep_v]
-            self._veh_where = [np.ascontiguousarray(a[keep_v], dtype=np.int64) for a in where_v]
+            (self._veh_flat, self._veh_where, self._veh_scale, self._veh_id,
+             combo) = expand(wheel_node, wheel_loc, wheel_fac, ia, ib)
+            self._veh_comp = (2 * ia[combo] + ib[combo]).astype(np.int64)   # keff component
             # For the kernel's explicit treatment of a vehicle mode near its pole: each
             # wheel's terms (group, local index, factor) and the host group of the vehicle's
             # extra unknowns (the later of its wheels' groups).
@@ -330,10 +328,6 @@ class CountingSystem:
                                  np.ascontiguousarray(np.where(wheel_loc >= 0, wheel_fac, 0.0)))
             self._host_group = np.ascontiguousarray(tg.reshape(nv, -1).max(axis=1),
                                                     dtype=np.int64)
-            self._veh_scale = factor_v[keep_v]
-            veh_id, combo, _, _ = np.nonzero(keep_v)
-            self._veh_id = veh_id.astype(np.int64)
-            self._veh_comp = (2 * ia[combo] + ib[combo]).astype(np.int64)   # keff component
 
     def node_values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Physical node deflections w (m) and slopes θ (rad) from vectors of stored unknowns.

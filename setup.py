@@ -33,6 +33,7 @@ setup(
     entry_points={
         "console_scripts": [
             "bridge-modal = bridge_modal.cli:main",
+            "modal_monitor = bridge_modal.ros.node:main",
         ],
     },
 )

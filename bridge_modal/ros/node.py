@@ -273,7 +273,7 @@ class ModalMonitor(Node):
                 self._prediction = Prediction(stamp, predicted, predictor.bare_hz, result, dt)
                 self._solves += 1
                 self._problem, self._problem_level = "", DiagnosticStatus.OK
-            self._pub_pred.publish(Float64MultiArray(data=list(predicted)))
+            self._publish(self._pub_pred, Float64MultiArray(data=list(predicted)))
             self._publish_diagnostics()
 
     # ---- outputs -----------------------------------------------------------------------
@@ -307,7 +307,17 @@ class ModalMonitor(Node):
             for st in compare(pred.predicted_hz, pred.bare_hz, measured, age,
                               warn_percent=s.warn, error_percent=s.error, timeout_s=s.timeout):
                 arr.status.append(self._mode_status(prefix, st))
-        self._pub_diag.publish(arr)
+        self._publish(self._pub_diag, arr)
+
+    def _publish(self, publisher, msg) -> None:
+        """Publish unless the node is going down (the solver thread may race a shutdown)."""
+        if not self._running or not self.context.ok():
+            return
+        try:
+            publisher.publish(msg)
+        except Exception:  # noqa: BLE001 - rclpy raises several types once its context is gone
+            if self._running and self.context.ok():
+                raise
 
     @staticmethod
     def _mode_status(prefix: str, st: ModeStatus) -> DiagnosticStatus:

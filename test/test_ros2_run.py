@@ -1,0 +1,111 @@
+"""``ros2 run bridge_modal modal_monitor`` emulated faithfully, without ros2cli: install the
+package into a prefix the way colcon does (setup.py install honouring setup.cfg, so scripts go
+to lib/bridge_modal), resolve the executable with ament_index_python exactly as ros2run does,
+start it as a subprocess, exchange messages with it over DDS, stop it with a signal."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from conftest import ANCHOR_VEHICLE, ROOT  # noqa: E402
+
+DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "42"))
+
+
+@pytest.fixture(scope="module")
+def prefix(tmp_path_factory) -> Path:
+    tmp = tmp_path_factory.mktemp("colcon")
+    install = tmp / "install"
+    subprocess.run([sys.executable, "setup.py", "--quiet", "build", "--build-base",
+                    str(tmp / "build"), "install", "--prefix", str(install),
+                    "--single-version-externally-managed", "--record", str(tmp / "record.txt")],
+                   cwd=ROOT, check=True, capture_output=True, text=True, timeout=300)
+    return install
+
+
+def resolve_like_ros2run(package: str, executable: str) -> Path:
+    """What ``ros2 run`` does: the package prefix from the ament index, then exactly one
+    executable of that name in <prefix>/lib/<package>."""
+    from ament_index_python.packages import get_package_prefix
+    lib = Path(get_package_prefix(package)) / "lib" / package
+    found = [p for p in lib.iterdir() if p.name == executable and os.access(p, os.X_OK)]
+    assert len(found) == 1, found
+    return found[0]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_ros2_run(prefix, monkeypatch, sig):
+    site = next((prefix / "lib").glob("python3*/site-packages"))
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(prefix))
+    exe = resolve_like_ros2run("bridge_modal", "modal_monitor")
+    assert exe.parent == prefix / "lib" / "bridge_modal"
+    env = dict(os.environ, PYTHONPATH=str(site), ROS_DOMAIN_ID=str(DOMAIN))
+    config = prefix / "share" / "bridge_modal" / "config" / "three_span_paper.yaml"
+    assert config.exists()
+    proc = subprocess.Popen([str(exe), "--ros-args", "--params-file", str(config)],
+                            cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    node = rclpy.create_node("ros2_run_tester", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    got: list[list[float]] = []
+    node.create_subscription(Float64MultiArray, "modal/predicted_frequencies",
+                             lambda m: got.append(list(m.data)), 10)
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    pub_par = node.create_publisher(DiagnosticArray, "traffic/vehicle_parameters", qos)
+    pub_pos = node.create_publisher(JointState, "traffic/vehicle_positions", 10)
+    try:
+        pub_par.publish(DiagnosticArray(status=[DiagnosticStatus(name="truck", values=[
+            KeyValue(key=k, value=repr(v)) for k, v in ANCHOR_VEHICLE.items()])]))
+        deadline = time.monotonic() + 30.0
+        while not got and time.monotonic() < deadline and proc.poll() is None:
+            pub_pos.publish(JointState(name=["truck", "car-1"], position=[10.0, 50.0]))
+            ex.spin_once(timeout_sec=0.2)
+        assert got, proc.stderr.read() if proc.poll() is not None else "no prediction"
+        assert len(got[-1]) == 5 and np.all(np.diff(got[-1]) > 0)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=20)
+        assert proc.returncode == 0, err
+        assert "Traceback" not in err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        ex.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+def test_invalid_parameters_exit_non_zero(prefix, tmp_path, monkeypatch):
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(prefix))
+    exe = resolve_like_ros2run("bridge_modal", "modal_monitor")
+    site = next((prefix / "lib").glob("python3*/site-packages"))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("bridge_modal_monitor:\n  ros__parameters:\n    bridge:\n"
+                   "      spans: [20.0, -3.0]\n      flexural_rigidity: [1.0e+11]\n"
+                   "      mass_per_length: [1.0e+4]\n")
+    r = subprocess.run([str(exe), "--ros-args", "--params-file", str(bad)], cwd=ROOT,
+                       env=dict(os.environ, PYTHONPATH=str(site), ROS_DOMAIN_ID=str(DOMAIN)),
+                       capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+    assert r.returncode == 1
+    assert "bridge.spans[1]: must be > 0, got -3.0" in r.stderr
+    assert "Traceback" not in r.stderr

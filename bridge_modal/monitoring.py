@@ -152,27 +152,50 @@ class Prediction:
 class Predictor:
     """Solves layouts for the lowest ``modes`` bridge-dominated frequencies, warm-started.
 
-    The search limit starts at 1.3 × the bare bridge's ``modes``-th frequency and grows until
-    enough bridge-dominated modes are below it (vehicle modes interleave with them)."""
+    Traffic moves a bridge frequency by a few per cent, so each loaded bridge mode is sought in
+    a window of ±``window`` around its bare value: only the roots there (bridge modes and any
+    vehicle mode that strays in) are found and classified, each window proved complete by the
+    count. If a window holds fewer bridge-dominated modes than bare ones, the full spectrum is
+    solved up to the highest wanted one instead."""
 
-    def __init__(self, bridge: Bridge, modes: int):
+    def __init__(self, bridge: Bridge, modes: int, window: float = 0.1):
         self.bridge = bridge
         self.modes = modes
         bare = solve(Scenario(bridge), modes=modes)
         self.bare_hz = tuple(float(f) for f in bare.frequencies_hz)
+        # Windows around the bare frequencies, merged where they overlap.
+        wins: list[list[float]] = []
+        for f in self.bare_hz:
+            lo, hi = f * (1 - window), f * (1 + window)
+            if wins and lo <= wins[-1][1]:
+                wins[-1][1] = hi
+            else:
+                wins.append([lo, hi])
+        self.windows_hz = [tuple(w) for w in wins]
+        self._bare_per_window = [sum(lo <= f <= hi for f in self.bare_hz)
+                                 for lo, hi in self.windows_hz]
         self._last: ModalResult | None = None
 
     def predict(self, scenario: Scenario) -> tuple[tuple[float, ...], ModalResult]:
-        """(predicted bridge frequencies in Hz, full result) for ``scenario``."""
+        """(predicted bridge frequencies in Hz, result) for ``scenario``."""
+        result = solve(scenario, windows_hz=self.windows_hz, warm_start=self._last, n_samples=2)
+        f = result.bridge_frequencies_hz
+        if result.count_verified and all(
+                np.count_nonzero((f >= lo) & (f <= hi)) >= n
+                for (lo, hi), n in zip(self.windows_hz, self._bare_per_window)):
+            # Every window holds at least as many bridge modes as the bare bridge has there
+            # (a neighbouring bare mode may have moved in, too): the lowest ones are the answer.
+            self._last = result
+            return tuple(float(x) for x in f[:self.modes]), result
         fmax = self.bare_hz[-1] * 1.3
         for _ in range(8):
-            result = solve(scenario, max_frequency_hz=fmax, warm_start=self._last, n_samples=2)
-            self._last = result
+            result = solve(scenario, max_frequency_hz=fmax, n_samples=2)
             f = result.bridge_frequencies_hz
             if f.size >= self.modes:
-                return tuple(float(x) for x in f[:self.modes]), result
+                break
             fmax *= 1.5
-        return tuple(float(x) for x in result.bridge_frequencies_hz), result
+        self._last = result
+        return tuple(float(x) for x in f[:self.modes]), result
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,8 @@ def _check_request(modes: object, max_frequency_hz: object, method: object
 
 def solve(scenario: Scenario, modes: int | None = None, *, max_frequency_hz: float | None = None,
           method: str = "exact", warm_start: ModalResult | Sequence[float] | None = None,
-          n_samples: int = 201, max_element_length_m: float | None = None) -> ModalResult:
+          n_samples: int = 201, max_element_length_m: float | None = None,
+          windows_hz: Sequence[tuple[float, float]] | None = None) -> ModalResult:
     """Natural frequencies and modes of the loaded bridge, ascending.
 
     Args:
@@ -51,10 +52,21 @@ def solve(scenario: Scenario, modes: int | None = None, *, max_frequency_hz: flo
         warm_start: a previous result (or its ω in rad/s) for a nearby layout; exact only.
         n_samples: deck points at which mode shapes are sampled.
         max_element_length_m: FE mesh size (m); FE only.
+        windows_hz: instead of ``modes``/``max_frequency_hz``: every mode inside these
+            disjoint frequency intervals (Hz), each proved complete by the count; exact only.
     """
     if not isinstance(scenario, Scenario):
         raise BridgeModalError(f"scenario: expected a Scenario, got {type(scenario).__name__}")
-    n_modes, fmax = _check_request(modes, max_frequency_hz, method)
+    if windows_hz is not None:
+        if modes is not None or max_frequency_hz is not None or method != "exact":
+            raise BridgeModalError("windows_hz: only with method='exact' and without modes "
+                                   "or max_frequency_hz")
+        wins = [(float(a), float(b)) for a, b in windows_hz]
+        if any(not (0 < a < b < math.inf) for a, b in wins):
+            raise BridgeModalError(f"windows_hz: expected intervals 0 < lo < hi, got {wins}")
+        n_modes, fmax = None, None
+    else:
+        n_modes, fmax = _check_request(modes, max_frequency_hz, method)
     if method == "fe":
         return solve_fe(scenario, modes=n_modes, max_frequency_hz=fmax,
                         max_element_length_m=max_element_length_m, n_samples=n_samples)
@@ -64,7 +76,8 @@ def solve(scenario: Scenario, modes: int | None = None, *, max_frequency_hz: flo
     elif warm_start is not None:
         guesses = list(warm_start)
     return solve_exact(scenario, modes=n_modes, max_frequency_hz=fmax, warm_start=guesses,
-                       n_samples=n_samples)
+                       n_samples=n_samples,
+                       windows_hz=None if windows_hz is None else wins)
 
 
 class ModalSolver:

@@ -49,7 +49,8 @@ def lowest_frequency_scale(layout: Layout) -> float:
 def solve_exact(scenario: Scenario, *, modes: int | None = None,
                 max_frequency_hz: float | None = None,
                 warm_start: Sequence[float] | None = None,
-                n_samples: int = 201) -> ModalResult:
+                n_samples: int = 201,
+                windows_hz: Sequence[tuple[float, float]] | None = None) -> ModalResult:
     """Every natural frequency of the loaded bridge from 0 up to ``modes`` roots or
     ``max_frequency_hz``, ascending, with a completeness proof.
 
@@ -59,6 +60,8 @@ def solve_exact(scenario: Scenario, *, modes: int | None = None,
         max_frequency_hz: or every mode below this frequency (Hz).
         warm_start: previous roots in rad/s (e.g. ``previous.omegas_rad_s``) to start from.
         n_samples: deck points at which mode shapes are sampled.
+        windows_hz: or every mode inside these disjoint frequency intervals (Hz); the count
+            then proves each window complete (``count_at_limit`` is their total).
     """
     layout = build_layout(scenario)
     cs = CountingSystem(layout)
@@ -67,9 +70,11 @@ def solve_exact(scenario: Scenario, *, modes: int | None = None,
     if warm_start is not None and len(warm_start):
         guesses = np.asarray(warm_start, dtype=float)
     poles = [w for v in layout.vehicles for w in rigid_ground_frequencies(v)]
+    windows = None if windows_hz is None else [
+        (2.0 * math.pi * a, 2.0 * math.pi * b) for a, b in windows_hz]
     roots = find_roots(cs.evaluate, n_modes=modes, omega_max=omega_max,
                        omega_scale=lowest_frequency_scale(layout), guesses=guesses,
-                       avoid=np.unique(poles) if poles else None)
+                       avoid=np.unique(poles) if poles else None, windows=windows)
     problems = list(roots.problems)
     mode_list = []
     if roots.omegas.size:

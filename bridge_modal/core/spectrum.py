@@ -113,8 +113,10 @@ def _grid(top: float, n: int) -> np.ndarray:
 def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
                omega_max: float | None = None, omega_scale: float = 1.0,
                guesses: Sequence[float] | None = None, rel_tol: float = 1e-13,
-               max_rounds: int = 200, avoid: Sequence[float] | None = None) -> RootSet:
-    """All natural frequencies up to ``n_modes`` roots or up to ``omega_max`` (rad/s).
+               max_rounds: int = 200, avoid: Sequence[float] | None = None,
+               windows: Sequence[tuple[float, float]] | None = None) -> RootSet:
+    """All natural frequencies up to ``n_modes`` roots, up to ``omega_max``, or inside given
+    ``windows`` (rad/s).
 
     Args:
         evaluate: batched J and F evaluator.
@@ -125,9 +127,11 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         rel_tol: relative width to which roots are polished.
         max_rounds: safety cap on bisection rounds.
         avoid: frequencies (rad/s) that bracketing points should not sit on (vehicle poles).
+        windows: disjoint intervals (lo, hi) in rad/s: every root inside them, each window's
+            count proved by J at its two ends (used when only some modes matter).
     """
-    if (n_modes is None) == (omega_max is None):
-        raise ValueError("give exactly one of n_modes and omega_max")
+    if sum(a is not None for a in (n_modes, omega_max, windows)) != 1:
+        raise ValueError("give exactly one of n_modes, omega_max and windows")
     pts = _Points(evaluate, None if avoid is None else np.asarray(avoid, dtype=float))
     problems: list[str] = []
 
@@ -137,7 +141,17 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         guess_arr = guess_arr[np.isfinite(guess_arr) & (guess_arr > 0)]
         if guess_arr.size == 0:
             guess_arr = None
-    if omega_max is not None:
+    win = None
+    if windows is not None:
+        win = np.array(sorted((float(a), float(b)) for a, b in windows)).reshape(-1, 2)
+        pts.add(win.ravel(), keep_off_poles=False)      # the proof needs J exactly here
+        if guess_arr is not None:
+            g = guess_arr[np.any((guess_arr[:, None] > win[None, :, 0])
+                                 & (guess_arr[:, None] < win[None, :, 1]), axis=1)]
+            if g.size > 1:
+                pts.add(np.sqrt(g[:-1] * g[1:]))
+        top_w = float(win[-1, 1])
+    elif omega_max is not None:
         pts.add(np.array([omega_max]))
         if guess_arr is not None:
             g = guess_arr[guess_arr < omega_max]
@@ -164,13 +178,19 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
     def wanted(jlo: np.ndarray) -> np.ndarray:
         return jlo < n_modes if n_modes is not None else np.ones(jlo.shape, bool)
 
+    def in_scope(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        if win is None:
+            return hi <= top_w
+        return np.any((lo[:, None] >= win[None, :, 0] * (1 - 1e-15))
+                      & (hi[:, None] <= win[None, :, 1] * (1 + 1e-15)), axis=1)
+
     # ---- 2. isolate -----------------------------------------------------------------------
     rounds = 0
     while True:
         lo, hi = pts.w[:-1], pts.w[1:]
         jlo, jhi = pts.j[:-1], pts.j[1:]
         jump = jhi - jlo
-        active = wanted(jlo) & (hi <= top_w) & (jump > 0)
+        active = wanted(jlo) & in_scope(lo, hi) & (jump > 0)
         multi = active & (jump >= 2) & (hi - lo > MULTIPLE_ROOT_TOLERANCE * hi)
         at_zero = active & (lo == 0.0)
         need = multi | at_zero
@@ -191,7 +211,7 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
     lo, hi = pts.w[:-1], pts.w[1:]
     jlo, jhi = pts.j[:-1], pts.j[1:]
     jump = jhi - jlo
-    active = wanted(jlo) & (hi <= top_w) & (jump > 0)
+    active = wanted(jlo) & in_scope(lo, hi) & (jump > 0)
     roots: list[tuple[float, int]] = []
     singles = np.flatnonzero(active & (jump == 1))
     for k in np.flatnonzero(active & (jump >= 2)):
@@ -219,10 +239,16 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
     else:
         limit = float(top_w)
         count = int(pts.j[np.searchsorted(pts.w, top_w)])
-    if n_modes is None:
+    if omega_max is not None:
         idx = np.searchsorted(pts.w, omega_max)
         limit, count = float(omega_max), int(pts.j[idx])
     verified = (count == omegas.size) and not pts.non_monotone
+    if win is not None:
+        # Each window: J(hi) − J(lo) roots, and exactly those were returned.
+        j_at = {float(w): int(j) for w, j in zip(pts.w, pts.j)}
+        expected = sum(j_at[float(b)] - j_at[float(a)] for a, b in win)
+        limit, count = float(win[-1, 1]), expected
+        verified = expected == omegas.size and not pts.non_monotone
     if pts.non_monotone:
         problems.append("the eigenvalue count decreased somewhere: ill-conditioned layout")
     return RootSet(omegas, mult, verified, limit, count, pts.n_evals, problems)

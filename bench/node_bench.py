@@ -1,0 +1,136 @@
+"""Node benchmark: publish-to-prediction latency, CPU share and memory of ``modal_monitor``
+running as its own process, fed 50 layouts/s of 30 vehicles moving over the three-span bridge.
+
+    .venv/bin/python bench/node_bench.py [--duration 60] [--rate 50] [--vehicles 30]
+
+Latency is measured from the layout's header stamp (wall clock of this process at publish) to the
+arrival of the node's /diagnostics message stamped with that layout (published right after the
+prediction); layouts that the node coalesced away have no prediction and no latency. CPU is the
+node process's user + system time over the run, as a share of one core; memory is its resident
+set size after the warm-up and at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+os.environ.setdefault("ROS_LOG_DIR", str(ROOT / "out" / "ros_log"))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 90 + 5))
+
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+
+def proc_cpu_s(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def proc_rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=60.0, help="seconds of traffic")
+    ap.add_argument("--rate", type=float, default=50.0, help="layouts per second")
+    ap.add_argument("--vehicles", type=int, default=30)
+    args = ap.parse_args()
+
+    exe = Path(sys.executable).parent / "modal_monitor"
+    node_proc = subprocess.Popen(
+        [str(exe), "--ros-args", "--params-file", str(ROOT / "config" / "three_span_paper.yaml"),
+         "-p", "max_solve_rate_hz:=1000.0"], cwd=ROOT, stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    rclpy.init()
+    node = rclpy.create_node("node_bench")
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    arrivals: dict[float, float] = {}
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        st = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        arrivals.setdefault(round(st, 6), time.time())
+
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    pub_par = node.create_publisher(DiagnosticArray, "traffic/vehicle_parameters", qos)
+    pub_pos = node.create_publisher(JointState, "traffic/vehicle_positions", 10)
+    mix = ["car", "car", "van", "car", "anchor_truck", "car"]
+    ids = [f"v{i}" for i in range(args.vehicles)]
+    pub_par.publish(DiagnosticArray(status=[
+        DiagnosticStatus(name=vid, values=[KeyValue(key="class", value=mix[i % len(mix)])])
+        for i, vid in enumerate(ids)]))
+    rng = np.random.default_rng(3)
+    x0 = rng.uniform(-10.0, 90.0, args.vehicles)
+    speed = rng.uniform(12.0, 25.0, args.vehicles) * rng.choice([-1.0, 1.0], args.vehicles)
+
+    def layout(t: float) -> np.ndarray:
+        return (x0 + speed * t + 10.0) % 100.0 - 10.0      # −10 … 90 m: some off the deck
+
+    # Warm-up: wait for the node to answer.
+    deadline = time.monotonic() + 30.0
+    while not arrivals and time.monotonic() < deadline:
+        pub_pos.publish(JointState(name=ids, position=list(layout(0.0))))
+        ex.spin_once(timeout_sec=0.1)
+    if not arrivals:
+        print("node did not answer:", node_proc.stderr.read() if node_proc.poll() else "")
+        return 1
+    time.sleep(1.0)
+    arrivals.clear()
+    rss0, cpu0, t0 = proc_rss_mb(node_proc.pid), proc_cpu_s(node_proc.pid), time.time()
+    sent: list[float] = []
+    period = 1.0 / args.rate
+    next_t = time.monotonic()
+    while time.time() - t0 < args.duration:
+        now = time.time()
+        msg = JointState(name=ids, position=list(layout(now - t0)))
+        msg.header.stamp.sec = int(now)
+        msg.header.stamp.nanosec = int((now - int(now)) * 1e9)
+        pub_pos.publish(msg)
+        sent.append(round(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, 6))
+        next_t += period
+        while True:
+            left = next_t - time.monotonic()
+            if left <= 0:
+                break
+            ex.spin_once(timeout_sec=min(left, 0.005))
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.01)
+    wall = time.time() - t0
+    cpu = proc_cpu_s(node_proc.pid) - cpu0
+    rss1 = proc_rss_mb(node_proc.pid)
+    lat = np.array([arrivals[s] - s for s in sent if s in arrivals]) * 1e3
+    node_proc.send_signal(2)
+    rc = node_proc.wait(timeout=20)
+    print(f"| layouts sent | predicted | latency p50 (ms) | p99 (ms) | max (ms) | node CPU "
+          f"(% of a core) | RSS start → end (MB) | node exit |")
+    print("|---|---|---|---|---|---|---|---|")
+    print(f"| {len(sent)} at {args.rate:g}/s, {args.vehicles} vehicles, {args.duration:g} s | "
+          f"{lat.size} | {np.percentile(lat, 50):.1f} | {np.percentile(lat, 99):.1f} | "
+          f"{lat.max():.1f} | {100 * cpu / wall:.0f} | {rss0:.0f} → {rss1:.0f} | {rc} |")
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

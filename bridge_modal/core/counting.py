@@ -243,16 +243,19 @@ class CountingSystem:
             """Entries (rows × cols of a small matrix per element) spread over their terms;
             returns, for the kept ones, the numpy flat index, the kernel's (group, row,
             column, same-group), the factor, and which element and component each came from."""
-            na, nb_ = dof_node[:, rows, :, None], dof_node[:, cols, None, :]
             la, lb = dof_loc[:, rows, :, None], dof_loc[:, cols, None, :]
-            fa, fb = dof_fac[:, rows, :, None], dof_fac[:, cols, None, :]
-            shape = np.broadcast_shapes(na.shape, nb_.shape)
-            na, nb_, la, lb = (np.broadcast_to(a_, shape) for a_ in (na, nb_, la, lb))
-            flat, keep, where = place(na, la, nb_, lb)
-            factor = np.broadcast_to(fa * fb, shape)
-            elem, comp, _, _ = np.nonzero(keep)
-            return (flat[keep], [np.ascontiguousarray(a[keep], dtype=np.int64) for a in where],
-                    factor[keep], elem.astype(np.int64), comp.astype(np.int64))
+            na, nb_ = dof_node[:, rows, :, None], dof_node[:, cols, None, :]
+            shape = np.broadcast_shapes(la.shape, lb.shape)
+            # Select first (most term pairs are empty), then index only what is kept.
+            keep = (la >= 0) & (lb >= 0) & (group[nb_] >= group[na])
+            elem, comp, ta, tb = np.nonzero(np.broadcast_to(keep, shape))
+            r, c = rows[comp], cols[comp]
+            na, nb_ = dof_node[elem, r, ta], dof_node[elem, c, tb]
+            la, lb = dof_loc[elem, r, ta], dof_loc[elem, c, tb]
+            factor = dof_fac[elem, r, ta] * dof_fac[elem, c, tb]
+            flat, _, where = place(na, la, nb_, lb)
+            return (flat, [np.ascontiguousarray(a, dtype=np.int64) for a in where], factor,
+                    elem.astype(np.int64), comp.astype(np.int64))
 
         # Section unknowns (4 per section, each a term list).
         left = np.arange(nn - 1)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Iterable, Sequence
 
 from bridge_modal.errors import BridgeModalError
@@ -168,6 +169,11 @@ class Vehicle:
     def parameters(self) -> dict[str, float]:
         """The ten vehicle parameters (not id or x) as a dict keyed like scenario files."""
         return {key: getattr(self, key) for key in VEHICLE_PARAMETER_KEYS}
+
+    @cached_property
+    def parameter_key(self) -> tuple[float, ...]:
+        """The ten parameters as a tuple (hashable; identifies a vehicle class)."""
+        return tuple(getattr(self, key) for key in VEHICLE_PARAMETER_KEYS)
 
     def moved_to(self, x: float) -> "Vehicle":
         """The same vehicle with wheel 1 at ``x`` (m)."""

@@ -43,7 +43,7 @@ def _matrices(params: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _key(v: Vehicle) -> tuple[float, ...]:
-    return tuple(getattr(v, k) for k in VEHICLE_PARAMETER_KEYS)
+    return v.parameter_key
 
 
 def vehicle_matrices(v: Vehicle) -> tuple[np.ndarray, np.ndarray]:

@@ -120,8 +120,8 @@ def main() -> int:
     lat = np.array([arrivals[s] - s for s in sent if s in arrivals]) * 1e3
     node_proc.send_signal(2)
     rc = node_proc.wait(timeout=20)
-    print(f"| layouts sent | predicted | latency p50 (ms) | p99 (ms) | max (ms) | node CPU "
-          f"(% of a core) | RSS start → end (MB) | node exit |")
+    print("| layouts sent | predicted | latency p50 (ms) | p99 (ms) | max (ms) | node CPU "
+          "(% of a core) | RSS start → end (MB) | node exit |")
     print("|---|---|---|---|---|---|---|---|")
     print(f"| {len(sent)} at {args.rate:g}/s, {args.vehicles} vehicles, {args.duration:g} s | "
           f"{lat.size} | {np.percentile(lat, 50):.1f} | {np.percentile(lat, 99):.1f} | "

@@ -80,7 +80,7 @@ class TrafficState:
     def update_parameters(self, vid: str, values: Mapping[str, str]) -> None:
         """Record a vehicle's parameters (raises BridgeModalError, recording nothing, if bad)."""
         if not isinstance(vid, str) or not vid:
-            raise BridgeModalError(f"vehicle parameters: status name (vehicle id) is empty")
+            raise BridgeModalError("vehicle parameters: status name (vehicle id) is empty")
         self.params[vid] = parse_parameters(vid, values, self.classes)
 
     def scenario(self, names: Sequence[str], positions: Sequence[float]) -> Scenario:

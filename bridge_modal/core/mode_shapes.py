@@ -5,7 +5,7 @@ null vector of the assembled dynamic stiffness K(ω*) (``assembly.py``; vehicles
 so their amplitudes come out directly) is found by one inverse-iteration solve with the banded
 LU; a root of multiplicity k gets a k-dimensional null space from k + 1 right-hand sides.
 Inside each section the deflection is rebuilt exactly from its end values (Eq. 3, in the
-scaled basis of ``section.section_shape``), all sections and modes at once.
+well-conditioned basis sin βξ, cos βξ, e^{−βξ}, e^{−β(L−ξ)}), all sections and modes at once.
 
 The bridge energy fraction is the bridge's share of the mode's kinetic energy,
 ``∫ m φ² dx / (∫ m φ² dx + Σ_vehicles (m_t1 Y_t1² + m_t2 Y_t2² + m_b Y_b² + I_b θ²))``, the

@@ -217,38 +217,6 @@ def section_stiffness_matrices(F: np.ndarray, length_m: np.ndarray,
     return K
 
 
-def section_shape(end_values: np.ndarray, beta: float, length_m: float,
-                  xi_m: np.ndarray) -> np.ndarray:
-    """Deflection (m per unit of the end values) inside one section at local coordinates ``xi_m``.
-
-    The exact shape of Eq. (3) is rebuilt from the end values ``(w1, θ1, w2, θ2)`` in the
-    well-conditioned basis ``sin βξ, cos βξ, e^{−βξ}, e^{−β(L−ξ)}``, which spans the same space
-    as the paper's without overflow. When βL is tiny the section barely differs from a static
-    one and the Hermite cubic is used (error O((βL)⁴)).
-    """
-    w1, t1, w2, t2 = (float(v) for v in end_values)
-    L = float(length_m)
-    xi = np.asarray(xi_m, dtype=float)
-    lam = beta * L
-    if lam < 1e-3:
-        r = xi / L
-        n1 = 1 - 3 * r ** 2 + 2 * r ** 3
-        n2 = L * (r - 2 * r ** 2 + r ** 3)
-        n3 = 3 * r ** 2 - 2 * r ** 3
-        n4 = L * (-r ** 2 + r ** 3)
-        return n1 * w1 + n2 * t1 + n3 * w2 + n4 * t2
-    e = np.exp(-lam)
-    s, c = np.sin(lam), np.cos(lam)
-    A = np.array([[0.0, 1.0, 1.0, e],
-                  [1.0, 0.0, -1.0, e],
-                  [s, c, e, 1.0],
-                  [c, -s, -e, 1.0]])
-    coef = np.linalg.solve(A, np.array([w1, t1 / beta, w2, t2 / beta]))
-    bx = beta * xi
-    return (coef[0] * np.sin(bx) + coef[1] * np.cos(bx)
-            + coef[2] * np.exp(-bx) + coef[3] * np.exp(-beta * (L - xi)))
-
-
 def short_section_matrices(lam: np.ndarray, length_m: np.ndarray, flexural_rigidity: np.ndarray,
                            kind: str) -> np.ndarray:
     """Dynamic stiffness (…, 4, 4) of short sections in rigid-link unknowns.

@@ -44,14 +44,14 @@ def matched_error(found: np.ndarray, exact: np.ndarray) -> tuple[float, int]:
     """Largest relative error of the matched roots, and how many exact roots have no found
     root within 1e-6 relative (each found root matches at most one exact root)."""
     used = np.zeros(found.size, bool)
-    worst, missed = 0.0, 0
+    worst, missed = float("nan"), 0
     for e in exact:
         d = np.abs(found - e) / e
         d[used] = np.inf
         j = int(np.argmin(d)) if d.size else -1
         if j >= 0 and d[j] <= 1e-6:
             used[j] = True
-            worst = max(worst, float(d[j]))
+            worst = float(d[j]) if np.isnan(worst) else max(worst, float(d[j]))
         else:
             missed += 1
     return worst, missed
@@ -106,7 +106,7 @@ def main() -> int:
                   f"{speed:>7.1f}x | {err:>14.1e} | {missed:>6} |")
     print("\nvs exact: time relative to the exact cold solve of the same layout (20x = 20 times slower).")
     print("missed: roots below the last wanted one that the method did not return "
-          "(exact rows: 0 = count-verified).")
+          "(exact rows: 0 = count-verified); nan: no root matched.")
     return 0
 
 

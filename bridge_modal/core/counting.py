@@ -380,7 +380,9 @@ class CountingSystem:
                       + veh + (self.n_groups, gsize, POLE_NEAR))
             keep = [np.ascontiguousarray(a) if isinstance(a, np.ndarray) else a for a in arrays]
             self._c_keep = keep
-            self._c_args = [a.ctypes.data_as(ctypes.c_void_p) if isinstance(a, np.ndarray)
+            # Plain addresses (the arrays are kept alive in _c_keep): ndarray.ctypes.data_as
+            # builds reference cycles that pile up until a full garbage collection.
+            self._c_args = [ctypes.c_void_p(a.ctypes.data) if isinstance(a, np.ndarray)
                             else (ctypes.c_double(a) if isinstance(a, float)
                                   else ctypes.c_int64(a)) for a in keep]
         return self._c_args
@@ -396,10 +398,10 @@ class CountingSystem:
             rhs = np.ascontiguousarray(rhs, dtype=float)
             nrhs = rhs.shape[-1]
             x = np.empty_like(rhs)
-            rhs_p, x_p = rhs.ctypes.data_as(ctypes.c_void_p), x.ctypes.data_as(ctypes.c_void_p)
-        rc = _KERNEL(ctypes.c_int64(nb), w.ctypes.data_as(ctypes.c_void_p), *self._c_arguments(),
-                    count.ctypes.data_as(ctypes.c_void_p), logf.ctypes.data_as(ctypes.c_void_p),
-                    signf.ctypes.data_as(ctypes.c_void_p), ctypes.c_int64(nrhs), rhs_p, x_p)
+            rhs_p, x_p = ctypes.c_void_p(rhs.ctypes.data), ctypes.c_void_p(x.ctypes.data)
+        rc = _KERNEL(ctypes.c_int64(nb), ctypes.c_void_p(w.ctypes.data), *self._c_arguments(),
+                     ctypes.c_void_p(count.ctypes.data), ctypes.c_void_p(logf.ctypes.data),
+                     ctypes.c_void_p(signf.ctypes.data), ctypes.c_int64(nrhs), rhs_p, x_p)
         if rc != 0:
             raise RuntimeError(f"counting kernel failed with code {rc}")
         return Evaluation(w, count, logf, signf), x

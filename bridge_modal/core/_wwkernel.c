@@ -6,8 +6,8 @@
  * It does what the numpy path in counting.py does — same section functions (section.py), same
  * rigid-link unknowns for short sections, same condensed vehicles, same block-tridiagonal
  * storage — except that the blocks, at their own sizes, are eliminated one after another along
- * the deck (block L D L^T) instead of by cyclic reduction: both are congruences, so the inertia
- * is the same. The numpy path stays as the reference; tests check that both agree.
+ * the deck (block L D L^T, each block factored without pivoting) instead of by cyclic
+ * reduction: both are congruences, so the inertia is the same. The numpy path stays as the reference; tests check that both agree.
  *
  * Plain C with pointer arguments, loaded through ctypes: no Python or numpy headers needed.
  */
@@ -54,38 +54,39 @@ static int64_t clamped_count(double lam, double dsc) {
     return i - (int64_t)floor((1.0 - parity * sg) / 2.0);
 }
 
-/* Gauss–Jordan without pivoting of the s×s block A (row-major) into inv, accumulating the
- * negative-pivot count, ln|pivot| and the sign. */
-static void gauss_jordan(double *A, double *inv, int s, int64_t *neg, double *logabs,
-                         double *sign) {
-    memset(inv, 0, sizeof(double) * s * s);
-    for (int i = 0; i < s; i++) inv[i * s + i] = 1.0;
+/* L D L^T without pivoting of the symmetric s×s block A (row-major, both triangles given),
+ * in place: D on the diagonal, L (unit) strictly below it. Accumulates the negative-pivot count,
+ * ln|pivot| and the sign. A zero pivot is replaced by the smallest normal number and marks the
+ * determinant zero. */
+static void ldl_factor(double *A, int s, int64_t *neg, double *logabs, double *sign) {
     for (int k = 0; k < s; k++) {
-        double p = A[k * s + k];
-        if (p < 0) (*neg)++;
-        if (p == 0.0) {
+        double d = A[k * s + k];
+        for (int m = 0; m < k; m++) d -= A[k * s + m] * A[k * s + m] * A[m * s + m];
+        if (d < 0) (*neg)++;
+        if (d == 0.0) {
             *sign = 0.0;
             *logabs = -INFINITY;
-            p = TINY;
+            d = TINY;
         } else {
-            *logabs += log(fabs(p));
-            if (p < 0) *sign = -*sign;
+            *logabs += log(fabs(d));
+            if (d < 0) *sign = -*sign;
         }
-        double r = 1.0 / p;
-        for (int j = 0; j < s; j++) {
-            A[k * s + j] *= r;
-            inv[k * s + j] *= r;
-        }
-        for (int i = 0; i < s; i++) {
-            if (i == k) continue;
-            double f = A[i * s + k];
-            if (f == 0.0) continue;
-            for (int j = 0; j < s; j++) {
-                A[i * s + j] -= f * A[k * s + j];
-                inv[i * s + j] -= f * inv[k * s + j];
-            }
+        A[k * s + k] = d;
+        for (int i = k + 1; i < s; i++) {
+            double v = A[i * s + k];
+            for (int m = 0; m < k; m++) v -= A[i * s + m] * A[k * s + m] * A[m * s + m];
+            A[i * s + k] = v / d;
         }
     }
+}
+
+/* Solve (L D L^T) v = b in place, with the factors of ldl_factor. */
+static void ldl_solve(const double *F, int s, double *v) {
+    for (int i = 0; i < s; i++)
+        for (int m = 0; m < i; m++) v[i] -= F[i * s + m] * v[m];
+    for (int i = 0; i < s; i++) v[i] /= F[i * s + i];
+    for (int i = s - 1; i >= 0; i--)
+        for (int m = i + 1; m < s; m++) v[i] -= F[m * s + i] * v[m];
 }
 
 /* Rigid-link bases (section._LINK), row-major 4×4: kind 1 = child right, 2 = child left. */
@@ -168,7 +169,7 @@ int ww_evaluate(
     double *store = NULL, *Wall = NULL, *y = NULL;
     double *ksec = malloc(sizeof(double) * (ns > 0 ? ns * 16 : 1));
     double *keff = malloc(sizeof(double) * (nv > 0 ? nv * 4 : 1));
-    double S[MAX_S * MAX_S], T[MAX_S * MAX_S], tmp[MAX_S];
+    double T[MAX_S * MAX_S], tmp[MAX_S];
     int rc = 0;
     if (!ksec || !keff) { rc = -2; goto done; }
     for (int64_t b = 0; b < nb; b++) {
@@ -257,7 +258,10 @@ int ww_evaluate(
             store[flat_index(ve_g[e], ve_a[e], ve_b[e], ve_same[e], fill, doff, eoff, dsize)] +=
                 keff[4 * ve_veh[e] + ve_comp[e]] * ve_scale[e];
 
-        /* Block L D L^T along the deck; with right-hand sides, forward elimination too. */
+        /* Block L D L^T along the deck: each group's block, less the Schur complement of the
+         * groups before it, is factored as L D L^T (no pivoting; the pivots' signs are the
+         * inertia). The coupling E to the previous group has few nonzero columns, so the
+         * Schur term E^T S⁻¹ E is formed from solves for those columns only. */
         int64_t neg = 0;
         double logdet = 0.0, sdet = 1.0;
         if (nrhs > 0) {
@@ -269,38 +273,46 @@ int ww_evaluate(
         }
         for (int64_t g = 0; g < ng; g++) {
             const int s = (int)fill[g];
-            memcpy(S, store + doff[g], sizeof(double) * s * s);
+            double *F = Wall + doff[g];                       /* L (strict lower) and D (diag) */
+            memcpy(F, store + doff[g], sizeof(double) * s * s);
             if (g > 0) {
                 const int p = (int)fill[g - 1];
-                const double *E = store + dsize + eoff[g - 1];    /* p × s: rows g-1, cols g */
-                const double *W = Wall + doff[g - 1];              /* p × p */
-                for (int i = 0; i < p; i++)           /* T = W E  (p × s) */
-                    for (int j = 0; j < s; j++) {
+                const double *E = store + dsize + eoff[g - 1];    /* p × s */
+                const double *Fp = Wall + doff[g - 1];
+                int cols[MAX_S], nc = 0;
+                for (int j = 0; j < s; j++) {
+                    int nz = 0;
+                    for (int i = 0; i < p && !nz; i++) nz = E[i * s + j] != 0.0;
+                    if (nz) cols[nc++] = j;
+                }
+                /* Z = S_{g-1}⁻¹ E[:, cols]  (p × nc), by the previous group's factors. */
+                for (int c = 0; c < nc; c++) {
+                    for (int i = 0; i < p; i++) tmp[i] = E[i * s + cols[c]];
+                    ldl_solve(Fp, p, tmp);
+                    for (int i = 0; i < p; i++) T[i * MAX_S + c] = tmp[i];
+                }
+                for (int a = 0; a < nc; a++)                 /* S[cols, cols] -= E^T Z */
+                    for (int c = 0; c < nc; c++) {
                         double acc = 0.0;
-                        for (int k = 0; k < p; k++) acc += W[i * p + k] * E[k * s + j];
-                        T[i * s + j] = acc;
+                        for (int i = 0; i < p; i++) acc += E[i * s + cols[a]] * T[i * MAX_S + c];
+                        F[cols[a] * s + cols[c]] -= acc;
                     }
-                for (int i = 0; i < s; i++)           /* S -= E^T T */
-                    for (int j = 0; j < s; j++) {
+                for (int64_t r = 0; r < nrhs; r++) {         /* y_g -= E^T S_{g-1}⁻¹ y_{g-1} */
+                    for (int i = 0; i < p; i++) tmp[i] = y[(coff[g - 1] + i) * nrhs + r];
+                    ldl_solve(Fp, p, tmp);
+                    for (int c = 0; c < nc; c++) {
                         double acc = 0.0;
-                        for (int k = 0; k < p; k++) acc += E[k * s + i] * T[k * s + j];
-                        S[i * s + j] -= acc;
+                        for (int i = 0; i < p; i++) acc += E[i * s + cols[c]] * tmp[i];
+                        y[(coff[g] + cols[c]) * nrhs + r] -= acc;
                     }
-                for (int64_t r = 0; r < nrhs; r++)    /* y_g -= T^T y_{g-1} */
-                    for (int j = 0; j < s; j++) {
-                        double acc = 0.0;
-                        for (int k = 0; k < p; k++)
-                            acc += T[k * s + j] * y[(coff[g - 1] + k) * nrhs + r];
-                        y[(coff[g] + j) * nrhs + r] -= acc;
-                    }
+                }
             }
-            gauss_jordan(S, Wall + doff[g], s, &neg, &logdet, &sdet);
+            ldl_factor(F, s, &neg, &logdet, &sdet);
         }
         if (nrhs > 0) {
-            /* Back substitution x_g = W_g (y_g - E_g x_{g+1}), in place in y. */
+            /* Back substitution: x_g = S_g⁻¹ (y_g - E_g x_{g+1}), in place in y. */
             for (int64_t g = ng - 1; g >= 0; g--) {
                 const int s = (int)fill[g];
-                const double *W = Wall + doff[g];
                 for (int64_t r = 0; r < nrhs; r++) {
                     for (int i = 0; i < s; i++) {
                         double acc = y[(coff[g] + i) * nrhs + r];
@@ -312,11 +324,8 @@ int ww_evaluate(
                         }
                         tmp[i] = acc;
                     }
-                    for (int i = 0; i < s; i++) {
-                        double acc = 0.0;
-                        for (int k = 0; k < s; k++) acc += W[i * s + k] * tmp[k];
-                        y[(coff[g] + i) * nrhs + r] = acc;
-                    }
+                    ldl_solve(Wall + doff[g], s, tmp);
+                    for (int i = 0; i < s; i++) y[(coff[g] + i) * nrhs + r] = tmp[i];
                 }
             }
             for (int64_t g = 0; g < ng; g++)

@@ -2,6 +2,7 @@
 running as its own process, fed 50 layouts/s of 30 vehicles moving over the three-span bridge.
 
     .venv/bin/python bench/node_bench.py [--duration 60] [--rate 50] [--vehicles 30]
+                                         [--max-solve-rate HZ]
 
 Latency is measured from the layout's header stamp (wall clock of this process at publish) to the
 arrival of the node's /diagnostics message stamped with that layout (published right after the
@@ -50,12 +51,16 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=60.0, help="seconds of traffic")
     ap.add_argument("--rate", type=float, default=50.0, help="layouts per second")
     ap.add_argument("--vehicles", type=int, default=30)
+    ap.add_argument("--max-solve-rate", type=float, default=None,
+                    help="override the config's max_solve_rate_hz (default: keep the config's)")
     args = ap.parse_args()
 
     exe = Path(sys.executable).parent / "modal_monitor"
+    cmd = [str(exe), "--ros-args", "--params-file", str(ROOT / "config" / "three_span_paper.yaml")]
+    if args.max_solve_rate is not None:
+        cmd += ["-p", f"max_solve_rate_hz:={args.max_solve_rate:f}"]
     node_proc = subprocess.Popen(
-        [str(exe), "--ros-args", "--params-file", str(ROOT / "config" / "three_span_paper.yaml"),
-         "-p", "max_solve_rate_hz:=1000.0"], cwd=ROOT, stdin=subprocess.DEVNULL,
+        cmd, cwd=ROOT, stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     rclpy.init()
     node = rclpy.create_node("node_bench")
@@ -123,7 +128,9 @@ def main() -> int:
     print("| layouts sent | predicted | latency p50 (ms) | p99 (ms) | max (ms) | node CPU "
           "(% of a core) | RSS start → end (MB) | node exit |")
     print("|---|---|---|---|---|---|---|---|")
-    print(f"| {len(sent)} at {args.rate:g}/s, {args.vehicles} vehicles, {args.duration:g} s | "
+    cap = "config" if args.max_solve_rate is None else f"{args.max_solve_rate:g}/s"
+    print(f"| {len(sent)} at {args.rate:g}/s, {args.vehicles} vehicles, {args.duration:g} s, "
+          f"solve cap {cap} | "
           f"{lat.size} | {np.percentile(lat, 50):.1f} | {np.percentile(lat, 99):.1f} | "
           f"{lat.max():.1f} | {100 * cpu / wall:.0f} | {rss0:.0f} → {rss1:.0f} | {rc} |")
     ex.shutdown()

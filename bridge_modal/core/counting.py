@@ -95,13 +95,6 @@ SHORT_SECTION = 0.02
 POLE_NEAR = 1e-2
 
 
-def _depth(parent: np.ndarray, k: int) -> int:
-    d = 0
-    while parent[k] >= 0:
-        k, d = parent[k], d + 1
-    return d
-
-
 class CountingSystem:
     """The condensed, block-tridiagonal form of one layout, ready to be evaluated at batches of ω.
 
@@ -155,16 +148,14 @@ class CountingSystem:
         n_groups = int(group[-1]) + 1
         # Local numbering of the free unknowns inside each group: w (if free), θ for each node
         # (for a child node: its deformation w and θ).
-        w_local = np.full(nn, -1, dtype=np.int64)
-        t_local = np.empty(nn, dtype=np.int64)
-        fill = np.zeros(n_groups, dtype=np.int64)
-        for k in range(nn):
-            g = group[k]
-            if not layout.node_is_support[k]:
-                w_local[k] = fill[g]
-                fill[g] += 1
-            t_local[k] = fill[g]
-            fill[g] += 1
+        free_w = ~layout.node_is_support
+        per_node = 1 + free_w.astype(np.int64)
+        start = np.cumsum(per_node) - per_node                 # first unknown of each node
+        first_of_group = np.flatnonzero(np.r_[True, np.diff(group) != 0])
+        local = start - start[first_of_group][group]
+        w_local = np.where(free_w, local, -1).astype(np.int64)
+        t_local = (local + free_w).astype(np.int64)
+        fill = np.bincount(group, weights=per_node, minlength=n_groups).astype(np.int64)
         s = int(fill.max())
         self.n_groups, self.block_size = n_groups, s
         self.max_group_size = s
@@ -185,34 +176,45 @@ class CountingSystem:
         # Every physical w and θ of a node as a sum of terms factor × stored unknown, each
         # unknown named by (node, local index). A child's terms are its parent's carried
         # rigidly plus its own deformation.
-        w_terms: list[list[tuple[int, int, float]]] = [[] for _ in range(nn)]
-        t_terms: list[list[tuple[int, int, float]]] = [[] for _ in range(nn)]
-        order = sorted(range(nn), key=lambda k: _depth(parent, k))
-        for k in order:
-            own_w = [(k, int(w_local[k]), 1.0)] if w_local[k] >= 0 else []
-            own_t = [(k, int(t_local[k]), 1.0 / ell[k])]
+        own_w = [[(k, int(w_local[k]), 1.0)] if w_local[k] >= 0 else [] for k in range(nn)]
+        own_t = [[(k, int(t_local[k]), 1.0 / ell[k])] for k in range(nn)]
+        w_terms: dict[int, list[tuple[int, int, float]]] = {}
+        t_terms: dict[int, list[tuple[int, int, float]]] = {}
+
+        def terms(k: int) -> tuple[list, list]:
+            """Term lists of node k (only children differ from their own unknowns)."""
             p_ = parent[k]
             if p_ < 0:
-                w_terms[k], t_terms[k] = own_w, own_t
-            else:
+                return own_w[k], own_t[k]
+            if k not in w_terms:
+                pw, pt = terms(int(p_))
                 e = layout.node_x_m[k] - layout.node_x_m[p_]
-                w_terms[k] = w_terms[p_] + [(n_, l_, f_ * e) for n_, l_, f_ in t_terms[p_]] + own_w
-                t_terms[k] = t_terms[p_] + own_t
-        M = max(max(len(t) for t in w_terms), max(len(t) for t in t_terms), 1)
+                w_terms[k] = pw + [(n_, l_, f_ * e) for n_, l_, f_ in pt] + own_w[k]
+                t_terms[k] = pt + own_t[k]
+            return w_terms[k], t_terms[k]
 
-        def pack(terms: list[list[tuple[int, int, float]]]) -> tuple[np.ndarray, ...]:
-            node = np.zeros((len(terms), M), dtype=np.int64)
-            loc = np.full((len(terms), M), -1, dtype=np.int64)
-            fac = np.zeros((len(terms), M))
-            for r, tl in enumerate(terms):
+        for k in np.flatnonzero(parent >= 0):
+            terms(int(k))
+        M = max([1] + [len(t) for t in w_terms.values()] + [len(t) for t in t_terms.values()])
+
+        def pack(own_loc: np.ndarray, own_fac: np.ndarray,
+                 special: dict[int, list[tuple[int, int, float]]]) -> tuple[np.ndarray, ...]:
+            node = np.zeros((nn, M), dtype=np.int64)
+            node[:, 0] = np.arange(nn)
+            loc = np.full((nn, M), -1, dtype=np.int64)
+            loc[:, 0] = own_loc
+            fac = np.zeros((nn, M))
+            fac[:, 0] = own_fac
+            for r, tl in special.items():
+                node[r], loc[r], fac[r] = 0, -1, 0.0
                 for m_, (n_, l_, f_) in enumerate(tl):
                     node[r, m_], loc[r, m_], fac[r, m_] = n_, l_, f_
             return node, loc, fac
 
-        self._w_terms, self._t_terms = pack(w_terms), pack(t_terms)
-        own_w_pack = pack([[(k, int(w_local[k]), 1.0)] if w_local[k] >= 0 else []
-                           for k in range(nn)])
-        own_t_pack = pack([[(k, int(t_local[k]), 1.0 / ell[k])] for k in range(nn)])
+        own_w_pack = pack(w_local, np.where(w_local >= 0, 1.0, 0.0), {})
+        own_t_pack = pack(t_local, 1.0 / ell, {})
+        self._w_terms = pack(w_local, np.where(w_local >= 0, 1.0, 0.0), w_terms)
+        self._t_terms = pack(t_local, 1.0 / ell, t_terms)
 
         # Storage: D blocks then E blocks (E[g] couples group g to g+1), per batch element.
         d_size = n_groups * s * s

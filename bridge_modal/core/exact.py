@@ -42,7 +42,8 @@ def lowest_frequency_scale(layout: Layout) -> float:
     b = layout.bridge
     spans = [(math.pi / L) ** 2 * math.sqrt(ei / m)
              for L, ei, m in zip(b.spans, b.flexural_rigidity, b.mass_per_length)]
-    veh = [float(rigid_ground_frequencies(v)[0]) for v in layout.vehicles]
+    distinct = {v.parameter_key: v for v in layout.vehicles}.values()
+    veh = [float(rigid_ground_frequencies(v)[0]) for v in distinct]
     return min(spans + veh)
 
 
@@ -69,7 +70,8 @@ def solve_exact(scenario: Scenario, *, modes: int | None = None,
     guesses = None
     if warm_start is not None and len(warm_start):
         guesses = np.asarray(warm_start, dtype=float)
-    poles = [w for v in layout.vehicles for w in rigid_ground_frequencies(v)]
+    distinct = {v.parameter_key: v for v in layout.vehicles}.values()
+    poles = [w for v in distinct for w in rigid_ground_frequencies(v)]
     windows = None if windows_hz is None else [
         (2.0 * math.pi * a, 2.0 * math.pi * b) for a, b in windows_hz]
     roots = find_roots(cs.evaluate, n_modes=modes, omega_max=omega_max,

@@ -100,7 +100,11 @@ class CountingSystem:
 
     Attributes:
         layout: the layout.
-        n_groups, block_size: number of node groups and their (padded) size.
+        n_groups, block_size: number of node groups and the largest group's size (the numpy
+            path pads every block to it; the kernel does not).
+        max_group_size: the same, the kernel's limit being 64 unknowns per group.
+        n_unknowns: unknowns of the condensed system (the length of ``solve`` vectors).
+        short_sections: how many sections are carried in rigid-link unknowns.
     """
 
     def __init__(self, layout: Layout):
@@ -216,16 +220,10 @@ class CountingSystem:
         self._w_terms = pack(w_local, np.where(w_local >= 0, 1.0, 0.0), w_terms)
         self._t_terms = pack(t_local, 1.0 / ell, t_terms)
 
-        # Storage: D blocks then E blocks (E[g] couples group g to g+1), per batch element.
+        # Numpy storage: padded D blocks then E blocks (E[g] couples group g to g+1), per batch
+        # element. The kernel lays out its own, unpadded, per trial frequency.
         d_size = n_groups * s * s
-        sq = fill * fill
-        c_doff = np.concatenate([[0], np.cumsum(sq)[:-1]]).astype(np.int64)
-        c_dsize = int(sq.sum())
-        prod = fill[:-1] * fill[1:]
-        c_eoff = np.concatenate([[0], np.cumsum(prod)[:-1]]).astype(np.int64) if prod.size \
-            else np.zeros(1, np.int64)
-        self._c_groups = (fill.astype(np.int64), c_doff, c_eoff, goff.astype(np.int64),
-                          c_dsize + int(prod.sum()), int(fill.sum()))
+        self._group_sizes = np.ascontiguousarray(fill, dtype=np.int64)
         self._stride = d_size + max(n_groups - 1, 0) * s * s
         self._cond_index = (goff, group)
 
@@ -376,7 +374,7 @@ class CountingSystem:
             else:
                 ei, ed = np.zeros(1, np.int64), np.zeros(1)
                 veh = (0, ed, ed, ed, 0, ei, ei, ei, ei, ei, ei, ed, 0, ei, ei, ed, ei, ed)
-            gsize = self._c_groups[0]
+            gsize = self._group_sizes
             arrays = ((self._L.size, self._L, self._EI, mu4, self._sec_kind, short, _SERIES,
                        sg.size, self._sec_id, self._sec_comp, sg, sa, sb, ss, self._sec_scale)
                       + veh + (self.n_groups, gsize, POLE_NEAR))

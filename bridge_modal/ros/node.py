@@ -188,7 +188,8 @@ class ModalMonitor(Node):
 
     # ---- inputs ------------------------------------------------------------------------
     def _report(self, level: int, text: str) -> None:
-        self._problem, self._problem_level = text, level
+        with self._lock:
+            self._problem, self._problem_level = text, level
         self.get_logger().warning(text, throttle_duration_sec=5.0)
         self._publish_diagnostics()
 
@@ -265,6 +266,12 @@ class ModalMonitor(Node):
                 dt = time.perf_counter() - t0
             except BridgeModalError as exc:
                 self._report(DiagnosticStatus.ERROR, f"solve failed: {exc}")
+                continue
+            except Exception as exc:  # noqa: BLE001 - a numerical failure must not stop the node
+                # Reported as ERROR on /diagnostics and logged; the last good prediction stays
+                # and the next layout is tried.
+                self._report(DiagnosticStatus.ERROR,
+                             f"solve failed ({type(exc).__name__}): {exc}")
                 continue
             with self._lock:
                 if traffic is not self._traffic:     # parameters changed meanwhile

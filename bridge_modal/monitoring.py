@@ -155,8 +155,9 @@ class Predictor:
     Traffic moves a bridge frequency by a few per cent, so each loaded bridge mode is sought in
     a window of ±``window`` around its bare value: only the roots there (bridge modes and any
     vehicle mode that strays in) are found and classified, each window proved complete by the
-    count. If a window holds fewer bridge-dominated modes than bare ones, the full spectrum is
-    solved up to the highest wanted one instead."""
+    count. If a window holds fewer bridge-dominated modes than bare ones, one window over the
+    whole band (0.7 × the first to 1.3 × the last bare frequency) is solved, and only if that
+    fails too the full spectrum up to the highest wanted mode."""
 
     def __init__(self, bridge: Bridge, modes: int, window: float = 0.1):
         self.bridge = bridge
@@ -187,7 +188,15 @@ class Predictor:
             # (a neighbouring bare mode may have moved in, too): the lowest ones are the answer.
             self._last = result
             return tuple(float(x) for x in f[:self.modes]), result
-        fmax = self.bare_hz[-1] * 1.3
+        # One window over the whole band next: it still skips the clusters of vehicle modes far
+        # below the first bridge mode, which are most of the cost of a full solve.
+        lo, hi = self.bare_hz[0] * 0.7, self.bare_hz[-1] * 1.3
+        result = solve(scenario, windows_hz=[(lo, hi)], n_samples=2)
+        f = result.bridge_frequencies_hz
+        if result.count_verified and f.size >= self.modes:
+            self._last = result
+            return tuple(float(x) for x in f[:self.modes]), result
+        fmax = hi
         for _ in range(8):
             result = solve(scenario, max_frequency_hz=fmax, n_samples=2)
             f = result.bridge_frequencies_hz

@@ -54,3 +54,13 @@ def test_predictor_matches_the_full_spectrum():
         got, _ = p.predict(sc)
         full = solve(sc, max_frequency_hz=60.0).bridge_frequencies_hz[:6]
         np.testing.assert_allclose(got, full, rtol=1e-11)
+
+
+def test_predictor_fallback_when_a_window_misses_its_mode():
+    # Windows of ±0.01 % cannot hold the loaded modes: the band-wide window takes over.
+    p = Predictor(anchor_bridge(), modes=4, window=1e-4)
+    sc = Scenario(anchor_bridge(), (half_car("A", 12.5), half_car("B", 47.5)))
+    got, result = p.predict(sc)
+    full = solve(sc, max_frequency_hz=60.0).bridge_frequencies_hz[:4]
+    np.testing.assert_allclose(got, full, rtol=1e-11)
+    assert result.count_verified

@@ -116,7 +116,7 @@ class TrafficState:
         moved more than the tolerance, or has other parameters."""
         if self._solved is None:
             return True
-        now = {v.id: (v.x, tuple(v.parameters().values())) for v in scenario.vehicles}
+        now = {v.id: (v.x, v.parameter_key) for v in scenario.vehicles}
         if now.keys() != self._solved.keys():
             return True
         for vid, (x, p) in now.items():
@@ -127,7 +127,7 @@ class TrafficState:
 
     def mark_solved(self, scenario: Scenario) -> None:
         """Remember ``scenario`` as the layout of the current prediction."""
-        self._solved = {v.id: (v.x, tuple(v.parameters().values())) for v in scenario.vehicles}
+        self._solved = {v.id: (v.x, v.parameter_key) for v in scenario.vehicles}
 
 
 @dataclass(frozen=True)

@@ -74,6 +74,7 @@ class _Points:
         self.logf = np.full(1, np.nan)
         self.sign = np.zeros(1)
         self.n_evals = 0
+        self.non_monotone = False      # set if the count ever decreased with ω
 
     def add(self, omegas: np.ndarray, keep_off_poles: bool = True) -> None:
         omegas = np.asarray(omegas, dtype=float)
@@ -102,8 +103,6 @@ class _Points:
         # A count that decreases with ω would be a numerical failure of the count itself.
         if np.any(np.diff(self.j) < 0):
             self.non_monotone = True
-
-    non_monotone = False
 
 
 def _grid(top: float, n: int) -> np.ndarray:

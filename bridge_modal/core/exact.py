@@ -36,15 +36,13 @@ from bridge_modal.core.spectrum import find_roots
 from bridge_modal.core.vehicle import rigid_ground_frequencies
 
 
-def lowest_frequency_scale(layout: Layout) -> float:
+def lowest_frequency_scale(layout: Layout, vehicle_frequencies: Sequence[float]) -> float:
     """A rough size (rad/s) of the lowest natural frequency: the lowest simply supported span
-    frequency or the lowest vehicle frequency on rigid ground, whichever is lower."""
+    frequency or the lowest of the vehicles' rigid-ground frequencies, whichever is lower."""
     b = layout.bridge
     spans = [(math.pi / L) ** 2 * math.sqrt(ei / m)
              for L, ei, m in zip(b.spans, b.flexural_rigidity, b.mass_per_length)]
-    distinct = {v.parameter_key: v for v in layout.vehicles}.values()
-    veh = [float(rigid_ground_frequencies(v)[0]) for v in distinct]
-    return min(spans + veh)
+    return min(spans + list(vehicle_frequencies))
 
 
 def solve_exact(scenario: Scenario, *, modes: int | None = None,
@@ -70,13 +68,15 @@ def solve_exact(scenario: Scenario, *, modes: int | None = None,
     guesses = None
     if warm_start is not None and len(warm_start):
         guesses = np.asarray(warm_start, dtype=float)
+    # Rigid-ground frequencies once per vehicle class: the search scale and the poles that
+    # bracketing points keep clear of.
     distinct = {v.parameter_key: v for v in layout.vehicles}.values()
-    poles = [w for v in distinct for w in rigid_ground_frequencies(v)]
+    poles = np.unique([w for v in distinct for w in rigid_ground_frequencies(v)])
     windows = None if windows_hz is None else [
         (2.0 * math.pi * a, 2.0 * math.pi * b) for a, b in windows_hz]
     roots = find_roots(cs.evaluate, n_modes=modes, omega_max=omega_max,
-                       omega_scale=lowest_frequency_scale(layout), guesses=guesses,
-                       avoid=np.unique(poles) if poles else None, windows=windows)
+                       omega_scale=lowest_frequency_scale(layout, poles), guesses=guesses,
+                       avoid=poles if poles.size else None, windows=windows)
     problems = list(roots.problems)
     mode_list = []
     if roots.omegas.size:

@@ -164,7 +164,6 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         if guess_arr is not None:
             g = guess_arr
             pts.add(np.concatenate([[g[0] * 0.8], np.sqrt(g[:-1] * g[1:]), [g[-1] * 1.02]]))
-        top_w = pts.w[-1]
         while pts.j[-1] < n_modes:
             base = max(pts.w[-1], omega_scale)
             pts.add(base * 2.0 ** np.arange(1, 7))
@@ -232,22 +231,19 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
     omegas = np.array([w for w, m in roots for _ in range(m)])
     mult = np.array([m for w, m in roots for _ in range(m)], dtype=np.int64)
     # ---- proof ------------------------------------------------------------------------------
-    if active.any():
+    if win is not None:
+        # Each window holds J(hi) − J(lo) roots, and exactly those must have been returned.
+        j_at = {float(w): int(j) for w, j in zip(pts.w, pts.j)}
+        limit = float(win[-1, 1])
+        count = sum(j_at[float(b)] - j_at[float(a)] for a, b in win)
+    elif omega_max is not None:
+        limit, count = float(omega_max), int(pts.j[np.searchsorted(pts.w, omega_max)])
+    elif active.any():
         last = np.flatnonzero(active)[-1]
         limit, count = float(hi[last]), int(jhi[last])
     else:
-        limit = float(top_w)
-        count = int(pts.j[np.searchsorted(pts.w, top_w)])
-    if omega_max is not None:
-        idx = np.searchsorted(pts.w, omega_max)
-        limit, count = float(omega_max), int(pts.j[idx])
-    verified = (count == omegas.size) and not pts.non_monotone
-    if win is not None:
-        # Each window: J(hi) − J(lo) roots, and exactly those were returned.
-        j_at = {float(w): int(j) for w, j in zip(pts.w, pts.j)}
-        expected = sum(j_at[float(b)] - j_at[float(a)] for a, b in win)
-        limit, count = float(win[-1, 1]), expected
-        verified = expected == omegas.size and not pts.non_monotone
+        limit, count = float(top_w), int(pts.j[np.searchsorted(pts.w, top_w)])
+    verified = count == omegas.size and not pts.non_monotone
     if pts.non_monotone:
         problems.append("the eigenvalue count decreased somewhere: ill-conditioned layout")
     return RootSet(omegas, mult, verified, limit, count, pts.n_evals, problems)

@@ -10,7 +10,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_LOG_DIR ?= $(CURDIR)/out/ros_log
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: install test demo bench clean
+.PHONY: install test demo bags schemas bench clean
 
 install: $(STAMP)
 
@@ -25,8 +25,17 @@ test: install
 	mkdir -p out/ros_log
 	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( $$$$ % 90 + 5 ))} $(PY) -m pytest -q test
 
+# The real node on bag 3 over DDS: out/demo.mcap (what it saw and said) and out/demo.png.
 demo: install
-	$(VENV)/bin/bridge-modal solve examples/three_span_two_vehicles.yaml --modes 16
+	mkdir -p out/ros_log
+	$(PY) examples/demo.py
+
+# Regenerate the bundled bags and the message schemas (both committed; tests check them).
+bags: install
+	$(PY) bags/make_bags.py
+
+schemas: install
+	$(PY) -m bridge_modal.io.schemas
 
 bench: install
 	$(PY) bench/solver_bench.py

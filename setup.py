@@ -5,6 +5,7 @@ compiled the package still works on its numpy path (same results, slower).
 """
 
 from glob import glob
+from pathlib import Path
 
 from setuptools import Extension, find_packages, setup
 
@@ -23,6 +24,9 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/examples", glob("examples/*.yaml")),
+        (f"share/{PACKAGE}/msg_schemas", ["msg_schemas/type_hashes.json"]),
+        *[(f"share/{PACKAGE}/{d}", glob(f"{d}/*.msg"))
+          for d in sorted({str(Path(p).parent) for p in glob("msg_schemas/*/msg/*.msg")})],
     ],
     install_requires=["numpy", "scipy", "PyYAML"],
     zip_safe=False,

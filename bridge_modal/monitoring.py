@@ -23,11 +23,68 @@ import numpy as np
 from bridge_modal.core.indices import traffic_compensated, viinf_percent
 from bridge_modal.core.model import VEHICLE_PARAMETER_KEYS, Bridge, Scenario, Vehicle
 from bridge_modal.core.results import ModalResult
+from bridge_modal.core.tracking import track
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.io.scenario import load_vehicle_classes
 from bridge_modal.solver import solve
 
 #: At most this many vehicles in one layout message (a traffic system gone wrong).
 MAX_VEHICLES = 1000
+
+
+#: Defaults of the monitor's parameters (the bridge has none: it must be given).
+DEFAULTS: dict[str, object] = {
+    "bridge.spans": None, "bridge.flexural_rigidity": None, "bridge.mass_per_length": None,
+    "modes": 5, "vehicle_classes_file": "", "default_vehicle_class": "",
+    "max_solve_rate_hz": 20.0, "position_tolerance_m": 0.05, "warn_deviation_percent": 1.0,
+    "error_deviation_percent": 3.0, "measurement_timeout_s": 10.0, "record_path": "",
+}
+
+#: diagnostic_msgs/DiagnosticStatus levels.
+LEVELS = {"OK": 0, "WARN": 1, "ERROR": 2, "STALE": 3}
+
+
+class MonitorSettings:
+    """Validated monitor parameters (the node's ROS parameters, or a node config file read
+    for an offline replay) and what is built from them; raises BridgeModalError naming the
+    parameter and the value."""
+
+    def __init__(self, values: Mapping[str, object]):
+        values = {**DEFAULTS, **values}
+        def num(name: str, lo: float = 0.0, strict: bool = True) -> float:
+            v = values[name]
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or \
+                    (v <= lo if strict else v < lo):
+                raise BridgeModalError(f"{name}: must be {'>' if strict else '≥'} {lo:g}, "
+                                       f"got {v!r}")
+            return float(v)
+
+        for key in ("bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length"):
+            if values.get(key) is None:
+                raise BridgeModalError(f"{key}: parameter not set")
+        self.bridge = Bridge(spans=tuple(values["bridge.spans"]),
+                             flexural_rigidity=tuple(values["bridge.flexural_rigidity"]),
+                             mass_per_length=tuple(values["bridge.mass_per_length"]))
+        modes = values["modes"]
+        if not isinstance(modes, int) or isinstance(modes, bool) or not 1 <= modes <= 100:
+            raise BridgeModalError(f"modes: must be an integer in 1…100, got {modes!r}")
+        self.modes = modes
+        path = values["vehicle_classes_file"]
+        self.classes = load_vehicle_classes(path) if path else {}
+        self.default_class = values["default_vehicle_class"]
+        if self.default_class and self.default_class not in self.classes:
+            raise BridgeModalError(f"default_vehicle_class: {self.default_class!r} is not in "
+                                   f"vehicle_classes_file {path!r}")
+        self.max_rate = num("max_solve_rate_hz")
+        self.tolerance = num("position_tolerance_m", strict=False)
+        self.warn = num("warn_deviation_percent")
+        self.error = num("error_deviation_percent")
+        if self.error < self.warn:
+            raise BridgeModalError(f"error_deviation_percent: must be ≥ warn_deviation_percent "
+                                   f"({self.warn:g}), got {self.error:g}")
+        self.timeout = num("measurement_timeout_s")
+        self.record_path = values["record_path"]
+
 
 
 def parse_parameters(vid: str, values: Mapping[str, str], classes: Mapping[str, dict]
@@ -150,19 +207,27 @@ class Prediction:
 
 
 class Predictor:
-    """Solves layouts for the lowest ``modes`` bridge-dominated frequencies, warm-started.
+    """Solves layouts for the loaded counterparts of the lowest ``modes`` bare bridge modes,
+    warm-started.
 
-    Traffic moves a bridge frequency by a few per cent, so each loaded bridge mode is sought in
-    a window of ±``window`` around its bare value: only the roots there (bridge modes and any
-    vehicle mode that strays in) are found and classified, each window proved complete by the
-    count. If a window holds fewer bridge-dominated modes than bare ones, one window over the
-    whole band (0.7 × the first to 1.3 × the last bare frequency) is solved, and only if that
-    fails too the full spectrum up to the highest wanted mode."""
+    Each bare mode's loaded counterpart is the loaded mode carrying most of its deck shape
+    (:func:`bridge_modal.core.tracking.track`), so a bridge mode that a heavy vehicle splits
+    into several coupled modes is still found, and later modes do not move up a place.
+    Traffic moves a bridge frequency by a few per cent, so the roots are sought in windows of
+    ±``window`` around the bare values, each window proved complete by the count. If a bare
+    mode has no counterpart there, one window over the whole band (0.6 × the first to 1.3 × the
+    last bare frequency) is solved, and only if that fails too the full spectrum.
+    Frequencies are returned ascending."""
+
+    #: Deck points at which shapes are sampled for tracking (enough for the lowest ~10 modes
+    #: of a few spans; the score is a ratio of integrals of smooth shapes).
+    SAMPLES = 41
 
     def __init__(self, bridge: Bridge, modes: int, window: float = 0.1):
         self.bridge = bridge
         self.modes = modes
-        bare = solve(Scenario(bridge), modes=modes)
+        bare = solve(Scenario(bridge), modes=modes, n_samples=self.SAMPLES)
+        self._bare_modes = bare.modes
         self.bare_hz = tuple(float(f) for f in bare.frequencies_hz)
         # Windows around the bare frequencies, merged where they overlap.
         wins: list[list[float]] = []
@@ -173,38 +238,37 @@ class Predictor:
             else:
                 wins.append([lo, hi])
         self.windows_hz = [tuple(w) for w in wins]
-        self._bare_per_window = [sum(lo <= f <= hi for f in self.bare_hz)
-                                 for lo, hi in self.windows_hz]
         self._last: ModalResult | None = None
 
-    def predict(self, scenario: Scenario) -> tuple[tuple[float, ...], ModalResult]:
-        """(predicted bridge frequencies in Hz, result) for ``scenario``."""
-        result = solve(scenario, windows_hz=self.windows_hz, warm_start=self._last, n_samples=2)
-        f = result.bridge_frequencies_hz
-        if result.count_verified and all(
-                np.count_nonzero((f >= lo) & (f <= hi)) >= n
-                for (lo, hi), n in zip(self.windows_hz, self._bare_per_window)):
-            # Every window holds at least as many bridge modes as the bare bridge has there
-            # (a neighbouring bare mode may have moved in, too): the lowest ones are the answer.
-            self._last = result
-            return tuple(float(x) for x in f[:self.modes]), result
-        # One window over the whole band next: it still skips the clusters of vehicle modes far
-        # below the first bridge mode, which are most of the cost of a full solve.
-        lo, hi = self.bare_hz[0] * 0.7, self.bare_hz[-1] * 1.3
-        result = solve(scenario, windows_hz=[(lo, hi)], n_samples=2)
-        f = result.bridge_frequencies_hz
-        if result.count_verified and f.size >= self.modes:
-            self._last = result
-            return tuple(float(x) for x in f[:self.modes]), result
-        fmax = hi
-        for _ in range(8):
-            result = solve(scenario, max_frequency_hz=fmax, n_samples=2)
-            f = result.bridge_frequencies_hz
-            if f.size >= self.modes:
-                break
-            fmax *= 1.5
+    def _answer(self, result: ModalResult) -> tuple[float, ...] | None:
+        t = track(self.bridge, self._bare_modes, result.modes)
+        if not (result.count_verified and t.complete):
+            return None
         self._last = result
-        return tuple(float(x) for x in f[:self.modes]), result
+        return tuple(sorted(float(f) for f in t.frequencies_hz))
+
+    def predict(self, scenario: Scenario) -> tuple[tuple[float, ...], ModalResult]:
+        """(predicted frequencies in Hz, ascending, one per bare mode; result) for
+        ``scenario``. Raises BridgeModalError if a bare mode has no loaded counterpart even
+        in the full spectrum."""
+        result = solve(scenario, windows_hz=self.windows_hz, warm_start=self._last,
+                       n_samples=self.SAMPLES)
+        answer = self._answer(result)
+        if answer is None:
+            # One window over the whole band: it still skips the clusters of vehicle modes far
+            # below the first bridge mode, which are most of the cost of a full solve.
+            lo, hi = self.bare_hz[0] * 0.6, self.bare_hz[-1] * 1.3
+            result = solve(scenario, windows_hz=[(lo, hi)], n_samples=self.SAMPLES)
+            answer = self._answer(result)
+        if answer is None:
+            result = solve(scenario, max_frequency_hz=self.bare_hz[-1] * 2.0,
+                           n_samples=self.SAMPLES)
+            answer = self._answer(result)
+        if answer is None:
+            raise BridgeModalError(
+                "no loaded counterpart of every bare bridge mode up to "
+                f"{self.bare_hz[-1] * 2.0:.4g} Hz (count verified: {result.count_verified})")
+        return answer, result
 
 
 @dataclass(frozen=True)
@@ -213,12 +277,14 @@ class ModeStatus:
 
     Attributes:
         index: 1-based mode number among bridge-dominated modes.
-        predicted_hz, bare_hz: predicted loaded and bare-bridge frequency (Hz).
+        predicted_hz, bare_hz: predicted loaded (now) and bare-bridge frequency (Hz).
         traffic_shift_percent: (predicted − bare)/bare × 100 (the paper's VIINF for mode 1).
         measured_hz: matched measured frequency (NaN if none matched or stale).
-        deviation_percent: (measured − predicted)/predicted × 100 (NaN if none).
-        compensated_hz: measured × bare ÷ predicted, the figure to trend for damage (NaN).
+        deviation_percent: (measured − compared)/compared × 100 (NaN if none).
+        compensated_hz: measured × bare ÷ compared, the figure to trend for damage (NaN).
         level: "OK", "WARN", "ERROR" or "STALE".
+        compared_hz: the prediction the measurement was compared with: the one current when
+            it arrived (Hz; equals ``predicted_hz`` unless the layout changed since).
     """
 
     index: int
@@ -229,6 +295,7 @@ class ModeStatus:
     deviation_percent: float
     compensated_hz: float
     level: str
+    compared_hz: float = math.nan
 
 
 def validate_measured(values: Sequence[float]) -> np.ndarray:
@@ -245,21 +312,27 @@ def validate_measured(values: Sequence[float]) -> np.ndarray:
 
 def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz: np.ndarray,
             measured_age_s: float, *, warn_percent: float, error_percent: float,
-            timeout_s: float, match_percent: float = 15.0) -> list[ModeStatus]:
+            timeout_s: float, match_percent: float = 15.0,
+            compared_hz: Sequence[float] | None = None) -> list[ModeStatus]:
     """Grade each predicted mode against the nearest measured frequency.
 
-    A measurement matches a predicted mode when it lies within ``match_percent`` of it (each
-    measurement used once, nearest first). Level by |deviation|: ERROR ≥ error, WARN ≥ warn,
-    else OK; STALE when the last measurement is older than ``timeout_s`` (or none arrived).
+    A measurement is compared with ``compared_hz``, the prediction that was current when it
+    arrived (default: ``predicted_hz``): traffic can move a frequency by per cents within a
+    second, so a measurement must not be judged against a later layout. A measured frequency
+    matches a mode when it lies within ``match_percent`` of it (each used once, nearest first).
+    Level by |deviation|: ERROR ≥ error, WARN ≥ warn, else OK; STALE when the last
+    measurement is older than ``timeout_s`` (or none arrived).
     """
     out = []
     fresh = measured_hz is not None and measured_age_s <= timeout_s
     used: set[int] = set()
+    compared = list(predicted_hz if compared_hz is None else compared_hz)
     for i, (p, b) in enumerate(zip(predicted_hz, bare_hz), 1):
+        c = compared[i - 1] if i <= len(compared) else math.nan
         m = dev = comp = math.nan
         level = "STALE"
-        if fresh and measured_hz.size:
-            d = np.abs(measured_hz - p) / p * 100.0
+        if fresh and measured_hz.size and math.isfinite(c):
+            d = np.abs(measured_hz - c) / c * 100.0
             for j in np.argsort(d):
                 if int(j) not in used and d[j] <= match_percent:
                     used.add(int(j))
@@ -268,9 +341,60 @@ def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz
             if math.isnan(m):
                 level = "WARN"          # no measured frequency near this prediction
             else:
-                dev = (m - p) / p * 100.0
-                comp = traffic_compensated(m, b, p)
+                dev = (m - c) / c * 100.0
+                comp = traffic_compensated(m, b, c)
                 level = ("ERROR" if abs(dev) >= error_percent else
                          "WARN" if abs(dev) >= warn_percent else "OK")
-        out.append(ModeStatus(i, float(p), float(b), viinf_percent(p, b), m, dev, comp, level))
+        out.append(ModeStatus(i, float(p), float(b), viinf_percent(p, b), m, dev, comp, level,
+                              float(c)))
+    return out
+
+
+_MODE_MESSAGES = {"OK": "measured matches prediction", "WARN": "deviation above warning level",
+                  "ERROR": "deviation above error level", "STALE": "no recent measurement"}
+
+
+def _fmt(v: float) -> str:
+    return "" if math.isnan(v) else f"{v:.10g}"
+
+
+def diagnostics_report(prefix: str, prediction: Prediction | None, settings: MonitorSettings,
+                       measured_hz: np.ndarray | None, measured_age_s: float, *,
+                       compared_hz: Sequence[float] | None = None,
+                       problem: str = "", problem_level: int = 0,
+                       solve_time: bool = True) -> list[dict]:
+    """The content of the monitor's ``/diagnostics`` array, free of ROS: one solver status and
+    one status per predicted mode (the measurement judged against ``compared_hz``, the
+    prediction current when it arrived; see :func:`compare`), each a dict with the fields of
+    ``diagnostic_msgs/DiagnosticStatus`` (``level`` an int of :data:`LEVELS`, ``values`` a list
+    of ``{"key", "value"}``). ``solve_time=False`` leaves the (wall-clock) solve time out, so
+    that replays are byte-for-byte repeatable."""
+    r = prediction.result if prediction else None
+    level = problem_level if problem else (
+        LEVELS["OK"] if r is None or r.count_verified else LEVELS["WARN"])
+    message = problem or ("waiting for traffic" if r is None else
+                          "solved" if r.count_verified else "not proved complete")
+    solve_ms = f"{prediction.solve_time_s * 1e3:.3f}" if prediction and solve_time else ""
+    values = [("vehicles_on_deck", str(len(r.vehicles_on_deck)) if r else "0"),
+              ("vehicles_left_out", ",".join(r.vehicles_left_out) if r else ""),
+              ("solve_time_ms", solve_ms),
+              ("count_verified", str(r.count_verified).lower() if r else ""),
+              ("last_problem", problem)]
+    out = [{"level": level, "name": f"{prefix}: solver", "message": message,
+            "hardware_id": prefix, "values": [{"key": k, "value": v} for k, v in values]}]
+    if prediction is None:
+        return out
+    for st in compare(prediction.predicted_hz, prediction.bare_hz, measured_hz, measured_age_s,
+                      warn_percent=settings.warn, error_percent=settings.error,
+                      timeout_s=settings.timeout, compared_hz=compared_hz):
+        text = _MODE_MESSAGES[st.level] if not (st.level == "WARN" and
+                                                 math.isnan(st.measured_hz)) \
+            else "no measured frequency near the prediction"
+        values = [("predicted_hz", st.predicted_hz), ("bare_hz", st.bare_hz),
+                  ("measured_hz", st.measured_hz), ("deviation_percent", st.deviation_percent),
+                  ("traffic_shift_percent", st.traffic_shift_percent),
+                  ("compensated_hz", st.compensated_hz), ("compared_hz", st.compared_hz)]
+        out.append({"level": LEVELS[st.level], "name": f"{prefix}: mode {st.index}",
+                    "message": text, "hardware_id": prefix,
+                    "values": [{"key": k, "value": _fmt(v)} for k, v in values]})
     return out

@@ -11,6 +11,6 @@ bridge_modal_monitor:
     default_vehicle_class: car
     max_solve_rate_hz: 20.0
     position_tolerance_m: 0.05
-    warn_deviation_percent: 1.0
-    error_deviation_percent: 3.0
+    warn_deviation_percent: 0.5         # traffic-compensated: tight thresholds are usable
+    error_deviation_percent: 1.0
     measurement_timeout_s: 10.0

@@ -39,75 +39,35 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from bridge_modal.core.model import Bridge
 from bridge_modal.errors import BridgeModalError
-from bridge_modal.io.scenario import load_vehicle_classes
-from bridge_modal.monitoring import (ModeStatus, Prediction, Predictor, TrafficState, compare,
-                                     validate_measured)
+from bridge_modal.monitoring import (DEFAULTS, LEVELS, MonitorSettings, Prediction, Predictor,
+                                     TrafficState, diagnostics_report, validate_measured)
+from bridge_modal.ros.recorder import Recorder
 
 NODE_NAME = "bridge_modal_monitor"
-_LEVEL = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN,
-          "ERROR": DiagnosticStatus.ERROR, "STALE": DiagnosticStatus.STALE}
-
 PARAMETERS = (
-    # name, type, default, description
-    ("bridge.spans", Parameter.Type.DOUBLE_ARRAY, None, "span lengths, m, left to right"),
-    ("bridge.flexural_rigidity", Parameter.Type.DOUBLE_ARRAY, None,
+    # name, type, description (defaults: bridge_modal.monitoring.DEFAULTS)
+    ("bridge.spans", Parameter.Type.DOUBLE_ARRAY, "span lengths, m, left to right"),
+    ("bridge.flexural_rigidity", Parameter.Type.DOUBLE_ARRAY,
      "EI, N·m²: one value or one per span"),
-    ("bridge.mass_per_length", Parameter.Type.DOUBLE_ARRAY, None,
+    ("bridge.mass_per_length", Parameter.Type.DOUBLE_ARRAY,
      "mass per length, kg/m: one value or one per span"),
-    ("modes", Parameter.Type.INTEGER, 5, "bridge-dominated frequencies to publish"),
-    ("vehicle_classes_file", Parameter.Type.STRING, "", "YAML of named vehicle parameter sets"),
-    ("default_vehicle_class", Parameter.Type.STRING, "",
+    ("modes", Parameter.Type.INTEGER, "bridge-dominated frequencies to publish"),
+    ("vehicle_classes_file", Parameter.Type.STRING, "YAML of named vehicle parameter sets"),
+    ("default_vehicle_class", Parameter.Type.STRING,
      "class for vehicles whose parameters never arrived (empty: none)"),
-    ("max_solve_rate_hz", Parameter.Type.DOUBLE, 20.0, "at most this many solves per second"),
-    ("position_tolerance_m", Parameter.Type.DOUBLE, 0.05,
+    ("max_solve_rate_hz", Parameter.Type.DOUBLE, "at most this many solves per second"),
+    ("position_tolerance_m", Parameter.Type.DOUBLE,
      "a vehicle moving less than this is not a new layout, m"),
-    ("warn_deviation_percent", Parameter.Type.DOUBLE, 1.0,
+    ("warn_deviation_percent", Parameter.Type.DOUBLE,
      "|measured − predicted| / predicted at which a mode is WARN, %"),
-    ("error_deviation_percent", Parameter.Type.DOUBLE, 3.0,
+    ("error_deviation_percent", Parameter.Type.DOUBLE,
      "|measured − predicted| / predicted at which a mode is ERROR, %"),
-    ("measurement_timeout_s", Parameter.Type.DOUBLE, 10.0,
+    ("measurement_timeout_s", Parameter.Type.DOUBLE,
      "no measurement for this long makes the modes STALE, s"),
+    ("record_path", Parameter.Type.STRING,
+     "record every input and output topic to this MCAP file (empty: off; set at start)"),
 )
-
-
-class Settings:
-    """Validated node parameters and what is built from them."""
-
-    def __init__(self, values: dict):
-        def num(name: str, lo: float = 0.0, strict: bool = True) -> float:
-            v = values[name]
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or \
-                    (v <= lo if strict else v < lo):
-                raise BridgeModalError(f"{name}: must be {'>' if strict else '≥'} {lo:g}, "
-                                       f"got {v!r}")
-            return float(v)
-
-        for key in ("bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length"):
-            if values.get(key) is None:
-                raise BridgeModalError(f"{key}: parameter not set")
-        self.bridge = Bridge(spans=tuple(values["bridge.spans"]),
-                             flexural_rigidity=tuple(values["bridge.flexural_rigidity"]),
-                             mass_per_length=tuple(values["bridge.mass_per_length"]))
-        modes = values["modes"]
-        if not isinstance(modes, int) or isinstance(modes, bool) or not 1 <= modes <= 100:
-            raise BridgeModalError(f"modes: must be an integer in 1…100, got {modes!r}")
-        self.modes = modes
-        path = values["vehicle_classes_file"]
-        self.classes = load_vehicle_classes(path) if path else {}
-        self.default_class = values["default_vehicle_class"]
-        if self.default_class and self.default_class not in self.classes:
-            raise BridgeModalError(f"default_vehicle_class: {self.default_class!r} is not in "
-                                   f"vehicle_classes_file {path!r}")
-        self.max_rate = num("max_solve_rate_hz")
-        self.tolerance = num("position_tolerance_m", strict=False)
-        self.warn = num("warn_deviation_percent")
-        self.error = num("error_deviation_percent")
-        if self.error < self.warn:
-            raise BridgeModalError(f"error_deviation_percent: must be ≥ warn_deviation_percent "
-                                   f"({self.warn:g}), got {self.error:g}")
-        self.timeout = num("measurement_timeout_s")
 
 
 def _stamp_s(stamp) -> float:
@@ -120,12 +80,13 @@ class ModalMonitor(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        for name, ptype, default, text in PARAMETERS:
+        for name, ptype, text in PARAMETERS:
+            default = DEFAULTS.get(name)
             desc = ParameterDescriptor(description=text, type=ptype.value)
             self.declare_parameter(name, ptype if default is None else default, desc)
         self._lock = threading.Lock()
         self._wake = threading.Condition(self._lock)
-        self._settings = Settings(self._values())
+        self._settings = MonitorSettings(self._values())
         self._reset_state(self._settings)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -134,8 +95,11 @@ class ModalMonitor(Node):
         self._prediction: Prediction | None = None
         self._measured = None
         self._measured_at = -math.inf
+        self._measured_against: tuple[float, ...] | None = None
+        # A measurement waiting for the solve of its layout: (Hz, arrival s, layout stamp s).
+        self._waiting: tuple[object, float, float] | None = None
         self._problem = ""
-        self._problem_level = DiagnosticStatus.OK
+        self._problem_level = LEVELS["OK"]
         self._solves = 0
 
         params_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
@@ -149,6 +113,9 @@ class ModalMonitor(Node):
                                                10)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_timer(1.0, self._publish_diagnostics)
+        # Last, so that a bad record_path fails the start before anything else is running.
+        self._recorder = Recorder(self, self._settings.record_path) \
+            if self._settings.record_path else None
         self._running = True
         self._thread = threading.Thread(target=self._solve_loop, name="bridge_modal_solver",
                                         daemon=True)
@@ -167,14 +134,18 @@ class ModalMonitor(Node):
                 vals[key] = list(vals[key])
         return vals
 
-    def _reset_state(self, settings: Settings) -> None:
+    def _reset_state(self, settings: MonitorSettings) -> None:
         self._traffic = TrafficState(settings.bridge, settings.classes, settings.default_class,
                                      settings.tolerance)
         self._predictor = Predictor(settings.bridge, settings.modes)
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         try:
-            new = Settings(self._values({p.name: p.value for p in params}))
+            new = MonitorSettings(self._values({p.name: p.value for p in params}))
+            if new.record_path != self._settings.record_path:
+                raise BridgeModalError(f"record_path: can only be set at start (is "
+                                       f"{self._settings.record_path!r}, got "
+                                       f"{new.record_path!r})")
         except BridgeModalError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         with self._lock:
@@ -203,7 +174,7 @@ class ModalMonitor(Node):
                 self._pending = (stamp, scenario)
                 self._wake.notify()
         except BridgeModalError as exc:
-            self._report(DiagnosticStatus.WARN, f"vehicle positions dropped: {exc}")
+            self._report(LEVELS["WARN"], f"vehicle positions dropped: {exc}")
 
     def _requeue(self) -> None:
         names, positions, stamp = self._last_names
@@ -225,19 +196,35 @@ class ModalMonitor(Node):
             if self._last_names is not None:
                 self._requeue()
         if problems:
-            self._report(DiagnosticStatus.WARN, "vehicle parameters dropped: " + "; ".join(
+            self._report(LEVELS["WARN"], "vehicle parameters dropped: " + "; ".join(
                 problems[:3]) + (f" (+{len(problems) - 3} more)" if len(problems) > 3 else ""))
 
     def _on_measured(self, msg: Float64MultiArray) -> None:
         try:
             f = validate_measured(msg.data)
         except BridgeModalError as exc:
-            self._report(DiagnosticStatus.WARN, f"measured frequencies dropped: {exc}")
+            self._report(LEVELS["WARN"], f"measured frequencies dropped: {exc}")
             return
         with self._lock:
-            self._measured = f
-            self._measured_at = time.monotonic()
-        self._publish_diagnostics()
+            # A measurement is judged against the layout of its moment: the newest layout
+            # received. If that is not solved yet (the solver is busy or rate-capped), it waits
+            # for the solve that covers it; until then the previous comparison stands.
+            layout_s = self._last_names[2] if self._last_names else -math.inf
+            self._waiting = (f, time.monotonic(), layout_s)
+            paired = self._pending is None and self._pair_measurement(layout_s)
+        if paired:
+            self._publish_diagnostics()
+
+    def _pair_measurement(self, layout_stamp_s: float) -> bool:
+        """Pair the waiting measurement with the current prediction if that covers its layout
+        (called with the lock held); whether it did."""
+        if self._waiting is None or self._prediction is None or \
+                layout_stamp_s < self._waiting[2]:
+            return False
+        self._measured, self._measured_at, _ = self._waiting
+        self._measured_against = self._prediction.predicted_hz
+        self._waiting = None
+        return True
 
     # ---- solving -----------------------------------------------------------------------
     def _solve_loop(self) -> None:
@@ -258,6 +245,7 @@ class ModalMonitor(Node):
                 self._pending = None
                 traffic, predictor = self._traffic, self._predictor
                 if not traffic.changed(scenario):
+                    self._pair_measurement(stamp)     # the current prediction still holds
                     continue
             last_start = time.monotonic()
             try:
@@ -265,12 +253,12 @@ class ModalMonitor(Node):
                 predicted, result = predictor.predict(scenario)
                 dt = time.perf_counter() - t0
             except BridgeModalError as exc:
-                self._report(DiagnosticStatus.ERROR, f"solve failed: {exc}")
+                self._report(LEVELS["ERROR"], f"solve failed: {exc}")
                 continue
             except Exception as exc:  # noqa: BLE001 - a numerical failure must not stop the node
                 # Reported as ERROR on /diagnostics and logged; the last good prediction stays
                 # and the next layout is tried.
-                self._report(DiagnosticStatus.ERROR,
+                self._report(LEVELS["ERROR"],
                              f"solve failed ({type(exc).__name__}): {exc}")
                 continue
             with self._lock:
@@ -278,8 +266,9 @@ class ModalMonitor(Node):
                     continue
                 traffic.mark_solved(scenario)
                 self._prediction = Prediction(stamp, predicted, predictor.bare_hz, result, dt)
+                self._pair_measurement(stamp)
                 self._solves += 1
-                self._problem, self._problem_level = "", DiagnosticStatus.OK
+                self._problem, self._problem_level = "", LEVELS["OK"]
             self._publish(self._pub_pred, Float64MultiArray(data=list(predicted)))
             self._publish_diagnostics()
 
@@ -288,6 +277,7 @@ class ModalMonitor(Node):
         with self._lock:
             pred, s = self._prediction, self._settings
             measured, age = self._measured, time.monotonic() - self._measured_at
+            against = self._measured_against
             problem, problem_level = self._problem, self._problem_level
         arr = DiagnosticArray()
         if pred is not None:
@@ -296,24 +286,12 @@ class ModalMonitor(Node):
         else:
             arr.header.stamp = self.get_clock().now().to_msg()
         prefix = f"{self.get_namespace().rstrip('/')}/{self.get_name()}"
-        solver = DiagnosticStatus(name=f"{prefix}: solver", hardware_id=prefix)
-        r = pred.result if pred else None
-        solver.level = problem_level if problem else (
-            DiagnosticStatus.OK if r is None or r.count_verified else DiagnosticStatus.WARN)
-        solver.message = problem or ("waiting for traffic" if r is None else
-                                     "solved" if r.count_verified else "not proved complete")
-        solver.values = [
-            KeyValue(key="vehicles_on_deck", value=str(len(r.vehicles_on_deck)) if r else "0"),
-            KeyValue(key="vehicles_left_out", value=",".join(r.vehicles_left_out) if r else ""),
-            KeyValue(key="solve_time_ms", value=f"{pred.solve_time_s * 1e3:.3f}" if pred else ""),
-            KeyValue(key="count_verified", value=str(r.count_verified).lower() if r else ""),
-            KeyValue(key="last_problem", value=problem),
-        ]
-        arr.status.append(solver)
-        if pred is not None:
-            for st in compare(pred.predicted_hz, pred.bare_hz, measured, age,
-                              warn_percent=s.warn, error_percent=s.error, timeout_s=s.timeout):
-                arr.status.append(self._mode_status(prefix, st))
+        for st in diagnostics_report(prefix, pred, s, measured, age, compared_hz=against,
+                                     problem=problem, problem_level=problem_level):
+            arr.status.append(DiagnosticStatus(
+                level=bytes([st["level"]]), name=st["name"], message=st["message"],
+                hardware_id=st["hardware_id"],
+                values=[KeyValue(key=kv["key"], value=kv["value"]) for kv in st["values"]]))
         self._publish(self._pub_diag, arr)
 
     def _publish(self, publisher, msg) -> None:
@@ -326,25 +304,6 @@ class ModalMonitor(Node):
             if self._running and self.context.ok():
                 raise
 
-    @staticmethod
-    def _mode_status(prefix: str, st: ModeStatus) -> DiagnosticStatus:
-        def fmt(v: float) -> str:
-            return "" if math.isnan(v) else f"{v:.10g}"
-        msg = {"OK": "measured matches prediction", "WARN": "deviation above warning level",
-               "ERROR": "deviation above error level", "STALE": "no recent measurement"}
-        text = msg[st.level] if not (st.level == "WARN" and math.isnan(st.measured_hz)) \
-            else "no measured frequency near the prediction"
-        return DiagnosticStatus(
-            level=_LEVEL[st.level], name=f"{prefix}: mode {st.index}", hardware_id=prefix,
-            message=text, values=[
-                KeyValue(key="predicted_hz", value=fmt(st.predicted_hz)),
-                KeyValue(key="bare_hz", value=fmt(st.bare_hz)),
-                KeyValue(key="measured_hz", value=fmt(st.measured_hz)),
-                KeyValue(key="deviation_percent", value=fmt(st.deviation_percent)),
-                KeyValue(key="traffic_shift_percent", value=fmt(st.traffic_shift_percent)),
-                KeyValue(key="compensated_hz", value=fmt(st.compensated_hz)),
-            ])
-
     def latest_prediction(self) -> Prediction | None:
         """The last published prediction (for tests and embedding)."""
         with self._lock:
@@ -355,6 +314,8 @@ class ModalMonitor(Node):
             self._running = False
             self._wake.notify_all()
         self._thread.join(timeout=5.0)
+        if self._recorder is not None:
+            self._recorder.close()
         super().destroy_node()
 
 

@@ -1,0 +1,270 @@
+"""MCAP files the way rosbag2 (Jazzy) writes them, and reading them back without ROS.
+
+A file has profile ``ros2``; each channel has a ``ros2msg`` schema (the concatenated definition
+from ``msg_schemas/``), message encoding ``cdr``, and the metadata ``offered_qos_profiles`` (a
+YAML list of QoS maps with string enums) and ``topic_type_hash`` (RIHS01). Messages are stored
+at their exact CDR length; log time is the receive time in ns since the epoch. Files are chunked
+(768 KiB, zstd) and end with a summary and statistics, so ``ros2 bag``, Foxglove, rosbags and
+mcap_ros2 read them.
+
+Serialization here is mcap_ros2's pure-Python CDR encoder driven by the committed schema text:
+it writes the exact length (``rclpy.serialization.serialize_message`` may append padding after
+an empty trailing sequence, which rosbags rejects) and it needs no ROS install.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, BinaryIO, Iterator
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Message, Schema
+from mcap.writer import CompressionType, Writer
+from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
+
+from bridge_modal.errors import BridgeModalError
+from bridge_modal.io.schemas import schema_text, type_hash
+
+#: rosbag2's MCAP chunk size (bytes).
+CHUNK_SIZE = 768 * 1024
+LIBRARY = "bridge_modal"
+
+
+@dataclass(frozen=True)
+class QoS:
+    """The QoS policies that decide whether a recorder and a publisher match.
+
+    Attributes:
+        reliability: "reliable" or "best_effort".
+        durability: "volatile" or "transient_local".
+        depth: history depth (keep last).
+    """
+
+    reliability: str = "reliable"
+    durability: str = "volatile"
+    depth: int = 10
+
+    def to_yaml(self) -> str:
+        """The ``offered_qos_profiles`` channel metadata: a YAML list with one profile."""
+        zero = "\n    sec: 0\n    nsec: 0"
+        return ("- history: keep_last\n"
+                f"  depth: {self.depth}\n"
+                f"  reliability: {self.reliability}\n"
+                f"  durability: {self.durability}\n"
+                f"  deadline:{zero}\n"
+                f"  lifespan:{zero}\n"
+                "  liveliness: automatic\n"
+                f"  liveliness_lease_duration:{zero}\n"
+                "  avoid_ros_namespace_conventions: false\n")
+
+    @staticmethod
+    def from_yaml(text: str) -> "QoS":
+        """The first profile of an ``offered_qos_profiles`` string (defaults if absent)."""
+        import yaml
+        try:
+            profiles = yaml.safe_load(text) if text else None
+        except yaml.YAMLError:
+            profiles = None
+        if not profiles or not isinstance(profiles, list) or not isinstance(profiles[0], dict):
+            return QoS()
+        p = profiles[0]
+
+        def enum(key: str, default: str) -> str:
+            v = p.get(key, default)
+            # Humble-era bags store the policies as integers.
+            return {1: "reliable", 2: "best_effort"}.get(v, v) if key == "reliability" else \
+                {1: "transient_local", 2: "volatile"}.get(v, v) if isinstance(v, int) else v
+        return QoS(enum("reliability", "reliable"), enum("durability", "volatile"),
+                   int(p.get("depth", 10) or 10))
+
+
+#: The project's topics, their types and the QoS their publishers offer.
+PARAMETERS_QOS = QoS(durability="transient_local", depth=100)
+TOPICS = {
+    "traffic/vehicle_positions": ("sensor_msgs/msg/JointState", QoS()),
+    "traffic/vehicle_parameters": ("diagnostic_msgs/msg/DiagnosticArray", PARAMETERS_QOS),
+    "modal/measured_frequencies": ("std_msgs/msg/Float64MultiArray", QoS()),
+    "modal/predicted_frequencies": ("std_msgs/msg/Float64MultiArray", QoS()),
+    "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", QoS()),
+}
+
+
+class BagWriter:
+    """Writes a rosbag2-compatible MCAP file.
+
+    Use :meth:`add_topic` once per topic, then :meth:`write` (a message object or dict, encoded
+    here) or :meth:`write_cdr` (bytes already in CDR, e.g. from a raw subscription), and
+    :meth:`close` (writes the summary). :meth:`flush` closes the open chunk and pushes it to the
+    file, so a killed process loses only what came after the last flush.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, metadata: dict[str, dict[str, str]] | None
+                 = None, compression: CompressionType = CompressionType.ZSTD):
+        path = Path(path)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self._file: BinaryIO = open(path, "wb")
+        except OSError as exc:
+            raise BridgeModalError(f"record_path: cannot write {str(path)!r}: "
+                                   f"{exc.strerror}") from None
+        self.path = path
+        self._writer = Writer(self._file, chunk_size=CHUNK_SIZE, compression=compression)
+        self._writer.start(profile="ros2", library=LIBRARY)
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, tuple[int, str]] = {}
+        self._encoders: dict[str, Any] = {}
+        self._sequence: dict[str, int] = {}
+        self.message_count = 0
+        for name, data in (metadata or {}).items():
+            self._writer.add_metadata(name, data)
+        self._closed = False
+
+    def add_topic(self, topic: str, type_name: str, qos: QoS = QoS()) -> None:
+        """Declare ``topic`` (fully qualified name) of ``type_name`` offered with ``qos``."""
+        if topic in self._channels:
+            return
+        if type_name not in self._schemas:
+            self._schemas[type_name] = self._writer.register_schema(
+                type_name, "ros2msg", schema_text(type_name).encode())
+        cid = self._writer.register_channel(
+            topic, "cdr", self._schemas[type_name],
+            metadata={"offered_qos_profiles": qos.to_yaml(),
+                      "topic_type_hash": type_hash(type_name)})
+        self._channels[topic] = (cid, type_name)
+        self._sequence[topic] = 0
+
+    def write_cdr(self, topic: str, data: bytes, log_time_ns: int,
+                  publish_time_ns: int | None = None) -> None:
+        """Append one serialized message of a declared topic; times in ns since the epoch."""
+        cid, _ = self._channels[topic]
+        seq = self._sequence[topic] = self._sequence[topic] + 1
+        self._writer.add_message(cid, log_time=int(log_time_ns), data=bytes(data),
+                                 publish_time=int(log_time_ns if publish_time_ns is None
+                                                  else publish_time_ns), sequence=seq)
+        self.message_count += 1
+
+    def encode(self, type_name: str, message: Any) -> bytes:
+        """CDR bytes (exact length) of a message object or nested dict of ``type_name``."""
+        enc = self._encoders.get(type_name)
+        if enc is None:
+            enc = self._encoders[type_name] = serialize_dynamic(type_name,
+                                                                schema_text(type_name))[type_name]
+        return enc(message)
+
+    def write(self, topic: str, message: Any, log_time_ns: int,
+              publish_time_ns: int | None = None) -> None:
+        """Encode and append one message of a declared topic."""
+        self.write_cdr(topic, self.encode(self._channels[topic][1], message), log_time_ns,
+                       publish_time_ns)
+
+    def flush(self) -> None:
+        """Close the open chunk and push everything written so far to the file."""
+        if not self._closed:
+            self._writer.flush()
+
+    def close(self) -> None:
+        """Write the summary, statistics and footer and close the file."""
+        if not self._closed:
+            self._closed = True
+            self._writer.finish()
+            self._file.close()
+
+    def __enter__(self) -> "BagWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    """One message read from a bag.
+
+    Attributes:
+        topic: fully qualified topic name.
+        type_name: ``pkg/msg/Type``.
+        log_time_ns: receive (log) time, ns since the epoch.
+        publish_time_ns: publish time, ns since the epoch.
+        data: the CDR bytes.
+        message: the decoded message (attribute access, like a ROS message).
+        qos: the QoS the topic's publisher offered.
+    """
+
+    topic: str
+    type_name: str
+    log_time_ns: int
+    publish_time_ns: int
+    data: bytes
+    message: Any
+    qos: QoS
+
+
+def read_bag(path: str | os.PathLike, *, decode: bool = True) -> Iterator[BagMessage]:
+    """Every message of an MCAP file in log-time order (raises BridgeModalError if the file is
+    not a readable MCAP; use :func:`recover` on a truncated one)."""
+    decoders: dict[int, Any] = {}
+    qos: dict[int, QoS] = {}
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            for schema, channel, msg in reader.iter_messages(log_time_order=True):
+                if schema is None or schema.encoding != "ros2msg":
+                    continue
+                if channel.id not in decoders:
+                    decoders[channel.id] = generate_dynamic(
+                        schema.name, schema.data.decode())[schema.name] if decode else None
+                    qos[channel.id] = QoS.from_yaml(channel.metadata.get(
+                        "offered_qos_profiles", ""))
+                dec = decoders[channel.id]
+                yield BagMessage(channel.topic, schema.name, msg.log_time, msg.publish_time,
+                                 msg.data, dec(msg.data) if dec else None, qos[channel.id])
+    except FileNotFoundError:
+        raise BridgeModalError(f"bag: no such file {str(path)!r}") from None
+    except (McapError, EOFError, ValueError) as exc:
+        raise BridgeModalError(f"bag: {str(path)!r} is not a readable MCAP file ({exc}); "
+                               "if it was cut short, try `bridge-modal recover`") from None
+
+
+def recover(src: str | os.PathLike, dst: str | os.PathLike) -> int:
+    """Copy every complete record of a (possibly truncated) MCAP file into a valid, indexed
+    file; returns the number of messages kept."""
+    try:
+        f = open(src, "rb")
+    except FileNotFoundError:
+        raise BridgeModalError(f"recover: no such file {str(src)!r}") from None
+    kept = 0
+    with f:
+        out = open(dst, "wb")
+        writer = Writer(out, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+        schema_ids: dict[int, int] = {}
+        channel_ids: dict[int, int] = {}
+        started = False
+        try:
+            for record in StreamReader(f, validate_crcs=True).records:
+                if not started:
+                    profile = getattr(record, "profile", "ros2")
+                    writer.start(profile=profile, library=LIBRARY)
+                    started = True
+                if isinstance(record, Schema):
+                    schema_ids[record.id] = writer.register_schema(record.name, record.encoding,
+                                                                   record.data)
+                elif isinstance(record, Channel):
+                    channel_ids[record.id] = writer.register_channel(
+                        record.topic, record.message_encoding,
+                        schema_ids.get(record.schema_id, 0), record.metadata)
+                elif isinstance(record, Message) and record.channel_id in channel_ids:
+                    writer.add_message(channel_ids[record.channel_id], record.log_time,
+                                       record.data, record.publish_time, record.sequence)
+                    kept += 1
+        except Exception:  # noqa: BLE001 - whatever the cut-off tail raises (short read, bad
+            pass           # length, failed decompression or CRC), everything before it is kept
+        if not started:
+            out.close()
+            raise BridgeModalError(f"recover: {str(src)!r} has no MCAP header")
+        writer.finish()
+        out.close()
+    return kept

@@ -1,0 +1,73 @@
+"""Node configuration files (``--params-file`` YAML) read without ROS, for offline replays.
+
+The format is the one ``ros2 run … --ros-args --params-file`` takes::
+
+    bridge_modal_monitor:            # or /**
+      ros__parameters:
+        bridge: {spans: [...], flexural_rigidity: [...], mass_per_length: [...]}
+        modes: 5
+        ...
+
+Nested keys are flattened with dots (``bridge.spans``), as ROS does. A relative
+``vehicle_classes_file`` is looked up from the working directory (as the node does), then from
+the config file's folder and its parent, so a replay finds the classes of a shipped config from
+anywhere.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+from bridge_modal.errors import BridgeModalError
+from bridge_modal.io.scenario import read_structured
+from bridge_modal.monitoring import DEFAULTS, MonitorSettings
+
+NODE_NAME = "bridge_modal_monitor"
+
+
+def _flatten(data: Mapping, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def load_node_parameters(path: str | Path) -> dict[str, Any]:
+    """The monitor's parameters in a ``--params-file`` YAML, flattened (raises
+    BridgeModalError naming the file and the key)."""
+    path = Path(path)
+    data = read_structured(path)
+    if not isinstance(data, Mapping):
+        raise BridgeModalError(f"{path}: expected a mapping of node names")
+    section = None
+    for name in (NODE_NAME, f"/{NODE_NAME}", "/**"):
+        if isinstance(data.get(name), Mapping) and "ros__parameters" in data[name]:
+            section = data[name]["ros__parameters"]
+            break
+    if not isinstance(section, Mapping):
+        raise BridgeModalError(f"{path}: no '{NODE_NAME}: ros__parameters:' section")
+    params = _flatten(section)
+    unknown = sorted(set(params) - set(DEFAULTS))
+    if unknown:
+        raise BridgeModalError(f"{path}: unknown parameter {unknown[0]!r}")
+    classes = params.get("vehicle_classes_file")
+    if classes and not Path(classes).is_absolute() and not Path(classes).exists():
+        for base in (path.parent, path.parent.parent):
+            if (base / classes).exists():
+                params["vehicle_classes_file"] = str(base / classes)
+                break
+    return params
+
+
+def load_monitor_settings(path: str | Path) -> MonitorSettings:
+    """Validated :class:`~bridge_modal.monitoring.MonitorSettings` of a node config file."""
+    params = load_node_parameters(path)
+    try:
+        return MonitorSettings(params)
+    except BridgeModalError as exc:
+        raise BridgeModalError(f"{path}: {exc}") from None

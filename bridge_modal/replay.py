@@ -1,0 +1,210 @@
+"""Offline replay: a recorded traffic bag through the monitor's logic, with no DDS.
+
+The bag's messages are taken in log-time order; vehicle parameters and layouts rebuild the
+traffic state exactly as the node does (:class:`~bridge_modal.monitoring.TrafficState`), every
+layout that really changed is solved (warm-started, :class:`~bridge_modal.monitoring.Predictor`)
+and measured frequencies are compared with the prediction of the moment. Time comes only from
+the messages, so replaying a bag twice gives identical results. Unlike the live node there is no
+solve-rate cap: every changed layout is solved.
+
+Outputs: rows (:class:`~bridge_modal.report.Row`) for CSV and plot, and optionally an MCAP of
+what the node would have published (``/modal/predicted_frequencies``, ``/diagnostics``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Callable, Iterable
+
+import numpy as np
+
+from bridge_modal.errors import BridgeModalError
+from bridge_modal.io.bag import TOPICS, BagMessage, BagWriter, read_bag
+from bridge_modal.monitoring import (LEVELS, MonitorSettings, Prediction, Predictor,
+                                     TrafficState, compare, diagnostics_report,
+                                     validate_measured)
+from bridge_modal.report import Row
+
+PREFIX = "/bridge_modal_monitor"
+
+
+def topic_kind(topic: str, type_name: str) -> str:
+    """Which monitor input a bag topic is ("positions", "parameters", "measured") or ""."""
+    for suffix, kind, t in (("traffic/vehicle_positions", "positions", "JointState"),
+                            ("traffic/vehicle_parameters", "parameters", "DiagnosticArray"),
+                            ("modal/measured_frequencies", "measured", "Float64MultiArray")):
+        if topic.endswith(suffix) and type_name.endswith("/" + t):
+            return kind
+    return ""
+
+
+@dataclass
+class ReplayResult:
+    """What a replay produced.
+
+    Attributes:
+        rows: one per solve and per measurement.
+        predictions: (layout stamp s, predicted Hz) per solve, in order.
+        problems: the input problems met (each also reported in the diagnostics).
+        messages: bag messages read.
+    """
+
+    rows: list[Row] = field(default_factory=list)
+    predictions: list[tuple[float, tuple[float, ...]]] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+    messages: int = 0
+
+
+class OfflineMonitor:
+    """The node's logic driven serially by bag messages; time is each message's log time."""
+
+    def __init__(self, settings: MonitorSettings, writer: BagWriter | None = None):
+        self.settings = settings
+        self.traffic = TrafficState(settings.bridge, settings.classes, settings.default_class,
+                                    settings.tolerance)
+        self.predictor = Predictor(settings.bridge, settings.modes)
+        self.prediction: Prediction | None = None
+        self.measured: np.ndarray | None = None
+        self.measured_at_ns = None
+        self.measured_against: tuple[float, ...] | None = None
+        self.last_layout: tuple[list, list, float] | None = None
+        self.result = ReplayResult()
+        self.t0_ns: int | None = None
+        self._writer = writer
+        self._waiting: tuple[np.ndarray, int] | None = None
+        self._problem, self._problem_level = "", LEVELS["OK"]
+
+    def _problem_found(self, level: str, text: str) -> None:
+        self._problem, self._problem_level = text, LEVELS[level]
+        self.result.problems.append(text)
+
+    def _age_s(self, t_ns: int) -> float:
+        return math.inf if self.measured_at_ns is None else (t_ns - self.measured_at_ns) * 1e-9
+
+    def feed(self, m: BagMessage) -> None:
+        """Handle one bag message."""
+        self.result.messages += 1
+        self.t0_ns = m.log_time_ns if self.t0_ns is None else self.t0_ns
+        kind = topic_kind(m.topic, m.type_name)
+        msg = m.message
+        if kind == "parameters":
+            problems = []
+            for st in msg.status:
+                try:
+                    self.traffic.update_parameters(st.name, {kv.key: kv.value
+                                                             for kv in st.values})
+                except BridgeModalError as exc:
+                    problems.append(str(exc))
+            if problems:
+                self._problem_found("WARN", "vehicle parameters dropped: " + "; ".join(problems))
+            if self.last_layout is not None:
+                self._solve(*self.last_layout, m.log_time_ns, retry=True)
+        elif kind == "positions":
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            self.last_layout = (list(msg.name), list(msg.position), stamp)
+            self._solve(*self.last_layout, m.log_time_ns)
+        elif kind == "measured":
+            try:
+                f = validate_measured(list(msg.data))
+            except BridgeModalError as exc:
+                self._problem_found("WARN", f"measured frequencies dropped: {exc}")
+                return
+            # Every layout is solved as it comes, so the current prediction is the one of
+            # this moment; before the first one, the measurement waits for it (as in the node).
+            self._waiting = (f, m.log_time_ns)
+            if self.prediction is not None:
+                self._pair()
+                self._emit("measurement", m.log_time_ns)
+
+    def _solve(self, names: list, positions: list, stamp_s: float, t_ns: int,
+               retry: bool = False) -> None:
+        try:
+            scenario = self.traffic.scenario(names, positions)
+        except BridgeModalError as exc:
+            if not retry:
+                self._problem_found("WARN", f"vehicle positions dropped: {exc}")
+            return
+        if not self.traffic.changed(scenario):
+            return
+        try:
+            predicted, result = self.predictor.predict(scenario)
+        except BridgeModalError as exc:
+            self._problem_found("ERROR", f"solve failed: {exc}")
+            return
+        self.traffic.mark_solved(scenario)
+        # Solve time is wall clock: kept out so that replays repeat exactly.
+        self.prediction = Prediction(stamp_s, predicted, self.predictor.bare_hz, result, 0.0)
+        self._problem, self._problem_level = "", LEVELS["OK"]
+        self.result.predictions.append((stamp_s, predicted))
+        if self._waiting is not None:
+            self._pair()
+        if self._writer is not None:
+            self._writer.write("/modal/predicted_frequencies",
+                               {"layout": {"dim": [], "data_offset": 0},
+                                "data": list(predicted)}, t_ns)
+        self._emit("solve", t_ns)
+
+    def _pair(self) -> None:
+        self.measured, self.measured_at_ns = self._waiting
+        self.measured_against = self.prediction.predicted_hz
+        self._waiting = None
+
+    def _emit(self, event: str, t_ns: int) -> None:
+        if self.prediction is None:
+            return
+        s, p = self.settings, self.prediction
+        statuses = compare(p.predicted_hz, p.bare_hz, self.measured, self._age_s(t_ns),
+                           warn_percent=s.warn, error_percent=s.error, timeout_s=s.timeout,
+                           compared_hz=self.measured_against)
+        self.result.rows.append(Row((t_ns - self.t0_ns) * 1e-9, event,
+                                    len(p.result.vehicles_on_deck), tuple(statuses)))
+        if self._writer is not None:
+            sec = math.floor(p.stamp_s)
+            self._writer.write("/diagnostics", {
+                "header": {"stamp": {"sec": int(sec),
+                                     "nanosec": int(round((p.stamp_s - sec) * 1e9)) % 10**9},
+                           "frame_id": ""},
+                "status": diagnostics_report(PREFIX, p, s, self.measured, self._age_s(t_ns),
+                                             compared_hz=self.measured_against,
+                                             problem=self._problem,
+                                             problem_level=self._problem_level,
+                                             solve_time=False)}, t_ns)
+
+
+def count_messages(path: str | os.PathLike) -> int | None:
+    """Messages in a bag according to its summary (None if it has none)."""
+    from mcap.reader import make_reader
+    try:
+        with open(path, "rb") as f:
+            summary = make_reader(f).get_summary()
+    except Exception:  # noqa: BLE001 - only a progress-bar total; reading reports real errors
+        return None
+    return summary.statistics.message_count if summary and summary.statistics else None
+
+
+def replay(path: str | os.PathLike, settings: MonitorSettings, *,
+           outputs: str | os.PathLike | None = None,
+           progress: Callable[[Iterable], Iterable] | None = None) -> ReplayResult:
+    """Replay the bag at ``path`` through the monitor logic with ``settings``; if ``outputs``
+    is given, write the node's outputs there as MCAP. ``progress`` wraps the message stream
+    (e.g. a tqdm bar)."""
+    writer = None
+    if outputs is not None:
+        writer = BagWriter(outputs, metadata={"bridge_modal": {
+            "replay_of": os.path.basename(str(path)), "synthetic": "false"}})
+        for topic in ("modal/predicted_frequencies", "/diagnostics"):
+            type_name, qos = TOPICS[topic]
+            writer.add_topic(topic if topic.startswith("/") else "/" + topic, type_name, qos)
+    monitor = OfflineMonitor(settings, writer)
+    try:
+        stream: Iterable[BagMessage] = read_bag(path)
+        for m in (progress(stream) if progress else stream):
+            monitor.feed(m)
+    finally:
+        if writer is not None:
+            writer.close()
+    if monitor.result.messages == 0:
+        raise BridgeModalError(f"replay: {str(path)!r} holds no messages")
+    return monitor.result

@@ -39,3 +39,19 @@ def bridge3() -> Bridge:
 @pytest.fixture
 def scenario_ab() -> Scenario:
     return Scenario(anchor_bridge(), (half_car("A", 12.5), half_car("B", 47.5)))
+
+
+BAG_CONFIGS = {"1_truck_two_span.mcap": "two_span_paper.yaml",
+               "2_mixed_three_span.mcap": "three_span_paper.yaml",
+               "3_mixed_three_span_damaged.mcap": "three_span_paper.yaml"}
+
+
+@pytest.fixture(scope="session")
+def offline_replays():
+    """Offline replays of the bundled bags with their shipped configs, made once per run:
+    {bag file name: ReplayResult}."""
+    from bridge_modal.io.node_config import load_monitor_settings
+    from bridge_modal.replay import replay
+    return {bag: replay(ROOT / "bags" / bag,
+                        load_monitor_settings(ROOT / "config" / cfg))
+            for bag, cfg in BAG_CONFIGS.items()}

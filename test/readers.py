@@ -21,6 +21,8 @@ def plain(msg: Any) -> Any:
         return msg.item()
     if isinstance(msg, (list, tuple, np.ndarray)) or type(msg).__name__ == "array":
         return [plain(x) for x in msg]
+    if isinstance(msg, dict):
+        return {k: plain(v) for k, v in msg.items()}
     if hasattr(msg, "get_fields_and_field_types"):           # rclpy message
         return {k: plain(getattr(msg, k)) for k in msg.get_fields_and_field_types()}
     if hasattr(msg, "__dataclass_fields__"):                   # rosbags message
@@ -41,10 +43,13 @@ def with_rosbags(path: Path) -> dict[str, list]:
 
 
 def with_mcap_ros2(path: Path) -> dict[str, list]:
-    from mcap_ros2.reader import read_ros2_messages
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
     out: dict[str, list] = {}
-    for m in read_ros2_messages(str(path)):
-        out.setdefault(m.channel.topic, []).append(plain(m.ros_msg))
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _s, channel, _m, decoded in reader.iter_decoded_messages(log_time_order=True):
+            out.setdefault(channel.topic, []).append(plain(decoded))
     return out
 
 

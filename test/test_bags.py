@@ -1,0 +1,97 @@
+"""The bundled bags: small, readable by three independent readers, reproduced by their
+generator, labelled synthetic, and telling the healthy bridge from the damaged one."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+
+import numpy as np
+import pytest
+
+from bridge_modal.io.bag import read_bag
+from bridge_modal.report import levels_reached
+from conftest import ROOT
+
+BAGS = ROOT / "bags"
+
+
+def _generator():
+    spec = importlib.util.spec_from_file_location("make_bags", BAGS / "make_bags.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+make_bags = _generator()
+
+
+def test_bags_are_small():
+    total = sum((BAGS / name).stat().st_size for name in make_bags.BAGS.values())
+    assert total <= 2 * 1024 * 1024
+
+
+@pytest.mark.parametrize("bag", sorted(make_bags.BAGS))
+def test_generator_reproduces_the_committed_bag(bag):
+    pytest.importorskip("rclpy")
+    import readers
+    path = BAGS / make_bags.BAGS[bag]
+    got = readers.all_readers(path)
+    assert got["rosbags"] == got["mcap_ros2"] == got["rclpy"]
+    want, meta = make_bags.messages(bag)
+    by_topic: dict[str, list] = {}
+    for topic, _t, msg in want:
+        by_topic.setdefault(topic, []).append(msg)
+    assert set(got["rosbags"]) == set(by_topic)
+    for topic, msgs in by_topic.items():
+        assert got["rosbags"][topic] == [readers.plain(m) for m in msgs], topic
+    from mcap.reader import make_reader
+    with open(path, "rb") as f:
+        (record,) = [m for m in make_reader(f).iter_metadata() if m.name == "bridge_modal"]
+    assert record.metadata == meta and record.metadata["synthetic"] == "true"
+
+
+def test_bag1_is_one_truck_crossing_at_15_m_per_s():
+    layouts = [(m.log_time_ns, list(m.message.name), list(m.message.position))
+               for m in read_bag(BAGS / make_bags.BAGS[1])
+               if m.topic == "/traffic/vehicle_positions" and m.message.name]
+    assert {tuple(n) for _, n, _ in layouts} == {("truck-1",)}
+    t = np.array([x[0] for x in layouts]) * 1e-9
+    x = np.array([p[0] for _, _, p in layouts])
+    assert np.allclose(np.diff(x) / np.diff(t), 15.0, rtol=1e-3)
+    assert x[0] < 0 and x[-1] > 40.0          # enters and leaves the 2 × 20 m deck
+
+
+def test_bag2_has_both_directions_and_a_convoy():
+    ids = set()
+    for m in read_bag(BAGS / make_bags.BAGS[2]):
+        if m.topic == "/traffic/vehicle_positions":
+            ids.update(m.message.name)
+            v = np.array(m.message.velocity)
+            if v.size:
+                assert set(np.sign(v)) <= {-1.0, 1.0}
+    kinds = {i.split("-")[0] for i in ids}
+    assert {"car", "van", "truck", "convoy"} <= kinds
+    speeds = set()
+    for m in read_bag(BAGS / make_bags.BAGS[2]):
+        if m.topic == "/traffic/vehicle_positions":
+            speeds.update(np.sign(m.message.velocity).tolist())
+    assert speeds == {-1.0, 1.0}
+
+
+def test_healthy_bag_stays_ok_and_damaged_bag_goes_to_error(offline_replays):
+    healthy = offline_replays[make_bags.BAGS[2]]
+    damaged = offline_replays[make_bags.BAGS[3]]
+    assert not healthy.problems and not damaged.problems
+    assert "ERROR" not in levels_reached(healthy.rows)
+    assert {"WARN", "ERROR"} <= levels_reached(damaged.rows)
+
+    def mean_shift(rows, lo, hi):
+        vals = [m.deviation_percent for r in rows if lo <= r.t_s <= hi and
+                r.event == "measurement" for m in r.modes if not math.isnan(m.deviation_percent)]
+        return float(np.mean(vals))
+    # Same traffic; the traffic-compensated frequency drifts down only where the stiffness falls.
+    assert abs(mean_shift(healthy.rows, 130, 180)) < 0.1
+    assert mean_shift(damaged.rows, 0, 25) == pytest.approx(mean_shift(healthy.rows, 0, 25),
+                                                            abs=0.1)
+    assert mean_shift(damaged.rows, 130, 180) < -0.5

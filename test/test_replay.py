@@ -1,0 +1,151 @@
+"""Replaying bags: offline (deterministic, CSV + MCAP + PNG, CLI) and onto the ROS graph into
+the real node, whose predictions must equal the offline ones for the same layouts."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bridge_modal.cli import main
+from bridge_modal.io.bag import read_bag
+from bridge_modal.io.node_config import load_monitor_settings
+from bridge_modal.monitoring import Predictor, TrafficState
+from bridge_modal.replay import replay
+from conftest import BAG_CONFIGS, ROOT
+
+DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "42"))
+BIN = Path(sys.executable).parent
+BAG1 = ROOT / "bags" / "1_truck_two_span.mcap"
+
+
+def test_offline_replay_twice_is_identical(tmp_path, offline_replays):
+    settings = load_monitor_settings(ROOT / "config" / "three_span_paper.yaml")
+    bag = "3_mixed_three_span_damaged.mcap"
+    again = replay(ROOT / "bags" / bag, settings)
+    assert again.predictions == offline_replays[bag].predictions
+    assert again.rows == offline_replays[bag].rows
+    # The files too, byte for byte (no wall clock anywhere in them).
+    for run in ("a", "b"):
+        assert main(["replay", str(BAG1), "--config",
+                     str(ROOT / "config" / "two_span_paper.yaml"),
+                     "--out", str(tmp_path / run)]) == 0
+    for name in ("predictions.csv", "outputs.mcap"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+
+
+def test_offline_replay_cli_writes_csv_mcap_and_png(tmp_path, capsys):
+    pytest.importorskip("rclpy")
+    import readers
+    out = tmp_path / "r"
+    assert main(["replay", str(BAG1), "--config", str(ROOT / "config" / "two_span_paper.yaml"),
+                 "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "levels reached" in text and "layouts solved" in text
+    rows = list(csv.DictReader(open(out / "predictions.csv")))
+    assert rows and {"t_s", "event", "predicted_hz_1", "compensated_hz_3"} <= set(rows[0])
+    png = (out / "plot.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    got = readers.all_readers(out / "outputs.mcap")
+    assert got["rosbags"] == got["mcap_ros2"] == got["rclpy"]
+    solves = [r for r in rows if r["event"] == "solve"]
+    published = np.array([m["data"] for m in got["rosbags"]["/modal/predicted_frequencies"]])
+    in_csv = np.array([[float(r[f"predicted_hz_{i}"]) for i in (1, 2, 3)] for r in solves])
+    assert published.shape == in_csv.shape and np.allclose(published, in_csv, rtol=1e-9)
+    # The truck raises the first frequency of the two-span bridge (its own is far below).
+    f1 = np.array([float(r["predicted_hz_1"]) for r in solves])
+    assert f1.max() > f1[0] * 1.01
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["replay", str(BAG1)], "--config is required"),
+    (["replay", "missing.mcap", "--config", "config/two_span_paper.yaml"], "no such file"),
+    (["replay", str(BAG1), "--config", "missing.yaml"], "missing.yaml"),
+    (["report", str(BAG1)], "holds no mode statuses"),
+])
+def test_replay_errors_are_one_line(args, needle, capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def layouts_by_stamp(bag: Path, settings, stamps: set[float]) -> dict:
+    """The scenario of each layout of ``bag`` whose stamp is in ``stamps``."""
+    traffic = TrafficState(settings.bridge, settings.classes, settings.default_class,
+                           settings.tolerance)
+    out = {}
+    for m in read_bag(bag):
+        if m.topic.endswith("vehicle_parameters"):
+            for st in m.message.status:
+                traffic.update_parameters(st.name, {kv.key: kv.value for kv in st.values})
+        elif m.topic.endswith("vehicle_positions"):
+            s = m.message.header.stamp.sec + m.message.header.stamp.nanosec * 1e-9
+            if s in stamps:
+                out[s] = traffic.scenario(list(m.message.name), list(m.message.position))
+    return out
+
+
+@pytest.mark.parametrize("bag, rate", [("1_truck_two_span.mcap", 1.0),
+                                       ("2_mixed_three_span.mcap", 12.0),
+                                       ("3_mixed_three_span_damaged.mcap", 12.0)])
+def test_live_node_on_a_bag_predicts_what_the_offline_replay_does(bag, rate, tmp_path,
+                                                                  offline_replays):
+    rclpy = pytest.importorskip("rclpy")
+    from bridge_modal.ros.player import Player
+    config = ROOT / "config" / BAG_CONFIGS[bag]
+    record = tmp_path / "live.mcap"
+    proc = subprocess.Popen([str(BIN / "modal_monitor"), "--ros-args", "--params-file",
+                             str(config), "-p", f"record_path:={record}",
+                             "-p", "max_solve_rate_hz:=500.0"],
+                            cwd=ROOT, env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN)),
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    node = rclpy.create_node("bag_player", context=ctx)
+    try:
+        player = Player(node, str(ROOT / "bags" / bag))
+        assert player.wait_for_subscribers(30), proc.stderr.read() if proc.poll() else ""
+        time.sleep(0.5)                            # the recorder's subscriptions match too
+        assert player.play(rate=rate) == len(player.messages)
+        time.sleep(1.5)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0, proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate()
+        node.destroy_node()
+        ctx.try_shutdown()
+
+    live = {}
+    for m in read_bag(record):
+        if m.topic == "/diagnostics":
+            modes = [st for st in m.message.status if ": mode " in st.name]
+            if modes:
+                s = m.message.header.stamp.sec + m.message.header.stamp.nanosec * 1e-9
+                live[round(s, 6)] = [float({kv.key: kv.value for kv in st.values}
+                                           ["predicted_hz"]) for st in modes]
+    offline = {round(s, 6): p for s, p in offline_replays[bag].predictions}
+    assert len(live) >= 0.3 * len(offline)
+    missing = {s for s in live if s not in offline}
+    settings = load_monitor_settings(config)
+    # A layout the live node solved but the offline replay skipped (it moved less than the
+    # tolerance since the layout the replay solved last): solve it on its own.
+    extra = {}
+    if missing:
+        predictor = Predictor(settings.bridge, settings.modes)
+        scen = layouts_by_stamp(ROOT / "bags" / bag, settings, missing)
+        extra = {round(s, 6): predictor.predict(sc)[0] for s, sc in scen.items()}
+    for s, got in live.items():
+        want = offline.get(s, extra.get(s))
+        assert want is not None, s
+        assert np.allclose(got, want, rtol=2e-9), (s, got, want)

@@ -149,3 +149,52 @@ def test_live_node_on_a_bag_predicts_what_the_offline_replay_does(bag, rate, tmp
         want = offline.get(s, extra.get(s))
         assert want is not None, s
         assert np.allclose(got, want, rtol=2e-9), (s, got, want)
+
+
+def test_publish_plays_with_original_timing_and_clock():
+    rclpy = pytest.importorskip("rclpy")
+    import threading
+
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    from bridge_modal.ros.player import Player
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    node = rclpy.create_node("clock_player", context=ctx)
+    listener = rclpy.create_node("clock_listener", context=ctx)
+    clock, layouts = [], []
+    listener.create_subscription(Clock, "/clock", lambda m: clock.append(
+        m.clock.sec * 10**9 + m.clock.nanosec), 100)
+    listener.create_subscription(JointState, "/traffic/vehicle_positions", lambda m: layouts.append(
+        (time.monotonic(), m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)), 200)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(listener)
+    stop = threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            ex.spin_once(timeout_sec=0.01)
+    spinning = threading.Thread(target=spin, daemon=True)
+    spinning.start()
+    try:
+        player = Player(node, str(BAG1), topics=["/traffic/vehicle_positions"], clock=True)
+        assert player.wait_for_subscribers(10)
+        time.sleep(0.3)
+        assert player.play(rate=4.0) == len(player.messages) == 121
+        time.sleep(0.3)
+    finally:
+        stop.set()
+        spinning.join(timeout=5)
+        ex.shutdown()
+        node.destroy_node()
+        listener.destroy_node()
+        ctx.try_shutdown()
+    assert len(layouts) == 121
+    wall = np.array([w for w, _ in layouts])
+    bag = np.array([b for _, b in layouts]) * 1e-9
+    # 6 s of bag at 4× in about 1.5 s of wall time, evenly.
+    assert np.allclose(np.diff(wall), np.diff(bag) / 4.0, atol=0.02)
+    assert clock == sorted(clock) and clock[0] >= layouts[0][1] - 10**8
+    assert len(clock) >= 121 and clock[-1] == layouts[-1][1]

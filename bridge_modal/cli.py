@@ -5,6 +5,10 @@
 ``bridge-modal replay BAG --publish [--rate R] [--loop] [--clock] [--topic T ...]``
 ``bridge-modal report BAG [--config CONFIG] [--png FILE] [--csv FILE]`` (a recorded node run)
 ``bridge-modal recover IN.mcap OUT.mcap``
+``bridge-modal vehicle-frequencies SCENARIO [--plot FILE] [--json]`` (the paper's Table 4)
+``bridge-modal modes SCENARIO [--modes N] [--plot FILE]`` (Figs. 5–7)
+``bridge-modal sweep SCENARIO --vehicle ID [--vehicle ID …] --from X0 --to X1 --step DX
+[--jobs N] [--csv FILE] [--plot FILE]`` (Figs. 8–9, Eq. 61)
 
 Errors in the input print one line, ``bridge-modal: error: …`` naming the field and the value,
 and exit with status 2; no traceback.
@@ -82,6 +86,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="node config file, for the warn/error levels in the plot")
     p.add_argument("--png", help="write the plot here")
     p.add_argument("--csv", help="write the rows here")
+
+    p = sub.add_parser("vehicle-frequencies",
+                       help="each vehicle on rigid ground (the paper's Table 4)")
+    p.add_argument("scenario")
+    p.add_argument("--plot", help="write a PNG of the frequencies against the bridge's first")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+    p = sub.add_parser("modes", help="bare and loaded bridge mode shapes (Figs. 5–7)")
+    p.add_argument("scenario")
+    p.add_argument("--modes", type=_positive_int, default=3, help="bridge modes (default 3)")
+    p.add_argument("--plot", help="write the shapes side by side to this PNG")
+
+    p = sub.add_parser("sweep", help="move one vehicle across the deck: first bridge "
+                                     "frequency and VIINF at each position (Fig. 9)")
+    p.add_argument("scenario")
+    p.add_argument("--vehicle", action="append", required=True,
+                   help="id of the vehicle to move (repeat for one curve per vehicle)")
+    p.add_argument("--from", dest="x0", type=float, required=True, help="first x of wheel 1, m")
+    p.add_argument("--to", dest="x1", type=float, required=True, help="last x of wheel 1, m")
+    p.add_argument("--step", type=float, required=True, help="step, m")
+    p.add_argument("--jobs", type=_positive_int, default=1, help="processes (default 1)")
+    p.add_argument("--csv", help="write every point here")
+    p.add_argument("--plot", help="write the Fig. 9 style PNG here")
 
     p = sub.add_parser("recover", help="make a valid MCAP of a truncated one")
     p.add_argument("src", help="truncated MCAP file")
@@ -219,6 +246,91 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_vehicle_frequencies(args: argparse.Namespace) -> int:
+    import bridge_modal
+    from bridge_modal.studies import plot_vehicle_frequencies, vehicle_frequencies
+
+    scenario = bridge_modal.load_scenario(args.scenario)
+    w0, table = vehicle_frequencies(scenario)
+    if args.json:
+        print(json.dumps({"bridge_first_rad_s": w0, "vehicles": [
+            {"id": r.id, "omega_rad_s": list(r.omega_rad_s), "nearest_rad_s": r.nearest_rad_s,
+             "expected_shift": "raises" if r.expected_shift == "+" else "lowers"}
+            for r in table]}, indent=2))
+    else:
+        print(f"{args.scenario}: each vehicle with its tyre contacts held fixed (rad/s); "
+              f"bare bridge first frequency {w0:.4f} rad/s")
+        print(f"\n{'vehicle':>12}  {'ω1':>9}  {'ω2':>9}  {'ω3':>9}  {'ω4':>9}   nearest to ω₀¹"
+              "   paper's rule")
+        for r in table:
+            rule = "raises ω¹" if r.expected_shift == "+" else "lowers ω¹"
+            print(f"{r.id:>12}  " + "  ".join(f"{w:9.3f}" for w in r.omega_rad_s)
+                  + f"   {r.nearest_rad_s:9.3f}        {rule}")
+    if args.plot:
+        plot_vehicle_frequencies(w0, table, args.plot)
+        if not args.json:
+            print(f"wrote {args.plot}")
+    return 0
+
+
+def _cmd_modes(args: argparse.Namespace) -> int:
+    import bridge_modal
+    from bridge_modal.studies import mode_pairs, plot_modes
+
+    scenario = bridge_modal.load_scenario(args.scenario)
+    pairs = mode_pairs(scenario, args.modes)
+    print(f"{args.scenario}: bare bridge modes and their loaded counterparts "
+          f"({len(pairs.loaded.vehicles_on_deck)} vehicle(s) on the deck)")
+    print(f"\n{'mode':>4}  {'bare (rad/s)':>12}  {'loaded (rad/s)':>14}  {'shift %':>8}  "
+          f"{'bridge share':>12}  {'shape score':>11}")
+    for k, bm in enumerate(pairs.bare.modes):
+        j = int(pairs.tracked.indices[k])
+        if j < 0:
+            print(f"{k + 1:>4}  {bm.omega_rad_s:12.4f}  {'—':>14}")
+            continue
+        lm = pairs.loaded.modes[j]
+        print(f"{k + 1:>4}  {bm.omega_rad_s:12.4f}  {lm.omega_rad_s:14.4f}  "
+              f"{(lm.omega_rad_s / bm.omega_rad_s - 1) * 100:8.3f}  "
+              f"{lm.bridge_energy_fraction:12.3f}  {pairs.tracked.scores[k]:11.3f}")
+    if args.plot:
+        plot_modes(scenario, pairs, args.plot, title=args.scenario)
+        print(f"\nwrote {args.plot}")
+    return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    import time
+
+    import bridge_modal
+    from bridge_modal.studies import plot_sweep, positions, sweep, write_sweep_csv
+
+    scenario = bridge_modal.load_scenario(args.scenario)
+    xs = positions(args.x0, args.x1, args.step)
+    t0 = time.perf_counter()
+    with _progress(len(xs) * len(set(args.vehicle)), "sweep") as bar:
+        bar.unit = "position"
+        points = sweep(scenario, args.vehicle, xs, jobs=args.jobs, progress=bar.update)
+    elapsed = time.perf_counter() - t0
+    print(f"{args.scenario}: {len(xs)} positions × {len(set(args.vehicle))} vehicle(s) in "
+          f"{elapsed:.2f} s ({args.jobs} process(es))")
+    print(f"\n{'vehicle':>12}  {'VIINF min %':>11} at x  {'VIINF max %':>11} at x   "
+          f"{'ω¹ range (rad/s)':>22}")
+    for vid in dict.fromkeys(args.vehicle):
+        pts = [p for p in points if p.vehicle == vid]
+        lo = min(pts, key=lambda p: p.viinf_percent)
+        hi = max(pts, key=lambda p: p.viinf_percent)
+        ws = [p.omega_rad_s for p in pts]
+        print(f"{vid:>12}  {lo.viinf_percent:11.4f} {lo.x_m:6.2f}  {hi.viinf_percent:11.4f} "
+              f"{hi.x_m:6.2f}   {min(ws):10.4f} – {max(ws):9.4f}")
+    if args.csv:
+        write_sweep_csv(points, args.csv)
+        print(f"wrote {args.csv}")
+    if args.plot:
+        plot_sweep(scenario, points, args.plot, title=f"{args.scenario}: VIINF (Eq. 61)")
+        print(f"wrote {args.plot}")
+    return 0
+
+
 def _cmd_recover(args: argparse.Namespace) -> int:
     from bridge_modal.io.bag import recover
     kept = recover(args.src, args.dst)
@@ -232,7 +344,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return {"solve": _cmd_solve, "replay": _cmd_replay, "report": _cmd_report,
-                "recover": _cmd_recover}[args.command](args)
+                "recover": _cmd_recover, "vehicle-frequencies": _cmd_vehicle_frequencies,
+                "modes": _cmd_modes, "sweep": _cmd_sweep}[args.command](args)
     except BridgeModalError as exc:
         sys.stderr.write(f"bridge-modal: error: {exc}\n")
         return 2

@@ -106,3 +106,25 @@ def test_bare_single_span_shape_is_a_sine():
     np.testing.assert_allclose(m1.deflection, np.sin(np.pi * x / 10.0), atol=1e-9)
     np.testing.assert_allclose(np.abs(m2.deflection), np.abs(np.sin(2 * np.pi * x / 10.0)),
                                atol=1e-9)
+
+
+def test_vehicle_touching_only_an_abutment_is_decoupled_with_its_own_modes():
+    """Wheel 2 exactly on the left abutment, wheel 1 on the approach: the vehicle rests on
+    rigid ground only, so its modes are its own (Table 4, anchors section 4) and the deck
+    stays still in them; the bridge keeps its bare first frequency."""
+    from bridge_modal import Bridge, Scenario, solve
+    from bridge_modal.core.model import Vehicle
+    truck = Vehicle(id="t", x=-4.0, wheel_mass_1=1500.0, wheel_mass_2=1500.0, body_mass=2.77e4,
+                    body_pitch_inertia=1.67e5, suspension_stiffness_1=2.4e7,
+                    suspension_stiffness_2=2.4e7, tyre_stiffness_1=2.4e7,
+                    tyre_stiffness_2=2.4e7, wheelbase=4.0, cg_fraction=0.5)
+    bridge = Bridge((20.0, 20.0), 7.8329e10, 2.0e4)
+    r = solve(Scenario(bridge, (truck,)), modes=3)
+    own = r.modes[:2]
+    assert [m.omega_rad_s for m in own] == pytest.approx([23.760, 29.034], abs=6e-4)
+    for m in own:
+        assert m.bridge_energy_fraction == 0.0 and np.max(np.abs(m.deflection)) == 0.0
+        assert np.max(np.abs(m.vehicle_dofs)) == pytest.approx(1.0)
+    assert r.modes[2].omega_rad_s == pytest.approx(
+        solve(Scenario(bridge), modes=1).omegas_rad_s[0], rel=1e-12)
+    assert r.modes[2].bridge_energy_fraction == 1.0

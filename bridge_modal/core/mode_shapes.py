@@ -135,10 +135,17 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
             yv = np.zeros((nv, 4))
             yv[iv] = phi[iv][:, kk]
             own.append(np.concatenate([np.zeros(2 * nn), yv.ravel()]))
-        cand = np.array(own + [flat[k, :, r] for r in range(nrhs)
-                               if np.all(np.isfinite(flat[k, :, r]))])
-        _, _, vt = np.linalg.svd(cand, full_matrices=False)
-        rows.extend(vt[:m])
+        # The decoupled vehicles' own modes are modes at this root; the deck solutions
+        # (inverse iteration) only fill what the multiplicity leaves.
+        rows.extend(own[:m])
+        if m > len(own):
+            cand = np.array([flat[k, :, r] for r in range(nrhs)
+                             if np.all(np.isfinite(flat[k, :, r]))])
+            if own:
+                o = np.array(own)
+                cand = cand - (cand @ o.T) @ o
+            _, _, vt = np.linalg.svd(cand, full_matrices=False)
+            rows.extend(vt[:m - len(own)])
     V = np.array(rows)
     return V[:, :nn], V[:, nn:2 * nn], V[:, 2 * nn:].reshape(V.shape[0], nv, 4), []
 

@@ -42,6 +42,7 @@ def test_recording_is_read_back_equal_by_three_readers(tmp_path):
         # The recorder's subscriptions too must be matched before the first message.
         assert h.spin_until(lambda: h.pub_pos.get_subscription_count() >= 2
                             and h.pub_meas.get_subscription_count() >= 2, 10)
+        h.spin_until(lambda: False, 0.5)     # and the subscribers' side has matched too
         h.send_parameters({"A": TRUCK, "B": {"class": "car"}})
         for i, (names, pos, stamp) in enumerate(sent_layouts):
             h.send_layout(names, pos, stamp=stamp)
@@ -136,15 +137,22 @@ def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
             ex.spin_once(timeout_sec=0.05)
         pub_par.publish(DiagnosticArray(status=[DiagnosticStatus(name="t", values=[
             KeyValue(key="class", value="anchor_truck")])]))
+        # Publisher-side matching does not mean the node's side has matched yet: probe until
+        # the node answers, so that what follows reaches it (and its recorder).
+        end = time.monotonic() + 30
+        probe = 0
+        while not got and time.monotonic() < end:
+            assert proc.poll() is None, proc.stderr.read()
+            pub.publish(JointState(name=["t"], position=[70.0 + 0.5 * (probe % 10)]))
+            probe += 1
+            ex.spin_once(timeout_sec=0.1)
+        assert got, "the node never answered"
         sent = []
         for i in range(40):
             x = 1.0 + 1.5 * i
             pub.publish(JointState(name=["t"], position=[x]))
             sent.append(x)
             ex.spin_once(timeout_sec=0.02)
-        end = time.monotonic() + 30
-        while not got and time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.05)
         # Everything above is older than two flush intervals when the node is killed.
         end = time.monotonic() + 1.5
         while time.monotonic() < end:
@@ -167,7 +175,7 @@ def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
     got_back = readers.all_readers(fixed)
     assert got_back["rosbags"] == got_back["mcap_ros2"] == got_back["rclpy"]
     positions = [m["position"][0] for m in got_back["rosbags"]["/traffic/vehicle_positions"]]
-    assert positions == sent
+    assert positions[-len(sent):] == sent and all(p >= 70.0 for p in positions[:-len(sent)])
     assert got_back["rosbags"]["/modal/predicted_frequencies"]
     assert kept == sum(len(v) for v in got_back["rosbags"].values())
 

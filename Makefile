@@ -10,7 +10,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_LOG_DIR ?= $(CURDIR)/out/ros_log
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: install test demo bags schemas bench clean
+.PHONY: install test demo bags schemas docs bench clean
 
 install: $(STAMP)
 
@@ -36,6 +36,10 @@ bags: install
 
 schemas: install
 	$(PY) -m bridge_modal.io.schemas
+
+# docs/validation.md and its figures, every published number beside ours (~15 s).
+docs: install
+	$(PY) docs/make_validation.py
 
 bench: install
 	$(PY) bench/solver_bench.py

@@ -244,3 +244,38 @@ def _fe_modes(fe: FEModel, omegas: np.ndarray, vecs: np.ndarray, n_samples: int)
             x_m=x, deflection=defl, vehicle_ids=tuple(v.id for v in layout.vehicles),
             vehicle_dofs=veh))
     return out
+
+
+def modal_reduced_fe(scenario: Scenario, n_bridge_modes: int, element_length_m: float = 0.5
+                     ) -> np.ndarray:
+    """The paper's FE check (Sect. 5.2.1, Eqs. 58–60): natural frequencies (rad/s, ascending)
+    of the FE bridge reduced to its first ``n_bridge_modes`` bare modes, coupled to the
+    vehicles' physical DOFs.
+
+    The deck is meshed as in :class:`FEModel` (the paper: 80 elements of 0.5 m on 2 × 20 m;
+    wheels on the element grid keep the mesh uniform). Φ holds the first n mass-normalised
+    bare-bridge FE modes; with T = diag(Φ, I) the coupled stiffness and mass become TᵀKT and
+    TᵀMT — the modal bridge coordinates q and the vehicle DOFs u of Eq. (60), the tyres coupling
+    them through the wheel points' modal displacements. The truncation to n modes is what
+    limits this procedure: every frequency it gives lies above the full FE model's.
+    """
+    layout = build_layout(scenario)
+    coupled = FEModel(layout, element_length_m)
+    bare = FEModel(build_layout(Scenario(scenario.bridge)), element_length_m)
+    nb = bare.n
+    if coupled.n - 4 * len(layout.vehicles) != nb or not np.allclose(
+            coupled.node_x_m, bare.node_x_m):
+        raise ValueError("wheels must lie on the bare mesh's nodes (multiples of the element "
+                         "length) for the modal reduction")
+    if not 1 <= n_bridge_modes <= nb:
+        raise ValueError(f"n_bridge_modes: must be in 1…{nb}, got {n_bridge_modes}")
+    vals, phi = scipy.linalg.eigh(bare.K.toarray(), bare.M.toarray(),
+                                  subset_by_index=[0, n_bridge_modes - 1])
+    nv4 = coupled.n - nb
+    T = np.zeros((coupled.n, n_bridge_modes + nv4))
+    T[:nb, :n_bridge_modes] = phi
+    T[nb:, n_bridge_modes:] = np.eye(nv4)
+    K = T.T @ (coupled.K @ T)
+    M = T.T @ (coupled.M @ T)
+    w2 = scipy.linalg.eigh(K, M, eigvals_only=True)
+    return np.sqrt(np.maximum(w2, 0.0))

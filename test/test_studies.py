@@ -142,3 +142,25 @@ def test_more_vehicles_move_the_first_frequency_more():
         shifts.append(abs(r.bridge_modes[0].omega_rad_s - w0))
     assert shifts[0] < shifts[1] < shifts[2]
     assert not math.isnan(shifts[0])
+
+
+def test_paper_fe_procedure_converges_from_above_to_the_full_mesh():
+    """Eqs. 58–60: the bridge reduced to n bare modes is a Rayleigh–Ritz reduction of the full
+    80-element model — frequencies above it, falling with n, equal to it with every mode."""
+    from bridge_modal.core.fe import FEModel, modal_reduced_fe
+    from bridge_modal.core.layout import build_layout
+    import scipy.linalg
+    sc = load_scenario(TABLE3)
+    s = Scenario(sc.bridge, (sc.vehicles[0].moved_to(8.0),))
+    fe = FEModel(build_layout(s), 0.5)
+    full = np.sqrt(scipy.linalg.eigh(fe.K.toarray(), fe.M.toarray(), eigvals_only=True))[:6]
+    exact = solve(s, modes=6).omegas_rad_s
+    assert np.all(full >= exact * (1 - 1e-12)) and np.allclose(full, exact, rtol=1e-6)
+    prev = None
+    for n in (2, 4, 8, 16, 159):
+        w = modal_reduced_fe(s, n)[:6]
+        assert np.all(w >= full * (1 - 1e-10))
+        if prev is not None:
+            assert np.all(w <= prev * (1 + 1e-10))
+        prev = w
+    assert np.allclose(prev, full, rtol=1e-10)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
@@ -55,3 +56,22 @@ def offline_replays():
     return {bag: replay(ROOT / "bags" / bag,
                         load_monitor_settings(ROOT / "config" / cfg))
             for bag, cfg in BAG_CONFIGS.items()}
+
+
+@contextlib.contextmanager
+def ros_tester(name: str, domain_id: int):
+    """A private rclpy context on ``domain_id`` with one node and its executor, shut down on
+    exit: (node, executor)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    node = rclpy.create_node(name, context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        yield node, ex
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()

@@ -16,7 +16,6 @@ import yaml
 rclpy = pytest.importorskip("rclpy")
 
 from mcap.reader import make_reader  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
@@ -26,7 +25,7 @@ import readers  # noqa: E402
 from bridge_modal import BridgeModalError  # noqa: E402
 from bridge_modal.io.bag import recover  # noqa: E402
 from bridge_modal.io.schemas import installed_type_hash  # noqa: E402
-from conftest import ROOT  # noqa: E402
+from conftest import ROOT, ros_tester  # noqa: E402
 from test_node import TRUCK, Harness  # noqa: E402
 
 DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "42"))
@@ -111,6 +110,40 @@ def test_unwritable_record_path_is_a_clear_error(tmp_path):
         Harness(record_path=str(blocker / "x.mcap"))
 
 
+def _record_then_kill(proc, pub, pub_par, ex, got) -> list[float]:
+    """Wait for the node, probe until it answers, send 40 layouts, wait two flush intervals,
+    SIGKILL it; returns the positions sent after the probe."""
+    deadline = time.monotonic() + 30
+    while pub.get_subscription_count() < 2 and time.monotonic() < deadline:
+        assert proc.poll() is None, proc.stderr.read()
+        ex.spin_once(timeout_sec=0.05)
+    pub_par.publish(DiagnosticArray(status=[DiagnosticStatus(name="t", values=[
+        KeyValue(key="class", value="anchor_truck")])]))
+    # Publisher-side matching does not mean the node's side has matched yet: probe until
+    # the node answers, so that what follows reaches it (and its recorder).
+    end = time.monotonic() + 30
+    probe = 0
+    while not got and time.monotonic() < end:
+        assert proc.poll() is None, proc.stderr.read()
+        pub.publish(JointState(name=["t"], position=[70.0 + 0.5 * (probe % 10)]))
+        probe += 1
+        ex.spin_once(timeout_sec=0.1)
+    assert got, "the node never answered"
+    sent = []
+    for i in range(40):
+        x = 1.0 + 1.5 * i
+        pub.publish(JointState(name=["t"], position=[x]))
+        sent.append(x)
+        ex.spin_once(timeout_sec=0.02)
+    # Everything above is older than two flush intervals when the node is killed.
+    end = time.monotonic() + 1.5
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    return sent
+
+
 def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
     path = tmp_path / "killed.mcap"
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
@@ -119,53 +152,20 @@ def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
                              "-p", f"record_path:={path}"],
                             cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
-    node = rclpy.create_node("kill_tester", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    pub = node.create_publisher(JointState, "traffic/vehicle_positions", 10)
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    pub_par = node.create_publisher(DiagnosticArray, "traffic/vehicle_parameters", qos)
-    got: list = []
-    node.create_subscription(Float64MultiArray, "modal/predicted_frequencies", got.append, 10)
     try:
-        deadline = time.monotonic() + 30
-        while pub.get_subscription_count() < 2 and time.monotonic() < deadline:
-            assert proc.poll() is None, proc.stderr.read()
-            ex.spin_once(timeout_sec=0.05)
-        pub_par.publish(DiagnosticArray(status=[DiagnosticStatus(name="t", values=[
-            KeyValue(key="class", value="anchor_truck")])]))
-        # Publisher-side matching does not mean the node's side has matched yet: probe until
-        # the node answers, so that what follows reaches it (and its recorder).
-        end = time.monotonic() + 30
-        probe = 0
-        while not got and time.monotonic() < end:
-            assert proc.poll() is None, proc.stderr.read()
-            pub.publish(JointState(name=["t"], position=[70.0 + 0.5 * (probe % 10)]))
-            probe += 1
-            ex.spin_once(timeout_sec=0.1)
-        assert got, "the node never answered"
-        sent = []
-        for i in range(40):
-            x = 1.0 + 1.5 * i
-            pub.publish(JointState(name=["t"], position=[x]))
-            sent.append(x)
-            ex.spin_once(timeout_sec=0.02)
-        # Everything above is older than two flush intervals when the node is killed.
-        end = time.monotonic() + 1.5
-        while time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.05)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=10)
+        with ros_tester("kill_tester", DOMAIN) as (node, ex):
+            pub = node.create_publisher(JointState, "traffic/vehicle_positions", 10)
+            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            pub_par = node.create_publisher(DiagnosticArray, "traffic/vehicle_parameters", qos)
+            got: list = []
+            node.create_subscription(Float64MultiArray, "modal/predicted_frequencies",
+                                     got.append, 10)
+            sent = _record_then_kill(proc, pub, pub_par, ex, got)
     finally:
         if proc.poll() is None:
             proc.kill()
         proc.communicate()
-        ex.shutdown()
-        node.destroy_node()
-        ctx.try_shutdown()
     # No footer: the indexed reader cannot use the file as it is.
     with open(path, "rb") as f:
         with pytest.raises(Exception):

@@ -19,7 +19,7 @@ from bridge_modal.io.bag import read_bag
 from bridge_modal.io.node_config import load_monitor_settings
 from bridge_modal.monitoring import Predictor, TrafficState
 from bridge_modal.replay import replay
-from conftest import BAG_CONFIGS, ROOT
+from conftest import BAG_CONFIGS, ROOT, ros_tester
 
 DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "42"))
 BIN = Path(sys.executable).parent
@@ -98,7 +98,7 @@ def layouts_by_stamp(bag: Path, settings, stamps: set[float]) -> dict:
                                        ("3_mixed_three_span_damaged.mcap", 12.0)])
 def test_live_node_on_a_bag_predicts_what_the_offline_replay_does(bag, rate, tmp_path,
                                                                   offline_replays):
-    rclpy = pytest.importorskip("rclpy")
+    pytest.importorskip("rclpy")
     from bridge_modal.ros.player import Player
     config = ROOT / "config" / BAG_CONFIGS[bag]
     record = tmp_path / "live.mcap"
@@ -108,23 +108,19 @@ def test_live_node_on_a_bag_predicts_what_the_offline_replay_does(bag, rate, tmp
                             cwd=ROOT, env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN)),
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
-    node = rclpy.create_node("bag_player", context=ctx)
     try:
-        player = Player(node, str(ROOT / "bags" / bag))
-        assert player.wait_for_subscribers(30), proc.stderr.read() if proc.poll() else ""
-        time.sleep(0.5)                            # the recorder's subscriptions match too
-        assert player.play(rate=rate) == len(player.messages)
-        time.sleep(1.5)
+        with ros_tester("bag_player", DOMAIN) as (node, _ex):
+            player = Player(node, str(ROOT / "bags" / bag))
+            assert player.wait_for_subscribers(30), proc.stderr.read() if proc.poll() else ""
+            time.sleep(0.5)                    # the recorder's subscriptions match too
+            assert player.play(rate=rate) == len(player.messages)
+            time.sleep(1.5)
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=20) == 0, proc.stderr.read()
     finally:
         if proc.poll() is None:
             proc.kill()
         proc.communicate()
-        node.destroy_node()
-        ctx.try_shutdown()
 
     live = {}
     for m in read_bag(record):

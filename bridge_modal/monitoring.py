@@ -7,9 +7,11 @@ replay gives the same answers as the live run.
   (explicit keys and/or a named class) and the latest layout (positions of wheel 1). It decides
   whether a new layout really changed (entered, left, moved more than the tolerance, or
   re-parametrised) and turns it into a :class:`~bridge_modal.core.model.Scenario`.
-* :class:`Predictor` solves the loaded bridge for the lowest ``modes`` bridge-dominated
-  frequencies, warm-starting from its previous solve.
-* :func:`compare` matches measured frequencies to predicted ones and grades each mode.
+* :class:`Predictor` solves the loaded bridge for the loaded counterparts of the lowest
+  ``modes`` bare bridge modes (tracked by deck shape), warm-starting from its previous solve.
+* :func:`compare` matches measured frequencies to the prediction of their moment and grades
+  each mode; :func:`diagnostics_report` is the content of the node's /diagnostics.
+* :class:`MonitorSettings` validates the monitor's parameters (node or config file).
 """
 
 from __future__ import annotations
@@ -193,7 +195,7 @@ class Prediction:
 
     Attributes:
         stamp_s: time of the layout (s, from the message header).
-        predicted_hz: the lowest bridge-dominated loaded frequencies, ascending (Hz).
+        predicted_hz: loaded counterparts of the lowest bare bridge modes, ascending (Hz).
         bare_hz: the same modes of the bare bridge (Hz).
         result: the full modal result.
         solve_time_s: how long the solve took (s).
@@ -276,7 +278,7 @@ class ModeStatus:
     """One predicted mode compared with the measurements.
 
     Attributes:
-        index: 1-based mode number among bridge-dominated modes.
+        index: 1-based number of the bare bridge mode.
         predicted_hz, bare_hz: predicted loaded (now) and bare-bridge frequency (Hz).
         traffic_shift_percent: (predicted − bare)/bare × 100 (the paper's VIINF for mode 1).
         measured_hz: matched measured frequency (NaN if none matched or stale).

@@ -255,6 +255,7 @@ def section_claims(out: list[str]) -> None:
     out.append(f"| none | {bare[0]:.2f} | {bare[1]:.2f} | {bare[2]:.2f} | 26.77, 39.24, 49.36 |")
     paper = ["26.24, 42.06, 50.43", "25.66, 42.38, 51.42", "25.33, 44.26, 52.10"]
     last = None
+    shifts = []
     for xs, ref in zip(((10.5,), (10.5, 65.5), (10.5, 38.0, 65.5)), paper):
         sc = Scenario(sc3.bridge, tuple(replace(truck, id=f"t{i}", x=x)
                                         for i, x in enumerate(xs)))
@@ -262,13 +263,35 @@ def section_claims(out: list[str]) -> None:
         f = pairs.tracked.frequencies_hz * 2 * math.pi
         out.append(f"| {', '.join(f'{x:g} m' for x in xs)} | {f[0]:.2f} | {f[1]:.2f} | "
                    f"{f[2]:.2f} | {ref} |")
+        shifts.append((f / bare - 1) * 100)
         last = (sc, pairs)
+    _plot_shifts(np.array(shifts), IMAGES / "shift_vs_vehicles.png")
     plot_modes(last[0], last[1], IMAGES / "modes_three_span_three_trucks.png",
                title="25 + 30 + 25 m with three trucks (Table 3 values): bare and loaded modes")
-    out += ["", "As in Table 2: the first frequency falls and the second and third rise, more "
+    out += ["", "![frequency shift against the number of vehicles](images/shift_vs_vehicles.png)",
+            "", "As in Table 2: the first frequency falls and the second and third rise, more "
             "with every vehicle. Mode shapes of the three-truck case (like Figs. 5–7; "
             "`bridge-modal modes … --plot`):", "",
             "![bare and loaded mode shapes](images/modes_three_span_three_trucks.png)", ""]
+
+
+def _plot_shifts(shifts: np.ndarray, path: Path) -> None:
+    """Shift (%) of the first three bridge frequencies against the number of vehicles."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    n = np.arange(1, shifts.shape[0] + 1)
+    for k in range(shifts.shape[1]):
+        ax.plot(n, shifts[:, k], "o-", label=f"mode {k + 1}")
+    ax.axhline(0, color="0.4", lw=0.8)
+    ax.set_xticks(n)
+    ax.set_xlabel("trucks on the 25 + 30 + 25 m bridge")
+    ax.set_ylabel("loaded / bare − 1 (%)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def section_beyond(out: list[str]) -> None:

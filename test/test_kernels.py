@@ -93,3 +93,18 @@ def test_count_next_to_vehicle_poles():
     offsets = np.array([1e-3, 1e-6, 1e-9, 1e-12])
     w = np.concatenate([poles[:, None] * (1 + offsets), poles[:, None] * (1 - offsets)]).ravel()
     np.testing.assert_array_equal(cs.evaluate(w).count, dense_count(lay, ds, w))
+
+
+def test_kernel_handles_groups_larger_than_64_unknowns():
+    """Dense overlapping traffic makes one elimination group of many nodes (32 long vehicles on
+    one 40 m span chain their wheel nodes together); the kernel must not fall back to numpy,
+    and its count must equal the dense inertia count."""
+    sc = Scenario(Bridge((40.0,), 1e11, 1e4),
+                  tuple(half_car(f"v{i}", 0.3 + 1.0 * i, wheelbase=7.0) for i in range(32)))
+    lay = build_layout(sc)
+    cs, ds = CountingSystem(lay), DynamicStiffness(lay)
+    assert cs.max_group_size > 64
+    w = np.linspace(1.0, 120.0, 40)
+    got = cs.evaluate(w)
+    np.testing.assert_array_equal(got.count, dense_count(lay, ds, w))
+    np.testing.assert_array_equal(got.count, cs.evaluate_numpy(w).count)

@@ -194,3 +194,40 @@ def test_publish_plays_with_original_timing_and_clock():
     assert np.allclose(np.diff(wall), np.diff(bag) / 4.0, atol=0.02)
     assert clock == sorted(clock) and clock[0] >= layouts[0][1] - 10**8
     assert len(clock) >= 121 and clock[-1] == layouts[-1][1]
+
+
+def test_replay_publish_command_plays_every_topic():
+    pytest.importorskip("rclpy")
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    stamps, params, measured = [], [], []
+    with ros_tester("publish_listener", DOMAIN) as (node, ex):
+        node.create_subscription(JointState, "/traffic/vehicle_positions", lambda m: stamps.append(
+            m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), 200)
+        node.create_subscription(DiagnosticArray, "/traffic/vehicle_parameters", params.append,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        node.create_subscription(Float64MultiArray, "/modal/measured_frequencies",
+                                 measured.append, 50)
+        proc = subprocess.Popen([str(BIN / "bridge-modal"), "replay", str(BAG1), "--publish",
+                                 "--rate", "10", "--wait-subscribers", "20"],
+                                cwd=ROOT, env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN)),
+                                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 60
+        while proc.poll() is None and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.02)
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.02)
+        out, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err
+    assert "published 135 messages" in out
+    bag = [m.message.header.stamp.sec * 10**9 + m.message.header.stamp.nanosec
+           for m in read_bag(BAG1) if m.topic == "/traffic/vehicle_positions"]
+    # Volatile topics can lose the first messages while discovery completes on the far side.
+    assert stamps == bag[-len(stamps):] and len(stamps) >= 0.9 * len(bag)
+    assert len(params) == 1 and params[0].status[0].name == "truck-1"
+    assert len(measured) >= 0.9 * 13

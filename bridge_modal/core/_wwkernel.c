@@ -18,7 +18,6 @@
 
 #define SMALL_LAMBDA 1.5
 #define N_TERMS 10
-#define MAX_S 64
 #define TINY 2.2250738585072014e-308
 
 /* Power series in z = λ⁴ of N1…N6 and D = Δ/λ⁴, as passed from section._SERIES (terms × 7). */
@@ -169,7 +168,10 @@ int ww_evaluate(
     double *store = NULL, *Wall = NULL, *y = NULL;
     double *ksec = malloc(sizeof(double) * (ns > 0 ? ns * 16 : 1));
     double *keff = malloc(sizeof(double) * (nv > 0 ? nv * 4 : 1));
-    double T[MAX_S * MAX_S], tmp[MAX_S];
+    /* Work arrays of the Schur update, sized to the largest group met so far. */
+    int64_t cap_s = 0;
+    double *T = NULL, *tmp = NULL;
+    int *cols = NULL;
     int rc = 0;
     if (!ksec || !keff) { rc = -2; goto done; }
     for (int64_t b = 0; b < nb; b++) {
@@ -192,7 +194,14 @@ int ww_evaluate(
             if (fill[g] > max_fill) max_fill = fill[g];
         }
         for (int64_t g = 0; g + 1 < ng; g++) { eoff[g] = esize; esize += fill[g] * fill[g + 1]; }
-        if (max_fill > MAX_S) { rc = -1; goto done; }
+        if (max_fill > cap_s) {
+            free(T); free(tmp); free(cols);
+            cap_s = max_fill;
+            T = malloc(sizeof(double) * cap_s * cap_s);
+            tmp = malloc(sizeof(double) * cap_s);
+            cols = malloc(sizeof(int) * cap_s);
+            if (!T || !tmp || !cols) { rc = -2; goto done; }
+        }
         int64_t stride = dsize + esize;
         if (stride > cap_store) { free(store); cap_store = 2 * stride; store = malloc(sizeof(double) * cap_store); }
         if (dsize > cap_w) { free(Wall); cap_w = 2 * dsize; Wall = malloc(sizeof(double) * cap_w); }
@@ -279,7 +288,7 @@ int ww_evaluate(
                 const int p = (int)fill[g - 1];
                 const double *E = store + dsize + eoff[g - 1];    /* p × s */
                 const double *Fp = Wall + doff[g - 1];
-                int cols[MAX_S], nc = 0;
+                int nc = 0;
                 for (int j = 0; j < s; j++) {
                     int nz = 0;
                     for (int i = 0; i < p && !nz; i++) nz = E[i * s + j] != 0.0;
@@ -289,12 +298,12 @@ int ww_evaluate(
                 for (int c = 0; c < nc; c++) {
                     for (int i = 0; i < p; i++) tmp[i] = E[i * s + cols[c]];
                     ldl_solve(Fp, p, tmp);
-                    for (int i = 0; i < p; i++) T[i * MAX_S + c] = tmp[i];
+                    for (int i = 0; i < p; i++) T[i * cap_s + c] = tmp[i];
                 }
                 for (int a = 0; a < nc; a++)                 /* S[cols, cols] -= E^T Z */
                     for (int c = 0; c < nc; c++) {
                         double acc = 0.0;
-                        for (int i = 0; i < p; i++) acc += E[i * s + cols[a]] * T[i * MAX_S + c];
+                        for (int i = 0; i < p; i++) acc += E[i * s + cols[a]] * T[i * cap_s + c];
                         F[cols[a] * s + cols[c]] -= acc;
                     }
                 for (int64_t r = 0; r < nrhs; r++) {         /* y_g -= E^T S_{g-1}⁻¹ y_{g-1} */
@@ -339,5 +348,6 @@ int ww_evaluate(
     }
 done:
     free(fill); free(near); free(store); free(ksec); free(keff); free(Wall); free(y);
+    free(T); free(tmp); free(cols);
     return rc;
 }

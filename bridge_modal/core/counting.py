@@ -102,7 +102,7 @@ class CountingSystem:
         layout: the layout.
         n_groups, block_size: number of node groups and the largest group's size (the numpy
             path pads every block to it; the kernel does not).
-        max_group_size: the same, the kernel's limit being 64 unknowns per group.
+        max_group_size: the same (the kernel sizes its work arrays to it).
         n_unknowns: unknowns of the condensed system (the length of ``solve`` vectors).
         short_sections: how many sections are carried in rigid-link unknowns.
     """
@@ -355,7 +355,7 @@ class CountingSystem:
         """J(ω) and F(ω) at a batch of trial frequencies (rad/s), by the compiled kernel when
         it is built, else by numpy (same numbers; see ``_wwkernel.c``)."""
         w = np.ascontiguousarray(np.atleast_1d(np.asarray(omegas, dtype=float)))
-        if _KERNEL is not None and self.max_group_size <= 64:
+        if _KERNEL is not None:
             return self._call(w, None)[0]
         return self.evaluate_numpy(w)
 
@@ -416,7 +416,7 @@ class CountingSystem:
             omegas: (nb,) rad/s.
             rhs: (nb, n_unknowns, nrhs) in the kernel's group-local, scaled unknowns.
         """
-        if _KERNEL is None or self.max_group_size > 64:
+        if _KERNEL is None:
             return None
         w = np.ascontiguousarray(np.atleast_1d(np.asarray(omegas, dtype=float)))
         return self._call(w, rhs)[1]

@@ -15,8 +15,8 @@ Topics (relative names, so namespaces and remaps work; one node per bridge):
   local) — one status per vehicle, name = id, values = scenario keys (SI decimal strings)
   and/or ``class``.
 * in  ``modal/measured_frequencies`` std_msgs/Float64MultiArray — Hz, ascending.
-* out ``modal/predicted_frequencies`` std_msgs/Float64MultiArray — the ``modes`` lowest
-  bridge-dominated loaded frequencies, Hz, ascending.
+* out ``modal/predicted_frequencies`` std_msgs/Float64MultiArray — the loaded frequencies of
+  the ``modes`` lowest bridge modes (each bare mode's loaded counterpart), Hz, ascending.
 * out ``/diagnostics`` diagnostic_msgs/DiagnosticArray — solver status and one status per mode.
 """
 
@@ -52,7 +52,7 @@ PARAMETERS = (
      "EI, N·m²: one value or one per span"),
     ("bridge.mass_per_length", Parameter.Type.DOUBLE_ARRAY,
      "mass per length, kg/m: one value or one per span"),
-    ("modes", Parameter.Type.INTEGER, "bridge-dominated frequencies to publish"),
+    ("modes", Parameter.Type.INTEGER, "bridge modes whose loaded frequencies to publish"),
     ("vehicle_classes_file", Parameter.Type.STRING, "YAML of named vehicle parameter sets"),
     ("default_vehicle_class", Parameter.Type.STRING,
      "class for vehicles whose parameters never arrived (empty: none)"),

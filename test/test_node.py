@@ -266,6 +266,27 @@ def test_burst_coalesces_to_the_newest_layout(h):
     assert h.node._pending is None
 
 
+def test_solve_rate_is_capped():
+    """max_solve_rate_hz is a hard cap: layouts arriving during the interval only replace the
+    pending one (they used to cut the wait short)."""
+    h = Harness(max_solve_rate_hz=4.0)
+    try:
+        h.send_parameters({"A": TRUCK})
+        h.send_layout(["A"], [1.0])
+        h.wait_prediction(expected_bridge_hz([("A", 1.0, TRUCK)]))
+        solves0, start, sent = h.node._solves, time.monotonic(), 0
+        while time.monotonic() - start < 2.5:              # 50 distinct layouts/s for 2.5 s
+            h.send_layout(["A"], [2.0 + 0.5 * sent], stamp=20.0 + sent * 0.02)
+            sent += 1
+            h.spin_until(lambda: False, 0.02)
+        elapsed = time.monotonic() - start
+        solves = h.node._solves - solves0
+        assert sent > 100
+        assert 4 <= solves <= 4.0 * elapsed + 2
+    finally:
+        h.close()
+
+
 def test_invalid_parameters_at_start_and_rejected_updates():
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)

@@ -235,12 +235,13 @@ class ModalMonitor(Node):
                     self._wake.wait(timeout=0.5)
                 if not self._running:
                     return
-                # Cap the rate: wait out the interval, then take the newest layout.
-                wait = last_start + 1.0 / self._settings.max_rate - time.monotonic()
-                if wait > 0:
-                    self._wake.wait(timeout=wait)
-                    if not self._running:
-                        return
+                # Cap the rate: wait out the whole interval (new layouts arriving meanwhile
+                # wake the wait but only replace the pending one), then take the newest.
+                deadline = last_start + 1.0 / self._settings.max_rate
+                while self._running and (left := deadline - time.monotonic()) > 0:
+                    self._wake.wait(timeout=left)
+                if not self._running:
+                    return
                 stamp, scenario = self._pending
                 self._pending = None
                 traffic, predictor = self._traffic, self._predictor

@@ -72,14 +72,12 @@ class QoS:
         if not profiles or not isinstance(profiles, list) or not isinstance(profiles[0], dict):
             return QoS()
         p = profiles[0]
-
-        def enum(key: str, default: str) -> str:
-            v = p.get(key, default)
-            # Humble-era bags store the policies as integers.
-            return {1: "reliable", 2: "best_effort"}.get(v, v) if key == "reliability" else \
-                {1: "transient_local", 2: "volatile"}.get(v, v) if isinstance(v, int) else v
-        return QoS(enum("reliability", "reliable"), enum("durability", "volatile"),
-                   int(p.get("depth", 10) or 10))
+        # Humble-era bags store the policies as rmw enum integers.
+        reliability = {1: "reliable", 2: "best_effort"}.get(p.get("reliability"),
+                                                            p.get("reliability", "reliable"))
+        durability = {1: "transient_local", 2: "volatile"}.get(p.get("durability"),
+                                                               p.get("durability", "volatile"))
+        return QoS(str(reliability), str(durability), int(p.get("depth") or 10))
 
 
 #: The project's topics, their types and the QoS their publishers offer.

@@ -55,7 +55,7 @@ def main() -> None:
                      float(np.max(np.abs(got / base - 1)))))
     print(f"{args.positions} positions of the paper's vehicle 1 on 2 × 20 m "
           f"({os.cpu_count()} cores)\n")
-    print(f"| method | total (s) | per position (ms) | speed-up | max rel. diff. |")
+    print("| method | total (s) | per position (ms) | speed-up | max rel. diff. |")
     print("|---|---|---|---|---|")
     for name, t, diff in rows:
         print(f"| {name} | {t:.2f} | {t / args.positions * 1e3:.2f} | {t_base / t:.1f}× | "

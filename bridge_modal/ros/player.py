@@ -13,7 +13,9 @@ import time
 from typing import Callable, Sequence
 
 import rclpy
+from builtin_interfaces.msg import Time
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import BagMessage, QoS, read_bag
@@ -22,10 +24,9 @@ from bridge_modal.ros.recorder import MESSAGE_CLASSES, qos_profile
 CLOCK_PERIOD_S = 0.1
 
 
-def _clock_bytes(t_ns: int) -> bytes:
-    # rosgraph_msgs/Clock is one builtin_interfaces/Time: CDR header + int32 sec + uint32 ns.
-    return (b"\x00\x01\x00\x00" + int(t_ns // 10**9).to_bytes(4, "little", signed=True)
-            + int(t_ns % 10**9).to_bytes(4, "little"))
+def _clock_message(t_ns: int) -> Clock:
+    """The /clock message of bag time ``t_ns`` (ns since the epoch)."""
+    return Clock(clock=Time(sec=int(t_ns // 10**9), nanosec=int(t_ns % 10**9)))
 
 
 class Player:
@@ -47,8 +48,8 @@ class Player:
             if m.topic not in self._publishers:
                 self._publishers[m.topic] = node.create_publisher(
                     MESSAGE_CLASSES[m.type_name], m.topic, qos_profile(m.qos))
-        self._clock = node.create_publisher(MESSAGE_CLASSES["rosgraph_msgs/msg/Clock"],
-                                            "/clock", qos_profile(QoS())) if clock else None
+        self._clock = node.create_publisher(Clock, "/clock", qos_profile(QoS())) \
+            if clock else None
 
     def wait_for_subscribers(self, timeout_s: float) -> bool:
         """Wait until every topic has a subscriber (or the timeout, s, passes)."""
@@ -77,7 +78,7 @@ class Player:
                     if self._clock is not None:
                         bag_now = t0_bag + int((now - t0_wall) * rate * 1e9)
                         if bag_now >= next_clock:
-                            self._clock.publish(_clock_bytes(min(bag_now, m.log_time_ns)))
+                            self._clock.publish(_clock_message(min(bag_now, m.log_time_ns)))
                             next_clock = bag_now + int(CLOCK_PERIOD_S * 1e9)
                     if now >= due or stop():
                         break
@@ -85,7 +86,7 @@ class Player:
                 if stop() or not rclpy.ok(context=self.node.context):
                     return sent
                 if self._clock is not None:
-                    self._clock.publish(_clock_bytes(m.log_time_ns))
+                    self._clock.publish(_clock_message(m.log_time_ns))
                 self._publishers[m.topic].publish(m.data)
                 sent += 1
                 if on_progress:

@@ -216,6 +216,9 @@ def _replay_publish(args: argparse.Namespace) -> int:
                              "playing anyway\n")
         with _progress(None if args.loop else len(player.messages), "publish") as bar:
             sent = player.play(rate=args.rate, loop=args.loop, on_progress=bar.update)
+        if not player.drain():
+            sys.stderr.write("bridge-modal: warning: some subscribers did not acknowledge the "
+                             "last messages within 2 s\n")
         print(f"published {sent} messages from {args.bag}")
     except KeyboardInterrupt:
         pass

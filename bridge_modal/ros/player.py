@@ -14,6 +14,7 @@ from typing import Callable, Sequence
 
 import rclpy
 from builtin_interfaces.msg import Time
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -59,6 +60,18 @@ class Player:
                 return True
             time.sleep(0.05)
         return False
+
+    def drain(self, timeout_s: float = 2.0) -> bool:
+        """Wait (at most ``timeout_s``, s) until every reliable subscriber acknowledged what was
+        published; True when all did. Without it the last messages of a play can die with the
+        process before DDS delivered them. Best-effort topics count as acknowledged."""
+        deadline = time.monotonic() + timeout_s
+        publishers = list(self._publishers.values()) + ([self._clock] if self._clock else [])
+        for pub in publishers:
+            left = max(deadline - time.monotonic(), 0.0)
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                return False
+        return True
 
     def play(self, rate: float = 1.0, loop: bool = False,
              on_progress: Callable[[int], None] | None = None,

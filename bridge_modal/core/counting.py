@@ -180,8 +180,12 @@ class CountingSystem:
         # Every physical w and θ of a node as a sum of terms factor × stored unknown, each
         # unknown named by (node, local index). A child's terms are its parent's carried
         # rigidly plus its own deformation.
-        own_w = [[(k, int(w_local[k]), 1.0)] if w_local[k] >= 0 else [] for k in range(nn)]
-        own_t = [[(k, int(t_local[k]), 1.0 / ell[k])] for k in range(nn)]
+        def own_w(k: int) -> list[tuple[int, int, float]]:
+            return [(k, int(w_local[k]), 1.0)] if w_local[k] >= 0 else []
+
+        def own_t(k: int) -> list[tuple[int, int, float]]:
+            return [(k, int(t_local[k]), 1.0 / float(ell[k]))]
+
         w_terms: dict[int, list[tuple[int, int, float]]] = {}
         t_terms: dict[int, list[tuple[int, int, float]]] = {}
 
@@ -189,12 +193,12 @@ class CountingSystem:
             """Term lists of node k (only children differ from their own unknowns)."""
             p_ = parent[k]
             if p_ < 0:
-                return own_w[k], own_t[k]
+                return own_w(k), own_t(k)
             if k not in w_terms:
                 pw, pt = terms(int(p_))
                 e = layout.node_x_m[k] - layout.node_x_m[p_]
-                w_terms[k] = pw + [(n_, l_, f_ * e) for n_, l_, f_ in pt] + own_w[k]
-                t_terms[k] = pt + own_t[k]
+                w_terms[k] = pw + [(n_, l_, f_ * e) for n_, l_, f_ in pt] + own_w(k)
+                t_terms[k] = pt + own_t(k)
             return w_terms[k], t_terms[k]
 
         for k in np.flatnonzero(parent >= 0):
@@ -243,17 +247,26 @@ class CountingSystem:
             """Entries (rows × cols of a small matrix per element) spread over their terms;
             returns, for the kept ones, the numpy flat index, the kernel's (group, row,
             column, same-group), the factor, and which element and component each came from."""
-            la, lb = dof_loc[:, rows, :, None], dof_loc[:, cols, None, :]
-            na, nb_ = dof_node[:, rows, :, None], dof_node[:, cols, None, :]
-            shape = np.broadcast_shapes(la.shape, lb.shape)
-            # Select first (most term pairs are empty), then index only what is kept.
-            keep = (la >= 0) & (lb >= 0) & (group[nb_] >= group[na])
-            elem, comp, ta, tb = np.nonzero(np.broadcast_to(keep, shape))
-            r, c = rows[comp], cols[comp]
-            na, nb_ = dof_node[elem, r, ta], dof_node[elem, c, tb]
-            la, lb = dof_loc[elem, r, ta], dof_loc[elem, c, tb]
-            factor = dof_fac[elem, r, ta] * dof_fac[elem, c, tb]
-            flat, _, where = place(na, la, nb_, lb)
+            # The valid terms of every (element, dof), compressed in order: most dofs have one
+            # term, so pairing only what exists avoids an (elements × pairs × M × M) mask.
+            n_el, n_dof, _ = dof_loc.shape
+            valid = dof_loc >= 0
+            t_node, t_loc, t_fac = dof_node[valid], dof_loc[valid], dof_fac[valid]
+            cnt = valid.sum(axis=-1)                                  # (elements, dofs)
+            first = np.concatenate([[0], np.cumsum(cnt.ravel())[:-1]]).reshape(n_el, n_dof)
+            n_comp = rows.size
+            cr, cc = cnt[:, rows].ravel(), cnt[:, cols].ravel()       # per (element, comp)
+            n_pair = cr * cc
+            pair = np.repeat(np.arange(n_el * n_comp), n_pair)
+            k = np.arange(pair.size) - np.repeat(np.cumsum(n_pair) - n_pair, n_pair)
+            elem, comp = pair // n_comp, pair % n_comp
+            ia = first[elem, rows[comp]] + k // cc[pair]
+            ib = first[elem, cols[comp]] + k % cc[pair]
+            na, nb_ = t_node[ia], t_node[ib]
+            keep = group[nb_] >= group[na]
+            ia, ib, elem, comp = ia[keep], ib[keep], elem[keep], comp[keep]
+            factor = t_fac[ia] * t_fac[ib]
+            flat, _, where = place(t_node[ia], t_loc[ia], t_node[ib], t_loc[ib])
             return (flat, [np.ascontiguousarray(a, dtype=np.int64) for a in where], factor,
                     elem.astype(np.int64), comp.astype(np.int64))
 
@@ -286,22 +299,32 @@ class CountingSystem:
         self._m = layout.section_mass_per_length
 
         # Padding of the numpy layout: unit diagonal on unused block positions.
-        pad = [(g * s + p_) * s + p_ for g in range(n_groups) for p_ in range(fill[g], s)]
-        self._pad_flat = np.array(pad, dtype=np.int64)
+        short_by = s - fill
+        g_pad = np.repeat(np.arange(n_groups), short_by)
+        p_pad = fill[g_pad] + np.arange(g_pad.size) - np.repeat(np.cumsum(short_by) - short_by,
+                                                                short_by)
+        self._pad_flat = ((g_pad * s + p_pad) * s + p_pad).astype(np.int64)
 
         # Vehicles: rigid-ground modes for the closed-form condensation.
         wn = layout.wheel_node
         nv = len(layout.vehicles)
         self._nv = nv
         if nv:
-            ka = np.empty((nv, 2))
-            phi_c = np.empty((nv, 2, 4))     # mass-normalised modes at the two wheel DOFs
-            om2 = np.empty((nv, 4))
-            for iv, v in enumerate(layout.vehicles):
-                lam2, phi = rigid_ground_modes(v)
-                om2[iv] = lam2
-                phi_c[iv] = phi[:2, :]
-                ka[iv] = (v.tyre_stiffness_1, v.tyre_stiffness_2)
+            # Once per vehicle class (traffic repeats a few classes many times).
+            classes: dict[tuple, int] = {}
+            which = np.array([classes.setdefault(v.parameter_key, len(classes))
+                              for v in layout.vehicles])
+            reps = {i: v for v in layout.vehicles for i in [classes[v.parameter_key]]}
+            modes = [rigid_ground_modes(reps[i]) for i in range(len(classes))]
+            om2 = np.array([lam2 for lam2, _ in modes])[which]
+            # mass-normalised modes at the two wheel DOFs
+            phi_all = np.array([phi for _, phi in modes])[which]
+            phi_c = phi_all[:, :2, :]
+            ka = np.array([(reps[i].tyre_stiffness_1, reps[i].tyre_stiffness_2)
+                           for i in range(len(classes))])[which]
+            #: Per vehicle in the model: ω² of its rigid-ground modes (rad²/s², (nv, 4)), the
+            #: mass-normalised shapes ((nv, 4, 4), columns) and the tyre stiffnesses (N/m).
+            self.vehicle_modes = (om2, phi_all, ka)
             self._ka, self._om2 = ka, om2
             # F carries det A = det M_vv · Π (ω_k² − ω²); the constant factor is dropped.
             self._phiphi = phi_c[:, :, None, :] * phi_c[:, None, :, :]      # (nv, 2, 2, 4)

@@ -23,7 +23,6 @@ from bridge_modal.core.assembly import DynamicStiffness
 from bridge_modal.core.counting import CountingSystem
 from bridge_modal.core.layout import Layout
 from bridge_modal.core.results import BRIDGE_DOMINATED_FRACTION, Mode
-from bridge_modal.core.vehicle import rigid_ground_modes
 
 
 def null_vectors(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndarray,
@@ -91,9 +90,7 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     nv = len(layout.vehicles)
     wn, off = layout.wheel_node, layout.wheel_offset_m
     if nv:
-        lam2 = np.stack([rigid_ground_modes(v)[0] for v in layout.vehicles])     # (nv, 4)
-        phi = np.stack([rigid_ground_modes(v)[1] for v in layout.vehicles])      # (nv, 4, 4)
-        ka = np.array([[v.tyre_stiffness_1, v.tyre_stiffness_2] for v in layout.vehicles])
+        lam2, phi, ka = cs.vehicle_modes        # (nv, 4), (nv, 4, 4), (nv, 2)
         grounded = (wn < 0) | (layout.node_is_support[np.clip(wn, 0, None)] & (off == 0))
         decoupled = grounded.all(axis=1)
     # All distinct roots and right-hand sides at once: x is (roots, n_cond, nrhs). At a root

@@ -76,7 +76,10 @@ class _Points:
         self.n_evals = 0
         self.non_monotone = False      # set if the count ever decreased with ω
 
-    def add(self, omegas: np.ndarray, keep_off_poles: bool = True) -> None:
+    def add(self, omegas: np.ndarray, keep_off_poles: bool = True,
+            exact: np.ndarray | None = None) -> None:
+        """Evaluate ``omegas`` (rad/s; moved off the poles if ``keep_off_poles``) and
+        ``exact`` (taken as given) in one batch."""
         omegas = np.asarray(omegas, dtype=float)
         if keep_off_poles and self._avoid is not None and self._avoid.size:
             # Initial bracketing points are ours to choose: keep them off the vehicles'
@@ -88,6 +91,8 @@ class _Points:
                 close = np.abs(omegas - pole) < POLE_CLEARANCE * pole
                 side = np.where(omegas >= pole, 1.0, -1.0)
                 omegas = np.where(close, pole * (1.0 + side * POLE_CLEARANCE), omegas)
+        if exact is not None:
+            omegas = np.concatenate([omegas, np.asarray(exact, dtype=float)])
         omegas = np.unique(omegas)
         omegas = omegas[(omegas > 0) & ~np.isin(omegas, self.w)]
         if omegas.size == 0:
@@ -143,12 +148,13 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
     win = None
     if windows is not None:
         win = np.array(sorted((float(a), float(b)) for a, b in windows)).reshape(-1, 2)
-        pts.add(win.ravel(), keep_off_poles=False)      # the proof needs J exactly here
+        between = np.zeros(0)
         if guess_arr is not None:
             g = guess_arr[np.any((guess_arr[:, None] > win[None, :, 0])
                                  & (guess_arr[:, None] < win[None, :, 1]), axis=1)]
             if g.size > 1:
-                pts.add(np.sqrt(g[:-1] * g[1:]))
+                between = np.sqrt(g[:-1] * g[1:])
+        pts.add(between, exact=win.ravel())       # the proof needs J exactly at the ends
         top_w = float(win[-1, 1])
     elif omega_max is not None:
         pts.add(np.array([omega_max]))
@@ -288,6 +294,7 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
     root = x.copy()
     hrel = np.full(a.size, 1e-7)
     newton_ok = np.ones(a.size, dtype=bool)      # quartiles only once Newton has failed
+    prev_r = np.full(a.size, np.inf)             # the previous round's relative Newton step
     for _ in range(200):
         act = np.flatnonzero(~done)
         if act.size == 0:
@@ -307,14 +314,17 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         exact = s0 == 0
         a_old = a[act].copy()
         # Narrow the brackets with every point that falls inside them.
-        owners = np.concatenate([act, act, np.repeat(slow, 3)])
-        xs_all = np.concatenate([xa, xa + h, quart])
-        for xs, ss, ls, own in zip(xs_all, ev.sign_f, ev.log_abs_f, owners):
-            if a[own] < xs < b[own] and ss != 0:
-                if ss == sa[own]:
-                    a[own], la[own] = xs, ls
-                else:
-                    b[own], lb[own], sb[own] = xs, ls, ss
+        # Point groups with distinct owners, applied in turn: x, x + h, then each quartile.
+        ns = slow.size
+        groups = [(act, xa, slice(0, n)), (act, xa + h, slice(n, 2 * n))]
+        groups += [(slow, quart[q::3], slice(2 * n + q, 2 * n + 3 * ns, 3)) for q in range(3)]
+        for own, xs, sl in groups:
+            ss, ls = ev.sign_f[sl], ev.log_abs_f[sl]
+            inside = (a[own] < xs) & (xs < b[own]) & (ss != 0)
+            left = inside & (ss == sa[own])
+            right = inside & ~left
+            a[own[left]], la[own[left]] = xs[left], ls[left]
+            b[own[right]], lb[own[right]], sb[own[right]] = xs[right], ls[right], ss[right]
         # Illinois bookkeeping: halve the value of an end that stays put twice running.
         moved_a = a[act] != a_old
         wa[act] = np.where(moved_a, 0.0, np.where(last[act] == 2, wa[act] - np.log(2), wa[act]))
@@ -338,7 +348,16 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         # convergence is quadratic); waiting for a step below rel_tol itself only chases noise.
         # Converged only when the plain Newton step is tiny, i.e. F itself is ~0 here: the
         # Aberth step is also tiny when two estimates sit on one another, which proves nothing.
-        conv = np.isfinite(step) & (np.abs(newton) <= 10 * rel_tol * xa)
+        # Or when the iteration is visibly quadratic: a step r (relative) after a step r_prev
+        # leaves an error of about (r / r_prev²)·r², so once that is below rel_tol the round
+        # that would confirm it is skipped. The count at root·(1 ± VERIFY_TOLERANCE) below
+        # still checks every root, so a wrong guess here costs time, never correctness.
+        r = np.abs(newton) / xa
+        rp = prev_r[act]
+        with np.errstate(all="ignore"):
+            quadratic = np.isfinite(rp) & (r <= 0.1 * rp) & (r ** 3 <= 1e-2 * rel_tol * rp ** 2)
+        conv = np.isfinite(step) & ((r <= 10 * rel_tol) | quadratic)
+        prev_r[act] = np.where(np.isfinite(r), r, np.inf)
         tight = (bb - aa) <= rel_tol * bb
         fin = conv | tight | exact
         root[act] = np.where(exact, xa, np.where(conv, np.clip(xa + step, aa, bb),

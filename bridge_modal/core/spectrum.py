@@ -294,7 +294,6 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
     root = x.copy()
     hrel = np.full(a.size, 1e-7)
     newton_ok = np.ones(a.size, dtype=bool)      # quartiles only once Newton has failed
-    prev_r = np.full(a.size, np.inf)             # the previous round's relative Newton step
     for _ in range(200):
         act = np.flatnonzero(~done)
         if act.size == 0:
@@ -348,16 +347,7 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         # convergence is quadratic); waiting for a step below rel_tol itself only chases noise.
         # Converged only when the plain Newton step is tiny, i.e. F itself is ~0 here: the
         # Aberth step is also tiny when two estimates sit on one another, which proves nothing.
-        # Or when the iteration is visibly quadratic: a step r (relative) after a step r_prev
-        # leaves an error of about (r / r_prev²)·r², so once that is below rel_tol the round
-        # that would confirm it is skipped. The count at root·(1 ± VERIFY_TOLERANCE) below
-        # still checks every root, so a wrong guess here costs time, never correctness.
-        r = np.abs(newton) / xa
-        rp = prev_r[act]
-        with np.errstate(all="ignore"):
-            quadratic = np.isfinite(rp) & (r <= 0.1 * rp) & (r ** 3 <= 1e-2 * rel_tol * rp ** 2)
-        conv = np.isfinite(step) & ((r <= 10 * rel_tol) | quadratic)
-        prev_r[act] = np.where(np.isfinite(r), r, np.inf)
+        conv = np.isfinite(step) & (np.abs(newton) <= 10 * rel_tol * xa)
         tight = (bb - aa) <= rel_tol * bb
         fin = conv | tight | exact
         root[act] = np.where(exact, xa, np.where(conv, np.clip(xa + step, aa, bb),

@@ -7,6 +7,7 @@ import importlib.util
 import math
 
 import numpy as np
+import numpy as np
 import pytest
 
 from bridge_modal.io.bag import read_bag
@@ -44,7 +45,16 @@ def test_generator_reproduces_the_committed_bag(bag):
         by_topic.setdefault(topic, []).append(msg)
     assert set(got["rosbags"]) == set(by_topic)
     for topic, msgs in by_topic.items():
-        assert got["rosbags"][topic] == [readers.plain(m) for m in msgs], topic
+        want_plain = [readers.plain(m) for m in msgs]
+        if topic == "/modal/measured_frequencies":
+            # Solved frequencies of 20-odd-vehicle layouts: equal to the rounding noise of F
+            # there (~1e-12), so a change in how the solver finishes a root does not call for
+            # regenerated bags. Everything else is compared exactly.
+            assert len(got["rosbags"][topic]) == len(want_plain)
+            for a, b in zip(got["rosbags"][topic], want_plain):
+                np.testing.assert_allclose(a["data"], b["data"], rtol=1e-11, atol=0)
+        else:
+            assert got["rosbags"][topic] == want_plain, topic
     from mcap.reader import make_reader
     with open(path, "rb") as f:
         (record,) = [m for m in make_reader(f).iter_metadata() if m.name == "bridge_modal"]

@@ -35,6 +35,9 @@ Evaluator = Callable[[np.ndarray], Evaluation]
 MULTIPLE_ROOT_TOLERANCE = 1e-12
 #: Every polished root is checked by the count at root·(1 ± this).
 VERIFY_TOLERANCE = 1e-10
+#: Newton stops once its relative step is below this; the secant between the verification
+#: probes then finishes the root (see ``_polish``).
+SECANT_READY = 1e-7
 #: Bracketing points keep at least this relative distance from vehicle poles.
 POLE_CLEARANCE = 1e-6
 
@@ -343,11 +346,12 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         ok = np.isfinite(xn) & (xn > aa) & (xn < bb)
         newton_ok[act] = ok
         xn = np.where(ok, xn, falsi(act))
-        # A Newton step below 10·rel_tol means the error after it is far below rel_tol (the
-        # convergence is quadratic); waiting for a step below rel_tol itself only chases noise.
-        # Converged only when the plain Newton step is tiny, i.e. F itself is ~0 here: the
-        # Aberth step is also tiny when two estimates sit on one another, which proves nothing.
-        conv = np.isfinite(step) & (np.abs(newton) <= 10 * rel_tol * xa)
+        # Done when the plain Newton step is below SECANT_READY: the error after it is then
+        # far below VERIFY_TOLERANCE, so the verification probes at root·(1 ± VERIFY_TOLERANCE)
+        # bracket the root, and the secant between them (below) finishes it. Judged on the
+        # plain step, i.e. F itself is ~0 here: the Aberth step is also tiny when two
+        # estimates sit on one another, which proves nothing.
+        conv = np.isfinite(step) & (np.abs(newton) <= max(SECANT_READY, 10 * rel_tol) * xa)
         tight = (bb - aa) <= rel_tol * bb
         fin = conv | tight | exact
         root[act] = np.where(exact, xa, np.where(conv, np.clip(xa + step, aa, bb),
@@ -368,6 +372,16 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
     pts.n_evals += probe.size
     m = root.size
     good = (ev.count[:m] == lo_count) & (ev.count[m:] == lo_count + 1)
+    # The count has proved the root lies between the two probes; where F changes sign between
+    # them too, their secant puts it within ~(probe gap)²·|F''/F'| of the root, far below
+    # rel_tol for any F that is smooth on a 2e-10 interval.
+    s_lo, s_hi = ev.sign_f[:m], ev.sign_f[m:]
+    straddle = good & (s_lo * s_hi < 0)
+    with np.errstate(all="ignore"):
+        ratio = np.exp(ev.log_abs_f[m:] - ev.log_abs_f[:m])     # |F(hi)| / |F(lo)|
+        sec = probe[:m] + (probe[m:] - probe[:m]) / (1.0 + ratio)
+    ok = straddle & np.isfinite(sec) & (sec >= probe[:m]) & (sec <= probe[m:])
+    root = np.where(ok, sec, root)
     bad = np.flatnonzero(~good | no_change)
     if bad.size:
         root[bad] = _multisect_on_count(pts, np.minimum(a[bad], pts.w[brackets[bad]]),

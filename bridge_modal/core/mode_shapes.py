@@ -179,10 +179,13 @@ def _shape_at(coef: np.ndarray, ends: np.ndarray, beta: np.ndarray, L: np.ndarra
              + coef[..., 2] * np.exp(-bx) + coef[..., 3] * np.exp(-beta * (L - xi)))
     # Where βL is tiny the exponential basis is ill-conditioned and the section is practically
     # static: use the Hermite cubic (error O((βL)⁴)).
+    tiny = beta * L < 1e-3
+    if not np.any(tiny):
+        return exact
     r = xi / L
     herm = (ends[..., 0] * (1 - 3 * r ** 2 + 2 * r ** 3) + ends[..., 1] * L * (r - 2 * r ** 2 + r ** 3)
             + ends[..., 2] * (3 * r ** 2 - 2 * r ** 3) + ends[..., 3] * L * (r ** 3 - r ** 2))
-    return np.where(beta * L < 1e-3, herm, exact)
+    return np.where(tiny, herm, exact)
 
 
 def exact_modes(layout: Layout, cs: CountingSystem | None, omegas: np.ndarray,

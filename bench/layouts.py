@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -46,3 +47,21 @@ def layouts() -> list[tuple[str, Scenario, int]]:
         ("20 x 40 m, 100 vehicles", traffic(twenty, 100, seed=2), 50),
         ("20 x 40 m, 100 identical trucks", identical, 50),
     ]
+
+
+#: Vehicle classes of the benchmark traffic, vehicle i of class MIX[i % len(MIX)].
+MIX = ("car", "car", "van", "car", "anchor_truck", "car")
+
+
+def node_traffic(n: int, seed: int = 3) -> tuple[list[str], Callable[[float], np.ndarray]]:
+    """The benchmark traffic: ids, and x of wheel 1 of each (m) at time t (s). Vehicles drive
+    at 12–25 m/s in both directions round a 100 m loop from −10 to 90 m, so some are always
+    off the 80 m deck."""
+    rng = np.random.default_rng(seed)
+    x0 = rng.uniform(-10.0, 90.0, n)
+    speed = rng.uniform(12.0, 25.0, n) * rng.choice([-1.0, 1.0], n)
+
+    def layout(t: float) -> np.ndarray:
+        return (x0 + speed * t + 10.0) % 100.0 - 10.0
+
+    return [f"v{i}" for i in range(n)], layout

@@ -33,6 +33,9 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
+sys.path.insert(0, str(ROOT / "bench"))
+from layouts import MIX, node_traffic  # noqa: E402
+
 
 def proc_cpu_s(pid: int) -> float:
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
@@ -77,18 +80,10 @@ def main() -> int:
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
     pub_par = node.create_publisher(DiagnosticArray, "traffic/vehicle_parameters", qos)
     pub_pos = node.create_publisher(JointState, "traffic/vehicle_positions", 10)
-    mix = ["car", "car", "van", "car", "anchor_truck", "car"]
-    ids = [f"v{i}" for i in range(args.vehicles)]
+    ids, layout = node_traffic(args.vehicles)
     pub_par.publish(DiagnosticArray(status=[
-        DiagnosticStatus(name=vid, values=[KeyValue(key="class", value=mix[i % len(mix)])])
+        DiagnosticStatus(name=vid, values=[KeyValue(key="class", value=MIX[i % len(MIX)])])
         for i, vid in enumerate(ids)]))
-    rng = np.random.default_rng(3)
-    x0 = rng.uniform(-10.0, 90.0, args.vehicles)
-    speed = rng.uniform(12.0, 25.0, args.vehicles) * rng.choice([-1.0, 1.0], args.vehicles)
-
-    def layout(t: float) -> np.ndarray:
-        return (x0 + speed * t + 10.0) % 100.0 - 10.0      # −10 … 90 m: some off the deck
-
     # Warm-up: wait for the node to answer.
     deadline = time.monotonic() + 30.0
     while not arrivals and time.monotonic() < deadline:

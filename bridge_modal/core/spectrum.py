@@ -12,9 +12,11 @@ function F(ω) (``counting.py``), the roots are found in three stages:
    roots (symmetric layouts, identical vehicles, equal spans) are found like any other root.
 3. **Polish.** On each one-root bracket F changes sign exactly once; a vectorised, bracketed
    Newton iteration (derivative from a neighbouring point in the same batch) narrows all
-   brackets together to ``rel_tol``. A bracket
-   where F unexpectedly shows no sign change is bisected on J instead, so polishing can never
-   leave the bracket the count proved.
+   brackets together. Each root is then verified by J at root·(1 ± 1e-10) and finished by the
+   secant of F between those two probes (once Newton is close enough that they are sure to
+   straddle the root, which saves the round that would only confirm convergence). A bracket
+   where F unexpectedly shows no sign change, or a root the probes do not confirm, is bisected
+   on J instead, so polishing can never leave the bracket the count proved.
 
 The result says how far the proof reaches: J at the top bracket equals the number of roots
 returned.
@@ -35,9 +37,11 @@ Evaluator = Callable[[np.ndarray], Evaluation]
 MULTIPLE_ROOT_TOLERANCE = 1e-12
 #: Every polished root is checked by the count at root·(1 ± this).
 VERIFY_TOLERANCE = 1e-10
-#: Newton stops once its relative step is below this; the secant between the verification
-#: probes then finishes the root (see ``_polish``).
+#: Newton may stop once its relative step is below this, the secant between the
+#: verification probes finishing the root (see ``_polish``) ...
 SECANT_READY = 1e-7
+#: ... provided (step)² ≤ this × VERIFY_TOLERANCE × (relative distance to the bracket's ends).
+EARLY_MARGIN = 1e-3
 #: Bracketing points keep at least this relative distance from vehicle poles.
 POLE_CLEARANCE = 1e-6
 
@@ -276,6 +280,7 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
     la = pts.logf[brackets].copy()
     lb = pts.logf[brackets + 1].copy()
     no_change = ~(sa * sb < 0)
+    a0, b0 = a.copy(), b.copy()                 # the brackets the count proved
     done = no_change.copy()
     wa = np.zeros(a.size)            # Illinois: ln of the factor applied to a retained end
     wb = np.zeros(a.size)
@@ -346,12 +351,18 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
         ok = np.isfinite(xn) & (xn > aa) & (xn < bb)
         newton_ok[act] = ok
         xn = np.where(ok, xn, falsi(act))
-        # Done when the plain Newton step is below SECANT_READY: the error after it is then
-        # far below VERIFY_TOLERANCE, so the verification probes at root·(1 ± VERIFY_TOLERANCE)
-        # bracket the root, and the secant between them (below) finishes it. Judged on the
-        # plain step, i.e. F itself is ~0 here: the Aberth step is also tiny when two
-        # estimates sit on one another, which proves nothing.
-        conv = np.isfinite(step) & (np.abs(newton) <= max(SECANT_READY, 10 * rel_tol) * xa)
+        # Done when the plain Newton step is below 10·rel_tol — or, earlier, when the error
+        # left after this step is sure to be far below VERIFY_TOLERANCE: the verification
+        # probes at root·(1 ± VERIFY_TOLERANCE) then bracket the root and the secant between
+        # them (below) finishes it. That error is about r²·x·|F''/2F'|, and |F''/2F'| is at
+        # most ~(roots nearby)/(distance to them); no other root lies in the bracket the count
+        # proved, so its distance from x bounds that distance from below. Judged on the plain
+        # step, i.e. F itself is ~0 here: the Aberth step is also tiny when two estimates sit
+        # on one another, which proves nothing.
+        r = np.abs(newton) / xa
+        room = np.minimum(xa - a0[act], b0[act] - xa) / xa
+        early = (r <= SECANT_READY) & (r * r <= EARLY_MARGIN * VERIFY_TOLERANCE * room)
+        conv = np.isfinite(step) & ((r <= 10 * rel_tol) | early)
         tight = (bb - aa) <= rel_tol * bb
         fin = conv | tight | exact
         root[act] = np.where(exact, xa, np.where(conv, np.clip(xa + step, aa, bb),

@@ -98,7 +98,11 @@ def main() -> int:
     sent: list[float] = []
     period = 1.0 / args.rate
     next_t = time.monotonic()
+    rss_trace, next_rss = [], t0 + 60.0
     while time.time() - t0 < args.duration:
+        if time.time() >= next_rss:                     # the resident set once a minute
+            rss_trace.append(proc_rss_mb(node_proc.pid))
+            next_rss += 60.0
         now = time.time()
         msg = JointState(name=ids, position=list(layout(now - t0)))
         msg.header.stamp.sec = int(now)
@@ -128,6 +132,8 @@ def main() -> int:
           f"solve cap {cap} | "
           f"{lat.size} | {np.percentile(lat, 50):.1f} | {np.percentile(lat, 99):.1f} | "
           f"{lat.max():.1f} | {100 * cpu / wall:.0f} | {rss0:.0f} → {rss1:.0f} | {rc} |")
+    if rss_trace:
+        print("\nRSS each minute (MB): " + ", ".join(f"{r:.1f}" for r in [rss0, *rss_trace, rss1]))
     ex.shutdown()
     node.destroy_node()
     rclpy.try_shutdown()

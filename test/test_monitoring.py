@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from bridge_modal import BridgeModalError
-from bridge_modal.monitoring import TrafficState, compare, parse_parameters, validate_measured
+from bridge_modal.monitoring import (SolveSchedule, TrafficState, compare, parse_parameters,
+                                     validate_measured)
 from conftest import ANCHOR_VEHICLE, anchor_bridge
 
 PRED = [4.0, 6.0, 8.0]
@@ -82,3 +83,58 @@ def test_class_with_override():
 def test_measured_validation(data, needle):
     with pytest.raises(BridgeModalError, match=needle):
         validate_measured(data)
+
+
+def _run_schedule(schedule: SolveSchedule, arrivals: list[float], solve_s: float,
+                  end_s: float, step_s: float = 1e-4) -> list[tuple[float, float]]:
+    """Drive a schedule like the node's solver thread, on a simulated clock: layouts arrive at
+    ``arrivals`` (s), a solve takes ``solve_s``. Returns (start, arrival of the layout solved)."""
+    started, pending, i, t, busy_until = [], None, 0, 0.0, -1.0
+    while t < end_s:
+        while i < len(arrivals) and arrivals[i] <= t:
+            schedule.arrived(arrivals[i])
+            pending, i = arrivals[i], i + 1
+        if pending is not None and t >= busy_until and schedule.wait_s(t) <= 0:
+            schedule.started(t)
+            started.append((t, pending))
+            pending, busy_until = None, t + solve_s
+        t += step_s
+    return started
+
+
+def test_schedule_caps_the_rate_and_solves_fresh_layouts_in_phase_with_the_input():
+    # 50 layouts/s, cap 20/s, 8 ms solves: a solved layout has waited at most FRESH periods.
+    period, cap = 0.02, 20.0
+    arrivals = [k * period for k in range(500)]
+    starts = _run_schedule(SolveSchedule(cap), arrivals, 0.008, 10.0)
+    t = np.array([s for s, _ in starts])
+    waited = np.array([s - a for s, a in starts])
+    assert np.all(np.diff(t) >= 1.0 / cap - 1e-9)
+    assert np.all(waited[2:] <= SolveSchedule.FRESH * period + 2e-4)
+    # Every third layout: the first arrival after each 50 ms interval.
+    assert len(starts) == pytest.approx(10.0 / (3 * period), abs=2)
+
+
+def test_schedule_without_a_period_or_successor_solves_the_pending_layout():
+    sch = SolveSchedule(20.0)
+    sch.arrived(1.0)
+    assert sch.wait_s(1.0) == 0.0             # no period known: nothing waits
+    sch.started(1.0)
+    assert sch.wait_s(1.01) == pytest.approx(0.04)
+    for k in range(1, 6):
+        sch.arrived(1.0 + 0.02 * k)
+    assert sch.period_s == pytest.approx(0.02)
+    # The last layout (1.10 s) gets no successor: it is taken once 1 + SLACK periods passed.
+    assert sch.wait_s(1.109) > 0
+    assert sch.wait_s(1.10 + (1 + SolveSchedule.SLACK) * 0.02 + 1e-9) == 0.0
+    # A layout re-tried after new parameters is fresh and does not disturb the period.
+    sch.arrived(1.30, periodic=False)
+    assert sch.wait_s(1.30) == 0.0 and sch.period_s == pytest.approx(0.02)
+
+
+def test_schedule_after_a_burst_ends_with_the_newest_layout():
+    arrivals = [k * 0.001 for k in range(2000)]             # 1 kHz for 2 s, then silence
+    starts = _run_schedule(SolveSchedule(20.0), arrivals, 0.008, 3.0)
+    assert starts[-1][1] == arrivals[-1]
+    assert starts[-1][0] - arrivals[-1] <= 0.05 + 1e-3
+

@@ -41,7 +41,8 @@ from std_msgs.msg import Float64MultiArray
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.monitoring import (DEFAULTS, LEVELS, MonitorSettings, Prediction, Predictor,
-                                     TrafficState, diagnostics_report, validate_measured)
+                                     SolveSchedule, TrafficState, diagnostics_report,
+                                     validate_measured)
 from bridge_modal.ros.recorder import Recorder
 
 NODE_NAME = "bridge_modal_monitor"
@@ -138,6 +139,7 @@ class ModalMonitor(Node):
         self._traffic = TrafficState(settings.bridge, settings.classes, settings.default_class,
                                      settings.tolerance)
         self._predictor = Predictor(settings.bridge, settings.modes)
+        self._schedule = SolveSchedule(settings.max_rate)
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         try:
@@ -172,6 +174,7 @@ class ModalMonitor(Node):
                 self._last_names = (list(msg.name), list(msg.position), stamp)
                 scenario = self._traffic.scenario(list(msg.name), list(msg.position))
                 self._pending = (stamp, scenario)
+                self._schedule.arrived(time.monotonic())
                 self._wake.notify()
         except BridgeModalError as exc:
             self._report(LEVELS["WARN"], f"vehicle positions dropped: {exc}")
@@ -180,6 +183,7 @@ class ModalMonitor(Node):
         names, positions, stamp = self._last_names
         try:
             self._pending = (stamp, self._traffic.scenario(names, positions))
+            self._schedule.arrived(time.monotonic(), periodic=False)
             self._wake.notify()
         except BridgeModalError:
             pass
@@ -228,17 +232,15 @@ class ModalMonitor(Node):
 
     # ---- solving -----------------------------------------------------------------------
     def _solve_loop(self) -> None:
-        last_start = -math.inf
         while True:
             with self._wake:
                 while self._running and self._pending is None:
                     self._wake.wait(timeout=0.5)
                 if not self._running:
                     return
-                # Cap the rate: wait out the whole interval (new layouts arriving meanwhile
-                # wake the wait but only replace the pending one), then take the newest.
-                deadline = last_start + 1.0 / self._settings.max_rate
-                while self._running and (left := deadline - time.monotonic()) > 0:
+                # Cap the rate, in phase with the input (monitoring.SolveSchedule): new
+                # layouts arriving meanwhile wake the wait and replace the pending one.
+                while self._running and (left := self._schedule.wait_s(time.monotonic())) > 0:
                     self._wake.wait(timeout=left)
                 if not self._running:
                     return
@@ -248,7 +250,8 @@ class ModalMonitor(Node):
                 if not traffic.changed(scenario):
                     self._pair_measurement(stamp)     # the current prediction still holds
                     continue
-            last_start = time.monotonic()
+            with self._lock:
+                self._schedule.started(time.monotonic())
             try:
                 t0 = time.perf_counter()
                 predicted, result = predictor.predict(scenario)

@@ -198,7 +198,8 @@ class SolveSchedule:
     periodically — so its successor is awaited, until the successor's due time plus
     :attr:`SLACK` periods at most, and then the newest layout is solved. Solving the stale
     layout instead would publish, at the same CPU cost, a prediction for a moment that is
-    already a period old. A layout without successor (the end of a burst) waits at most
+    already a period old. A layout a measurement waits for is solved without waiting (the
+    measurement is judged against its own moment). A layout without successor (the end of a burst) waits at most
     1 + SLACK periods; with no period known yet (fewer than two arrivals) nothing waits.
     The input period is the median of the last :attr:`HISTORY` arrival intervals.
 
@@ -230,13 +231,15 @@ class SolveSchedule:
             del self._intervals[:-self.HISTORY]
         self._arrival = now_s
 
-    def wait_s(self, now_s: float) -> float:
-        """How long (s) to wait before taking the pending layout; 0: take it now."""
+    def wait_s(self, now_s: float, urgent: bool = False) -> float:
+        """How long (s) to wait before taking the pending layout; 0: take it now. ``urgent``:
+        the pending layout must not be superseded (a measurement waits for it), so only the
+        cap applies."""
         left = self._last_start + 1.0 / self.max_rate_hz - now_s
         if left > 0:
             return left
         period = self.period_s
-        if period is None or self._arrival is None or \
+        if urgent or period is None or self._arrival is None or \
                 now_s - self._arrival <= self.FRESH * period:
             return 0.0
         return max(self._arrival + (1.0 + self.SLACK) * period - now_s, 0.0)

@@ -127,6 +127,10 @@ def test_schedule_without_a_period_or_successor_solves_the_pending_layout():
     # The last layout (1.10 s) gets no successor: it is taken once 1 + SLACK periods passed.
     assert sch.wait_s(1.109) > 0
     assert sch.wait_s(1.10 + (1 + SolveSchedule.SLACK) * 0.02 + 1e-9) == 0.0
+    # A layout a measurement waits for is not left for its successor; the cap still holds.
+    assert sch.wait_s(1.109, urgent=True) == 0.0
+    sch.started(1.109)
+    assert sch.wait_s(1.12, urgent=True) == pytest.approx(0.039)
     # A layout re-tried after new parameters is fresh and does not disturb the period.
     sch.arrived(1.30, periodic=False)
     assert sch.wait_s(1.30) == 0.0 and sch.period_s == pytest.approx(0.02)

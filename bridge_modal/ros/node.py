@@ -216,8 +216,14 @@ class ModalMonitor(Node):
             layout_s = self._last_names[2] if self._last_names else -math.inf
             self._waiting = (f, time.monotonic(), layout_s)
             paired = self._pending is None and self._pair_measurement(layout_s)
+            self._wake.notify()          # the pending layout may now be urgent
         if paired:
             self._publish_diagnostics()
+
+    def _measurement_waits_for_pending(self) -> bool:
+        """A measurement waits for the pending layout's solve (called with the lock held)."""
+        return self._waiting is not None and self._pending is not None and \
+            self._pending[0] >= self._waiting[2]
 
     def _pair_measurement(self, layout_stamp_s: float) -> bool:
         """Pair the waiting measurement with the current prediction if that covers its layout
@@ -240,7 +246,8 @@ class ModalMonitor(Node):
                     return
                 # Cap the rate, in phase with the input (monitoring.SolveSchedule): new
                 # layouts arriving meanwhile wake the wait and replace the pending one.
-                while self._running and (left := self._schedule.wait_s(time.monotonic())) > 0:
+                while self._running and (left := self._schedule.wait_s(
+                        time.monotonic(), urgent=self._measurement_waits_for_pending())) > 0:
                     self._wake.wait(timeout=left)
                 if not self._running:
                     return

@@ -1,14 +1,15 @@
 """Node benchmark: publish-to-prediction latency, CPU share and memory of ``modal_monitor``
-running as its own process, fed 50 layouts/s of 30 vehicles moving over the three-span bridge.
+running as its own process, fed 50 layouts/s of 30 vehicles moving over the three-span bridge
+and, as an OMA pipeline would, one set of measured frequencies a second.
 
     .venv/bin/python bench/node_bench.py [--duration 60] [--rate 50] [--vehicles 30]
-                                         [--max-solve-rate HZ]
+                                         [--measured-rate 1] [--max-solve-rate HZ]
 
 Latency is measured from the layout's header stamp (wall clock of this process at publish) to the
 arrival of the node's /diagnostics message stamped with that layout (published right after the
 prediction); layouts that the node coalesced away have no prediction and no latency. CPU is the
 node process's user + system time over the run, as a share of one core; memory is its resident
-set size after the warm-up and at the end.
+set size after the warm-up, once a minute and at the end.
 """
 
 from __future__ import annotations
@@ -32,9 +33,14 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # n
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "bench"))
 from layouts import MIX, node_traffic  # noqa: E402
+
+from bridge_modal.core.model import Scenario  # noqa: E402
+from bridge_modal.io.node_config import load_monitor_settings  # noqa: E402
+from bridge_modal.solver import solve  # noqa: E402
 
 
 def proc_cpu_s(pid: int) -> float:
@@ -54,6 +60,9 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=60.0, help="seconds of traffic")
     ap.add_argument("--rate", type=float, default=50.0, help="layouts per second")
     ap.add_argument("--vehicles", type=int, default=30)
+    ap.add_argument("--measured-rate", type=float, default=1.0,
+                    help="measured-frequency messages per second, as from an OMA pipeline "
+                         "(0: none)")
     ap.add_argument("--max-solve-rate", type=float, default=None,
                     help="override the config's max_solve_rate_hz (default: keep the config's)")
     args = ap.parse_args()
@@ -80,6 +89,12 @@ def main() -> int:
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
     pub_par = node.create_publisher(DiagnosticArray, "traffic/vehicle_parameters", qos)
     pub_pos = node.create_publisher(JointState, "traffic/vehicle_positions", 10)
+    pub_meas = node.create_publisher(Float64MultiArray, "modal/measured_frequencies", 10)
+    # Plausible measurements: the bare frequencies lowered by 0.5 %, as traffic would.
+    settings = load_monitor_settings(ROOT / "config" / "three_span_paper.yaml")
+    measured = [0.995 * f for f in
+                solve(Scenario(settings.bridge), modes=settings.modes).frequencies_hz]
+    every = max(1, round(args.rate / args.measured_rate)) if args.measured_rate > 0 else 0
     ids, layout = node_traffic(args.vehicles)
     pub_par.publish(DiagnosticArray(status=[
         DiagnosticStatus(name=vid, values=[KeyValue(key="class", value=MIX[i % len(MIX)])])
@@ -109,6 +124,8 @@ def main() -> int:
         msg.header.stamp.nanosec = int((now - int(now)) * 1e9)
         pub_pos.publish(msg)
         sent.append(round(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, 6))
+        if every and len(sent) % every == 0:
+            pub_meas.publish(Float64MultiArray(data=measured))
         next_t += period
         while True:
             left = next_t - time.monotonic()
@@ -129,7 +146,7 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|---|")
     cap = "config" if args.max_solve_rate is None else f"{args.max_solve_rate:g}/s"
     print(f"| {len(sent)} at {args.rate:g}/s, {args.vehicles} vehicles, {args.duration:g} s, "
-          f"solve cap {cap} | "
+          f"measured {args.measured_rate:g}/s, solve cap {cap} | "
           f"{lat.size} | {np.percentile(lat, 50):.1f} | {np.percentile(lat, 99):.1f} | "
           f"{lat.max():.1f} | {100 * cpu / wall:.0f} | {rss0:.0f} → {rss1:.0f} | {rc} |")
     if rss_trace:

@@ -1,9 +1,10 @@
 """Node benchmark: publish-to-prediction latency, CPU share and memory of ``modal_monitor``
 running as its own process, fed 50 layouts/s of 30 vehicles moving over the three-span bridge
-and, as an OMA pipeline would, one set of measured frequencies a second.
+(the issue's benchmark) and, with ``--measured-rate``, measured frequencies as from an OMA
+pipeline.
 
     .venv/bin/python bench/node_bench.py [--duration 60] [--rate 50] [--vehicles 30]
-                                         [--measured-rate 1] [--max-solve-rate HZ]
+                                         [--measured-rate 0] [--max-solve-rate HZ]
 
 Latency is measured from the layout's header stamp (wall clock of this process at publish) to the
 arrival of the node's /diagnostics message stamped with that layout (published right after the
@@ -60,7 +61,7 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=60.0, help="seconds of traffic")
     ap.add_argument("--rate", type=float, default=50.0, help="layouts per second")
     ap.add_argument("--vehicles", type=int, default=30)
-    ap.add_argument("--measured-rate", type=float, default=1.0,
+    ap.add_argument("--measured-rate", type=float, default=0.0,
                     help="measured-frequency messages per second, as from an OMA pipeline "
                          "(0: none)")
     ap.add_argument("--max-solve-rate", type=float, default=None,

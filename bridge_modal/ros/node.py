@@ -221,9 +221,11 @@ class ModalMonitor(Node):
             self._publish_diagnostics()
 
     def _measurement_waits_for_pending(self) -> bool:
-        """A measurement waits for the pending layout's solve (called with the lock held)."""
+        """A measurement waits for the pending layout, its own moment (called with the lock
+        held). Once that layout is superseded, the measurement takes the next solve, like any
+        coalesced layout."""
         return self._waiting is not None and self._pending is not None and \
-            self._pending[0] >= self._waiting[2]
+            self._pending[0] == self._waiting[2]
 
     def _pair_measurement(self, layout_stamp_s: float) -> bool:
         """Pair the waiting measurement with the current prediction if that covers its layout

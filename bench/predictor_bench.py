@@ -27,7 +27,6 @@ from bridge_modal.core.layout import build_layout  # noqa: E402
 from bridge_modal.core.mode_shapes import exact_modes  # noqa: E402
 from bridge_modal.core.spectrum import find_roots  # noqa: E402
 from bridge_modal.core.tracking import track  # noqa: E402
-from bridge_modal.core.vehicle import rigid_ground_frequencies  # noqa: E402
 from bridge_modal.io.node_config import load_monitor_settings  # noqa: E402
 from bridge_modal.monitoring import Predictor, TrafficState  # noqa: E402
 from bridge_modal.solver import solve  # noqa: E402
@@ -68,9 +67,8 @@ def main() -> int:
         t.append(time.perf_counter())
         cs = CountingSystem(lay)
         t.append(time.perf_counter())
-        poles = np.unique([w for v in {v.parameter_key: v for v in lay.vehicles}.values()
-                           for w in rigid_ground_frequencies(v)])
-        roots = find_roots(cs.evaluate, windows=windows, guesses=guesses, avoid=poles)
+        roots = find_roots(cs.evaluate, windows=windows, guesses=guesses,
+                           avoid=cs.vehicle_poles_rad_s)
         t.append(time.perf_counter())
         modes, _ = exact_modes(lay, cs, roots.omegas, roots.multiplicity, predictor.SAMPLES)
         t.append(time.perf_counter())

@@ -105,11 +105,15 @@ class CountingSystem:
         max_group_size: the same (the kernel sizes its work arrays to it).
         n_unknowns: unknowns of the condensed system (the length of ``solve`` vectors).
         short_sections: how many sections are carried in rigid-link unknowns.
+        vehicle_poles_rad_s: the distinct rigid-ground frequencies of the vehicles in the
+            model (rad/s, ascending; empty without vehicles), where the condensed vehicle
+            stiffness has its poles.
     """
 
     def __init__(self, layout: Layout):
         self.layout = layout
         self._c_args: list | None = None
+        self.vehicle_poles_rad_s = np.zeros(0)
         nn = layout.n_nodes
         L = layout.section_length_m
         ns = L.size
@@ -312,16 +316,20 @@ class CountingSystem:
         if nv:
             # Once per vehicle class (traffic repeats a few classes many times).
             classes: dict[tuple, int] = {}
-            which = np.array([classes.setdefault(v.parameter_key, len(classes))
-                              for v in layout.vehicles])
-            reps = {i: v for v in layout.vehicles for i in [classes[v.parameter_key]]}
-            modes = [rigid_ground_modes(reps[i]) for i in range(len(classes))]
-            om2 = np.array([lam2 for lam2, _ in modes])[which]
+            reps = []                          # one vehicle of each class
+            for v in layout.vehicles:
+                if v.parameter_key not in classes:
+                    classes[v.parameter_key] = len(reps)
+                    reps.append(v)
+            which = np.array([classes[v.parameter_key] for v in layout.vehicles])
+            modes = [rigid_ground_modes(v) for v in reps]
+            lam2_class = np.array([lam2 for lam2, _ in modes])
+            om2 = lam2_class[which]
             # mass-normalised modes at the two wheel DOFs
             phi_all = np.array([phi for _, phi in modes])[which]
             phi_c = phi_all[:, :2, :]
-            ka = np.array([(reps[i].tyre_stiffness_1, reps[i].tyre_stiffness_2)
-                           for i in range(len(classes))])[which]
+            ka = np.array([(v.tyre_stiffness_1, v.tyre_stiffness_2) for v in reps])[which]
+            self.vehicle_poles_rad_s = np.unique(np.sqrt(np.clip(lam2_class, 0.0, None)))
             #: Per vehicle in the model: ω² of its rigid-ground modes (rad²/s², (nv, 4)), the
             #: mass-normalised shapes ((nv, 4, 4), columns) and the tyre stiffnesses (N/m).
             self.vehicle_modes = (om2, phi_all, ka)

@@ -33,7 +33,6 @@ from bridge_modal.core.mode_shapes import exact_modes
 from bridge_modal.core.model import Scenario
 from bridge_modal.core.results import ModalResult
 from bridge_modal.core.spectrum import find_roots
-from bridge_modal.core.vehicle import rigid_ground_frequencies
 
 
 def lowest_frequency_scale(layout: Layout, vehicle_frequencies: Sequence[float]) -> float:
@@ -68,10 +67,9 @@ def solve_exact(scenario: Scenario, *, modes: int | None = None,
     guesses = None
     if warm_start is not None and len(warm_start):
         guesses = np.asarray(warm_start, dtype=float)
-    # Rigid-ground frequencies once per vehicle class: the search scale and the poles that
-    # bracketing points keep clear of.
-    distinct = {v.parameter_key: v for v in layout.vehicles}.values()
-    poles = np.unique([w for v in distinct for w in rigid_ground_frequencies(v)])
+    # The vehicles' rigid-ground frequencies: the search scale and the poles that bracketing
+    # points keep clear of.
+    poles = cs.vehicle_poles_rad_s
     windows = None if windows_hz is None else [
         (2.0 * math.pi * a, 2.0 * math.pi * b) for a, b in windows_hz]
     roots = find_roots(cs.evaluate, n_modes=modes, omega_max=omega_max,

@@ -14,7 +14,7 @@ export OPENBLAS_NUM_THREADS ?= 1
 
 install: $(STAMP)
 
-$(STAMP): requirements.txt setup.py
+$(STAMP): requirements.txt setup.py bridge_modal/core/_wwkernel.c bridge_modal/twin/_vbikernel.c
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
@@ -45,4 +45,4 @@ bench: install
 	$(PY) bench/solver_bench.py
 
 clean:
-	rm -rf build out *.egg-info bridge_modal/core/_wwkernel*.so
+	rm -rf build out *.egg-info bridge_modal/core/_wwkernel*.so bridge_modal/twin/_vbikernel*.so

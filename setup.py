@@ -17,8 +17,10 @@ setup(
     description="Natural frequencies of a continuous bridge under traffic, exact and complete",
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     ext_modules=[Extension(f"{PACKAGE}.core._wwkernel", [f"{PACKAGE}/core/_wwkernel.c"],
+                           extra_compile_args=["-O3"], libraries=["m"], optional=True),
+                 Extension(f"{PACKAGE}.twin._vbikernel", [f"{PACKAGE}/twin/_vbikernel.c"],
                            extra_compile_args=["-O3"], libraries=["m"], optional=True)],
-    package_data={f"{PACKAGE}.core": ["_wwkernel.c"]},
+    package_data={f"{PACKAGE}.core": ["_wwkernel.c"], f"{PACKAGE}.twin": ["_vbikernel.c"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

@@ -5,6 +5,8 @@
 ``bridge-modal replay BAG --publish [--rate R] [--loop] [--clock] [--topic T ...]``
 ``bridge-modal report BAG [--config CONFIG] [--png FILE] [--csv FILE]`` (a recorded node run)
 ``bridge-modal recover IN.mcap OUT.mcap``
+``bridge-modal simulate RUN --out DIR [--plot] [--overwrite]`` (the digital twin: a bag of
+accelerations, temperature and traffic)
 ``bridge-modal vehicle-frequencies SCENARIO [--plot FILE] [--json]`` (the paper's Table 4)
 ``bridge-modal modes SCENARIO [--modes N] [--plot FILE]`` (Figs. 5–7)
 ``bridge-modal sweep SCENARIO --vehicle ID [--vehicle ID …] --from X0 --to X1 --step DX
@@ -109,6 +111,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=_positive_int, default=1, help="processes (default 1)")
     p.add_argument("--csv", help="write every point here")
     p.add_argument("--plot", help="write the Fig. 9 style PNG here")
+
+    p = sub.add_parser("simulate", help="the digital twin: simulate a run file (time-domain "
+                                        "vehicle-bridge interaction) into DIR/run.mcap")
+    p.add_argument("run", help="twin run file (.yaml, .yml or .json)")
+    p.add_argument("--out", required=True, help="output folder (created if missing)")
+    p.add_argument("--plot", action="store_true",
+                   help="also DIR/run.png: accelerations and a spectrogram with the exact "
+                        "loaded bridge frequencies over it")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace DIR/run.mcap (and run.png) if they exist")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
 
     p = sub.add_parser("recover", help="make a valid MCAP of a truncated one")
     p.add_argument("src", help="truncated MCAP file")
@@ -341,6 +354,20 @@ def _cmd_recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from bridge_modal.simulation import simulate_to_folder
+    summary = simulate_to_folder(args.run, args.out, plot=args.plot, overwrite=args.overwrite,
+                                 show_progress=not args.json)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"wrote {summary['bag']} ({summary['messages']} messages, {summary['samples']} "
+              f"samples per sensor, time step {summary['time_step_s'] * 1e3:.3g} ms)")
+        if summary["png"]:
+            print(f"wrote {summary['png']}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``bridge-modal``; returns the exit status."""
     parser = build_parser()
@@ -348,7 +375,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return {"solve": _cmd_solve, "replay": _cmd_replay, "report": _cmd_report,
                 "recover": _cmd_recover, "vehicle-frequencies": _cmd_vehicle_frequencies,
-                "modes": _cmd_modes, "sweep": _cmd_sweep}[args.command](args)
+                "modes": _cmd_modes, "sweep": _cmd_sweep,
+                "simulate": _cmd_simulate}[args.command](args)
     except BridgeModalError as exc:
         sys.stderr.write(f"bridge-modal: error: {exc}\n")
         return 2

@@ -29,8 +29,10 @@ from bridge_modal.core.results import BRIDGE_DOMINATED_FRACTION, Mode, ModalResu
 from bridge_modal.core.vehicle import vehicle_matrices
 
 
-def _element_matrices(L: np.ndarray, EI: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Hermite beam element stiffness and consistent mass, (n, 4, 4), DOFs (w1, θ1, w2, θ2)."""
+def hermite_element_matrices(L: np.ndarray, EI: np.ndarray, m: np.ndarray
+                             ) -> tuple[np.ndarray, np.ndarray]:
+    """Hermite beam element stiffness (N/m, N, N·m) and consistent mass (kg, kg·m, kg·m²),
+    (n, 4, 4), DOFs (w1, θ1, w2, θ2), for element lengths ``L`` (m), EI (N·m²), m (kg/m)."""
     L = L[:, None, None]
     k = np.array([[12, 6, -12, 6], [6, 4, -6, 2], [-12, -6, 12, -6], [6, 2, -6, 4]], float)
     lp = np.array([[0, 1, 0, 1], [1, 2, 1, 2], [0, 1, 0, 1], [1, 2, 1, 2]], float)
@@ -87,7 +89,7 @@ class FEModel:
         span_of = np.repeat(np.arange(layout.section_length_m.size),
                             np.diff(self._layout_node_mesh))
         Le = np.diff(self.node_x_m)
-        Ke, Me = _element_matrices(Le, layout.section_flexural_rigidity[span_of],
+        Ke, Me = hermite_element_matrices(Le, layout.section_flexural_rigidity[span_of],
                                    layout.section_mass_per_length[span_of])
         self._elem_mass = layout.section_mass_per_length[span_of]
         left = np.arange(nn - 1)

@@ -28,7 +28,9 @@ from bridge_modal.errors import BridgeModalError
 TYPES = (
     "diagnostic_msgs/msg/DiagnosticArray",
     "rosgraph_msgs/msg/Clock",
+    "sensor_msgs/msg/Imu",
     "sensor_msgs/msg/JointState",
+    "sensor_msgs/msg/Temperature",
     "std_msgs/msg/Float64MultiArray",
 )
 

@@ -30,7 +30,9 @@ setup(
         *[(f"share/{PACKAGE}/{d}", glob(f"{d}/*.msg"))
           for d in sorted({str(Path(p).parent) for p in glob("msg_schemas/*/msg/*.msg")})],
     ],
-    install_requires=["numpy", "scipy", "PyYAML"],
+    # Pinned in requirements.txt; rclpy and the message packages come from ROS (or its wheels).
+    install_requires=["numpy", "scipy", "PyYAML", "mcap", "mcap-ros2-support", "matplotlib",
+                      "tqdm"],
     zip_safe=False,
     maintainer="bridge_modal developers",
     maintainer_email="bridge-modal@example.com",

@@ -8,7 +8,13 @@
    from loses stiffness: the middle span's EI falls linearly by 4 % between 30 s and 120 s and
    stays there.
 
-Each bag holds ``/traffic/vehicle_positions`` (JointState, 10 Hz; 20 Hz in bag 1),
+4. ``4_twin_healthy_three_span.mcap`` and 5. ``5_twin_damaged_three_span.mcap``: what the digital
+   twin (``bridge_modal.twin``: time-domain vehicle–bridge interaction, independent of the exact
+   solver) records of the three-span bridge, healthy and with the middle span losing 4 % of its
+   EI, from the run files ``twin_healthy.yaml`` and ``twin_damaged.yaml`` beside this script:
+   accelerometers (``sensor_msgs/Imu``), deck temperature and the traffic topics.
+
+Bags 1–3 hold ``/traffic/vehicle_positions`` (JointState, 10 Hz; 20 Hz in bag 1),
 ``/traffic/vehicle_parameters`` (DiagnosticArray, one status per vehicle as it appears:
 ``class`` for vehicles driving towards +x, explicit mirrored keys for those driving towards −x)
 and ``/modal/measured_frequencies`` (Float64MultiArray, 1 Hz; 2 Hz in bag 1).
@@ -47,6 +53,10 @@ BAGS = {
     1: "1_truck_two_span.mcap",
     2: "2_mixed_three_span.mcap",
     3: "3_mixed_three_span_damaged.mcap",
+}
+TWIN_BAGS = {
+    4: ("4_twin_healthy_three_span.mcap", "twin_healthy.yaml"),
+    5: ("5_twin_damaged_three_span.mcap", "twin_damaged.yaml"),
 }
 CONFIGS = {1: "config/two_span_paper.yaml", 2: "config/three_span_paper.yaml",
            3: "config/three_span_paper.yaml"}
@@ -175,14 +185,28 @@ def write(bag: int, path: Path) -> int:
         return w.message_count
 
 
+def write_twin(bag: int, path: Path) -> int:
+    """Simulate twin bag ``bag`` and write it to ``path``; returns the number of messages."""
+    from bridge_modal.io.twin_bag import write_twin_bag
+    from bridge_modal.twin import load_run, simulate
+    run_file = ROOT / "bags" / TWIN_BAGS[bag][1]
+    run = load_run(run_file)
+    return write_twin_bag(path, run, simulate(run), source=f"bags/{run_file.name}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Generate the bundled traffic bags.")
     parser.add_argument("--out", type=Path, default=ROOT / "bags")
-    parser.add_argument("--bag", type=int, choices=sorted(BAGS), action="append")
+    parser.add_argument("--bag", type=int, choices=sorted(BAGS) + sorted(TWIN_BAGS),
+                        action="append")
     args = parser.parse_args(argv)
-    for bag in args.bag or sorted(BAGS):
-        path = args.out / BAGS[bag]
-        n = write(bag, path)
+    for bag in args.bag or sorted(BAGS) + sorted(TWIN_BAGS):
+        if bag in TWIN_BAGS:
+            path = args.out / TWIN_BAGS[bag][0]
+            n = write_twin(bag, path)
+        else:
+            path = args.out / BAGS[bag]
+            n = write(bag, path)
         print(f"{path}: {n} messages, {path.stat().st_size / 1024:.0f} KiB")
     return 0
 

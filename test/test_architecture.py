@@ -44,3 +44,41 @@ def test_core_never_reads_the_clock():
         text = path.read_text()
         for call in ("time.time(", "time.monotonic(", "datetime.now(", "perf_counter("):
             assert call not in text, f"{path.name} calls {call}"
+
+
+TWIN = ROOT / "bridge_modal" / "twin"
+
+
+def test_twin_imports_neither_ros_nor_mcap_nor_the_layers_above_it():
+    for path in TWIN.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            for name in names:
+                assert name.split(".")[0] not in FORBIDDEN_MODULES, f"{path.name} imports {name}"
+                assert not name.startswith(("bridge_modal.ros", "bridge_modal.io.bag",
+                                            "bridge_modal.io.twin_bag", "bridge_modal.cli",
+                                            "bridge_modal.monitoring", "bridge_modal.replay")), \
+                    f"{path.name} imports {name}"
+
+
+def test_simulating_loads_no_ros_or_mcap():
+    code = ("import sys; from bridge_modal import twin;"
+            "r = twin.load_run(dict(bridge=dict(spans=[10.0], flexural_rigidity=1e9,"
+            " mass_per_length=1e3), sensors=[dict(name='a', x=5.0)], duration_s=0.1,"
+            " sample_rate_hz=100.0)); twin.simulate(r);"
+            f"bad = [m for m in sys.modules if m.split('.')[0] in {FORBIDDEN_MODULES!r}];"
+            "print(bad); sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_twin_never_reads_the_clock():
+    for path in TWIN.glob("*.py"):
+        text = path.read_text()
+        for call in ("time.time(", "time.monotonic(", "datetime.now(", "perf_counter("):
+            assert call not in text, f"{path.name} calls {call}"

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.optimize
 import scipy.signal
 
 from bridge_modal import Bridge, Scenario, Vehicle, solve, twin
@@ -94,14 +95,28 @@ def _peak(f: np.ndarray, p: np.ndarray, near: float, rel: float = 0.03) -> float
     return float(f[i] + 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2) * (f[1] - f[0]))
 
 
+def lorentz_peak(f: np.ndarray, p: np.ndarray, near: float, rel: float = 0.02) -> float:
+    """Centre (Hz) of a Lorentzian fitted to the PSD ``p`` around ``near``: it uses every bin
+    of the resonance, so it scatters less than the highest bin."""
+    band = (f > near * (1 - rel)) & (f < near * (1 + rel))
+    ff, pp = f[band], p[band]
+    i = int(np.argmax(pp))
+    model = lambda x, a, fc, g, c: a / (1 + ((x - fc) / g) ** 2) + c  # noqa: E731
+    popt, _ = scipy.optimize.curve_fit(model, ff, pp, p0=[pp[i], ff[i], near * 3e-3, pp.min()],
+                                       maxfev=20000)
+    return float(popt[1])
+
+
 def test_parked_vehicles_ambient_peaks_at_the_exact_loaded_frequencies(parked):
     run, resp, exact = parked
     assert len(exact) >= 4
     ambient = resp.t_s < 1800.0
-    f, p = scipy.signal.welch(resp.acceleration_m_s2[ambient], fs=50.0, nperseg=2 ** 15,
+    f, p = scipy.signal.welch(resp.acceleration_m_s2[ambient], fs=50.0, nperseg=2 ** 13,
                               nfft=2 ** 18, axis=0)
     for mode in exact:
-        got = _peak(f, p.sum(axis=1), mode.frequency_hz)
+        # The estimate scatters by a few 1e-4 from seed to seed (30 min of a 0.2 %-damped
+        # response); the twin itself is within 1e-4 (the free-decay test below).
+        got = lorentz_peak(f, p.sum(axis=1), mode.frequency_hz)
         assert got == pytest.approx(mode.frequency_hz, rel=1e-3), mode.frequency_hz
 
 

@@ -157,7 +157,9 @@ def build_deck(bridge: Bridge, *, modes_up_to_hz: float, element_length_m: float
     w_max = 2 * math.pi * modes_up_to_hz
     kk = min(n - 2, max(min_modes + 4, 16))
     while True:
-        vals, vecs = scipy.sparse.linalg.eigsh(K, k=kk, M=M, sigma=0.0, which="LM")
+        # A fixed start vector: ARPACK's default is random, and the run must be reproducible.
+        v0 = np.random.default_rng(0).standard_normal(n)
+        vals, vecs = scipy.sparse.linalg.eigsh(K, k=kk, M=M, sigma=0.0, which="LM", v0=v0)
         order = np.argsort(vals)
         vals, vecs = vals[order], vecs[:, order]
         if math.sqrt(max(vals[-1], 0.0)) > w_max or kk >= n - 2:
@@ -168,6 +170,7 @@ def build_deck(bridge: Bridge, *, modes_up_to_hz: float, element_length_m: float
     omegas, vecs = omegas[:nb], vecs[:, :nb]
     # Mass-normalise explicitly (ARPACK's are M-orthonormal to its tolerance only).
     vecs = vecs / np.sqrt(np.einsum("ik,ik->k", vecs, M @ vecs))
+    vecs *= np.sign(vecs[np.argmax(np.abs(vecs), axis=0), np.arange(nb)])   # a fixed sign
     phi_w = np.zeros((nn, nb))
     phi_w[w_dof >= 0] = vecs[w_dof[w_dof >= 0]]
     phi_t = vecs[t_dof]

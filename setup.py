@@ -26,6 +26,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/examples", glob("examples/*.yaml")),
+        (f"share/{PACKAGE}/examples/twin", glob("examples/twin/*.yaml")),
         (f"share/{PACKAGE}/msg_schemas", ["msg_schemas/type_hashes.json"]),
         *[(f"share/{PACKAGE}/{d}", glob(f"{d}/*.msg"))
           for d in sorted({str(Path(p).parent) for p in glob("msg_schemas/*/msg/*.msg")})],

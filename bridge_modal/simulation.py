@@ -84,8 +84,8 @@ def plot_run(run: TwinRun, resp: TwinResponse, path: str | os.PathLike, modes: i
     ax1.legend(loc="upper right", fontsize=7, ncol=min(5, len(resp.sensor_names)))
     ax1.set_title(run.description or "twin run", fontsize=10)
     j = int(np.argmax(acc.std(axis=0)))
-    nper = int(min(acc.shape[0] // 4, max(64, 2 ** round(np.log2(fs * 20)))))
-    f, t, S = scipy.signal.spectrogram(acc[:, j], fs=fs, nperseg=nper, noverlap=nper * 3 // 4)
+    nper = int(min(acc.shape[0] // 4, max(64, 2 ** round(np.log2(fs * 10)))))
+    f, t, S = scipy.signal.spectrogram(acc[:, j], fs=fs, nperseg=nper, noverlap=nper * 7 // 8)
     fmax = min(0.4 * fs, 1.5 * resp.bare_frequencies_hz[min(modes, resp.bare_frequencies_hz.size)
                                                       - 1])
     keep = f <= fmax

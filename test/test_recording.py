@@ -110,7 +110,7 @@ def test_unwritable_record_path_is_a_clear_error(tmp_path):
         Harness(record_path=str(blocker / "x.mcap"))
 
 
-def _record_then_kill(proc, pub, pub_par, ex, got) -> list[float]:
+def _record_then_kill(proc, pub, pub_par, ex, got, sig=signal.SIGKILL) -> list[float]:
     """Wait for the node, probe until it answers, send 40 layouts, wait two flush intervals,
     SIGKILL it; returns the positions sent after the probe."""
     deadline = time.monotonic() + 30
@@ -139,8 +139,8 @@ def _record_then_kill(proc, pub, pub_par, ex, got) -> list[float]:
     end = time.monotonic() + 1.5
     while time.monotonic() < end:
         ex.spin_once(timeout_sec=0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=10)
+    proc.send_signal(sig)
+    proc.wait(timeout=20)
     return sent
 
 
@@ -178,6 +178,39 @@ def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
     assert positions[-len(sent):] == sent and all(p >= 70.0 for p in positions[:-len(sent)])
     assert got_back["rosbags"]["/modal/predicted_frequencies"]
     assert kept == sum(len(v) for v in got_back["rosbags"].values())
+
+
+def test_sighup_stops_the_node_cleanly_and_the_recording_keeps_its_footer(tmp_path):
+    path = tmp_path / "hup.mcap"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+    proc = subprocess.Popen([str(BIN / "modal_monitor"), "--ros-args", "--params-file",
+                             str(ROOT / "config" / "three_span_paper.yaml"),
+                             "-p", f"record_path:={path}"],
+                            cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        with ros_tester("hup_tester", DOMAIN) as (node, ex):
+            pub = node.create_publisher(JointState, "traffic/vehicle_positions", 10)
+            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            pub_par = node.create_publisher(DiagnosticArray, "traffic/vehicle_parameters", qos)
+            got: list = []
+            node.create_subscription(Float64MultiArray, "modal/predicted_frequencies",
+                                     got.append, 10)
+            sent = _record_then_kill(proc, pub, pub_par, ex, got, sig=signal.SIGHUP)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        err = proc.communicate()[1]
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    # Closed with summary and footer: the indexed reader reads it as it is.
+    with open(path, "rb") as f:
+        positions = [m.data for _s, c, m in make_reader(f).iter_messages()
+                     if c.topic == "/traffic/vehicle_positions"]
+    got_back = readers.all_readers(path)
+    assert got_back["rosbags"] == got_back["mcap_ros2"] == got_back["rclpy"]
+    xs = [m["position"][0] for m in got_back["rosbags"]["/traffic/vehicle_positions"]]
+    assert len(positions) == len(xs) and xs[-len(sent):] == sent
 
 
 def test_recover_keeps_every_complete_chunk_of_a_cut_file(tmp_path):

@@ -49,7 +49,8 @@ def resolve_like_ros2run(package: str, executable: str) -> Path:
     return found[0]
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP],
+                         ids=["SIGINT", "SIGTERM", "SIGHUP"])
 def test_ros2_run(prefix, monkeypatch, sig):
     site = next((prefix / "lib").glob("python3*/site-packages"))
     monkeypatch.setenv("AMENT_PREFIX_PATH", str(prefix))

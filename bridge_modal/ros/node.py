@@ -31,8 +31,6 @@ from typing import Sequence
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -333,26 +331,10 @@ class ModalMonitor(Node):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``modal_monitor``: exit 0 on SIGINT/SIGTERM, 1 on invalid parameters."""
-    args = list(sys.argv if argv is None else argv)
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = ModalMonitor()
-        except (BridgeModalError, ParameterException) as exc:
-            sys.stderr.write(f"modal_monitor: error: {exc}\n")
-            return 1
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Entry point of ``modal_monitor``: exit 0 on SIGINT/SIGTERM/SIGHUP, 1 on invalid
+    parameters."""
+    from bridge_modal.ros.runner import run_node
+    return run_node("modal_monitor", ModalMonitor, argv)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ Where each part lives:
 Use::
 
     from bridge_modal import twin
-    run = twin.load_run("examples/twin_three_span.yaml")
+    run = twin.load_run("examples/twin/three_span.yaml")
     resp = twin.simulate(run)
     resp.t_s, resp.sensor_names, resp.acceleration_m_s2, resp.deflection_m
 """

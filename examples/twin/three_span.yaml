@@ -1,12 +1,12 @@
 # A twin run: the paper's three-span bridge (25 + 30 + 25 m) under two minutes of mixed
 # traffic, on a class-B road, with ambient excitation, five accelerometers at 100 Hz, a warm
-# afternoon cooling by a few degrees. `bridge-modal simulate examples/twin_three_span.yaml --out out/twin --plot`
+# afternoon cooling by a few degrees. `bridge-modal simulate examples/twin/three_span.yaml --out out/twin --plot`
 description: "three-span bridge, mixed traffic, 2 min (example)"
 bridge:
   spans: [25.0, 30.0, 25.0]        # m
   flexural_rigidity: 7.9586e+10    # N·m² at the reference temperature
   mass_per_length: 2.0e+4          # kg/m
-vehicle_classes: ../config/vehicle_classes.yaml
+vehicle_classes: ../../config/vehicle_classes.yaml
 vehicles:
   - {id: truck-1, x: -40.0, speed_m_s: 14.0, class: anchor_truck,
      suspension_damping_1: 2.0e+4, suspension_damping_2: 2.0e+4}

@@ -1,0 +1,62 @@
+"""How the project's nodes run as programs: init, spin, stop cleanly on a signal.
+
+SIGINT, SIGTERM and SIGHUP all stop a node the same way: the executor is woken by the
+context's shutdown, the node is destroyed (its recorder closed, so a recording keeps its
+footer), and the program exits 0. Python's own SIGINT handler raises KeyboardInterrupt wherever
+the main thread happens to be — inside rclpy's C++ bindings that surfaces as an unrelated
+RuntimeError with a traceback — so it is replaced by a handler that only asks for shutdown.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Callable, Sequence
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from bridge_modal.errors import BridgeModalError
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def run_node(name: str, make_node: Callable[[], object], argv: Sequence[str] | None = None
+             ) -> int:
+    """Run the node ``make_node()`` until a stop signal; 0 then, 1 with one line on stderr
+    when the node refuses its parameters (``BridgeModalError`` or ``ParameterException``)."""
+    args = list(sys.argv if argv is None else argv)
+    stopped: list[int] = []
+
+    def stop(signum, _frame) -> None:
+        stopped.append(signum)
+        rclpy.try_shutdown()
+
+    previous = {s: signal.signal(s, stop) for s in STOP_SIGNALS}
+    node = None
+    try:
+        rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        if stopped:
+            return 0
+        try:
+            node = make_node()
+        except (BridgeModalError, ParameterException) as exc:
+            sys.stderr.write(f"{name}: error: {exc}\n")
+            return 1
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            executor.spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except RuntimeError:
+            if not stopped:         # a real failure, not a signal landing inside rclpy
+                raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for s, h in previous.items():
+            signal.signal(s, h)
+    return 0

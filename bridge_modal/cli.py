@@ -5,6 +5,8 @@
 ``bridge-modal replay BAG --publish [--rate R] [--loop] [--clock] [--topic T ...]``
 ``bridge-modal report BAG [--config CONFIG] [--png FILE] [--csv FILE]`` (a recorded node run)
 ``bridge-modal recover IN.mcap OUT.mcap``
+``bridge-modal identify FILE [--rate HZ] [--f-min HZ] [--f-max HZ] [--json]`` (operational modal
+analysis of a .npy/.csv (samples × channels) or of a bag's sensor_msgs/Imu topics)
 ``bridge-modal simulate RUN --out DIR [--plot] [--overwrite]`` (the digital twin: a bag of
 accelerations, temperature and traffic)
 ``bridge-modal vehicle-frequencies SCENARIO [--plot FILE] [--json]`` (the paper's Table 4)
@@ -122,6 +124,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true",
                    help="replace DIR/run.mcap (and run.png) if they exist")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
+
+    p = sub.add_parser("identify", help="natural frequencies, damping and uncertainty from "
+                                        "measured accelerations (SSI-cov, automated)")
+    p.add_argument("file", help=".npy or .csv (samples × channels), or an MCAP bag with "
+                                "sensor_msgs/Imu topics")
+    p.add_argument("--rate", type=_positive_float, help="sample rate, Hz (required for "
+                                                        ".npy/.csv; from the stamps of a bag)")
+    p.add_argument("--f-min", type=_positive_float, default=0.3, help="lowest frequency, Hz")
+    p.add_argument("--f-max", type=_positive_float, help="highest frequency, Hz "
+                                                         "(default 0.4 × rate)")
+    p.add_argument("--max-order", type=_positive_int, default=60, help="highest model order")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = sub.add_parser("recover", help="make a valid MCAP of a truncated one")
     p.add_argument("src", help="truncated MCAP file")
@@ -354,6 +368,28 @@ def _cmd_recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from bridge_modal.oma import identify
+    from bridge_modal.io.accelerations import load_accelerations
+    acc, rate, channels = load_accelerations(args.file, args.rate)
+    opts = {"f_min_hz": args.f_min, "max_order": args.max_order}
+    if args.f_max is not None:
+        opts["f_max_hz"] = args.f_max
+    modes = identify(acc, rate, **opts)
+    if args.json:
+        print(json.dumps({"file": args.file, "sample_rate_hz": rate, "channels": channels,
+                          "samples": int(acc.shape[0]),
+                          "modes": [m.as_dict() for m in modes]}))
+        return 0
+    print(f"{args.file}: {acc.shape[0]} samples of {acc.shape[1]} channel(s) at {rate:g} Hz, "
+          f"{len(modes)} mode(s)")
+    print(f"{'#':>3}  {'f (Hz)':>10}  {'std (Hz)':>9}  {'damping':>8}  {'MPC':>5}  poles")
+    for k, m in enumerate(modes, 1):
+        print(f"{k:>3}  {m.frequency_hz:>10.4f}  {m.frequency_std_hz:>9.4f}  "
+              f"{m.damping_ratio:>8.4f}  {m.mpc:>5.3f}  {m.n_poles}")
+    return 0
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from bridge_modal.simulation import simulate_to_folder
     summary = simulate_to_folder(args.run, args.out, plot=args.plot, overwrite=args.overwrite,
@@ -376,7 +412,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return {"solve": _cmd_solve, "replay": _cmd_replay, "report": _cmd_report,
                 "recover": _cmd_recover, "vehicle-frequencies": _cmd_vehicle_frequencies,
                 "modes": _cmd_modes, "sweep": _cmd_sweep,
-                "simulate": _cmd_simulate}[args.command](args)
+                "simulate": _cmd_simulate, "identify": _cmd_identify}[args.command](args)
     except BridgeModalError as exc:
         sys.stderr.write(f"bridge-modal: error: {exc}\n")
         return 2

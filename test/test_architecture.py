@@ -47,10 +47,11 @@ def test_core_never_reads_the_clock():
 
 
 TWIN = ROOT / "bridge_modal" / "twin"
+OMA = ROOT / "bridge_modal" / "oma"
 
 
-def test_twin_imports_neither_ros_nor_mcap_nor_the_layers_above_it():
-    for path in TWIN.glob("*.py"):
+def test_twin_and_oma_import_neither_ros_nor_mcap_nor_the_layers_above_them():
+    for path in list(TWIN.glob("*.py")) + list(OMA.glob("*.py")):
         tree = ast.parse(path.read_text())
         for node in ast.walk(tree):
             names = []
@@ -77,8 +78,8 @@ def test_simulating_loads_no_ros_or_mcap():
     assert r.returncode == 0, r.stdout + r.stderr
 
 
-def test_twin_never_reads_the_clock():
-    for path in TWIN.glob("*.py"):
+def test_twin_and_oma_never_read_the_clock():
+    for path in list(TWIN.glob("*.py")) + list(OMA.glob("*.py")):
         text = path.read_text()
         for call in ("time.time(", "time.monotonic(", "datetime.now(", "perf_counter("):
             assert call not in text, f"{path.name} calls {call}"

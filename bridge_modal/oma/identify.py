@@ -77,7 +77,7 @@ class Options:
     stab_mac: float = 0.95
     cluster_freq: float = 0.01
     cluster_mac: float = 0.9
-    min_share: float = 0.3
+    min_share: float = 0.5
     blocks: int = 6
     decimate: bool = True
 

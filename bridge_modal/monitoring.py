@@ -9,8 +9,12 @@ replay gives the same answers as the live run.
   re-parametrised) and turns it into a :class:`~bridge_modal.core.model.Scenario`.
 * :class:`Predictor` solves the loaded bridge for the loaded counterparts of the lowest
   ``modes`` bare bridge modes (tracked by deck shape), warm-starting from its previous solve.
-* :func:`compare` matches measured frequencies to the prediction of their moment and grades
-  each mode; :func:`diagnostics_report` is the content of the node's /diagnostics.
+* :class:`PredictionHistory` keeps the predictions of the last minutes, so that a measurement
+  identified over a window [t_end − T, t_end] (an OMA window holds hundreds of vehicle
+  crossings) is compared with the time-weighted mean of the prediction over that window, not
+  with the layout of the instant it arrived.
+* :func:`compare` matches measured frequencies to the prediction of their moment (or window)
+  and grades each mode; :func:`diagnostics_report` is the content of the node's /diagnostics.
 * :class:`MonitorSettings` validates the monitor's parameters (node or config file).
 """
 
@@ -40,7 +44,13 @@ DEFAULTS: dict[str, object] = {
     "modes": 5, "vehicle_classes_file": "", "default_vehicle_class": "",
     "max_solve_rate_hz": 20.0, "position_tolerance_m": 0.05, "warn_deviation_percent": 1.0,
     "error_deviation_percent": 3.0, "measurement_timeout_s": 10.0, "record_path": "",
+    "measurement_window_s": 0.0,
 }
+
+#: The longest measurement window the monitor keeps predictions for (s): two hours.
+MAX_WINDOW_S = 7200.0
+#: At most this many predictions are kept (a bound on memory whatever the solve rate).
+MAX_HISTORY = 200_000
 
 #: diagnostic_msgs/DiagnosticStatus levels.
 LEVELS = {"OK": 0, "WARN": 1, "ERROR": 2, "STALE": 3}
@@ -85,6 +95,10 @@ class MonitorSettings:
             raise BridgeModalError(f"error_deviation_percent: must be ≥ warn_deviation_percent "
                                    f"({self.warn:g}), got {self.error:g}")
         self.timeout = num("measurement_timeout_s")
+        self.window = num("measurement_window_s", strict=False)
+        if self.window > MAX_WINDOW_S:
+            raise BridgeModalError(f"measurement_window_s: at most {MAX_WINDOW_S:g} s, got "
+                                   f"{self.window:g}")
         self.record_path = values["record_path"]
 
 
@@ -334,6 +348,135 @@ class Predictor:
 
 
 @dataclass(frozen=True)
+class WindowStats:
+    """The prediction over a measurement window [start_s, end_s] (stamp time, s).
+
+    Each prediction holds from its layout's stamp until the next one's (the layout is the
+    traffic until the next report); the window's statistics weight each by the time it held.
+
+    Attributes:
+        start_s, end_s: the window.
+        mean_hz, min_hz, max_hz, std_hz: per mode, the time-weighted mean, the extremes and the
+            time-weighted standard deviation of the predicted loaded frequency (Hz).
+        coverage: the fraction of the window that predictions cover (0 before the first).
+        layouts: predictions that held during the window.
+    """
+
+    start_s: float
+    end_s: float
+    mean_hz: tuple[float, ...]
+    min_hz: tuple[float, ...]
+    max_hz: tuple[float, ...]
+    std_hz: tuple[float, ...]
+    coverage: float
+    layouts: int
+
+
+class PredictionHistory:
+    """The predictions of the last ``keep_s`` seconds (stamp time), for window comparisons.
+
+    Times are passed in; nothing here reads a clock. Memory is bounded by ``keep_s`` and
+    :data:`MAX_HISTORY` entries.
+    """
+
+    def __init__(self, keep_s: float):
+        self.keep_s = float(keep_s)
+        self._t: list[float] = []
+        self._f: list[tuple[float, ...]] = []
+
+    def __len__(self) -> int:
+        return len(self._t)
+
+    def add(self, stamp_s: float, predicted_hz: Sequence[float]) -> None:
+        """Record the prediction for the layout stamped ``stamp_s`` (s); out-of-order stamps
+        (older than the newest) are ignored."""
+        if self._t and stamp_s < self._t[-1]:
+            return
+        if self._t and stamp_s == self._t[-1]:
+            self._f[-1] = tuple(predicted_hz)
+            return
+        self._t.append(float(stamp_s))
+        self._f.append(tuple(float(f) for f in predicted_hz))
+        # Keep the newest prediction older than the horizon: it holds into the horizon.
+        cut = int(np.searchsorted(self._t, self._t[-1] - self.keep_s, side="right")) - 1
+        cut = max(cut, len(self._t) - MAX_HISTORY)
+        if cut > 0:
+            del self._t[:cut], self._f[:cut]
+
+    def window(self, start_s: float, end_s: float) -> WindowStats | None:
+        """Statistics of the prediction over [start_s, end_s] (s), or None if no prediction
+        held during it. A zero-length window is the prediction of that instant."""
+        if not self._t or end_s < self._t[0]:
+            return None
+        t = np.asarray(self._t)
+        F = np.asarray(self._f)
+        if end_s <= start_s:
+            k = int(np.searchsorted(t, end_s, side="right")) - 1
+            f = tuple(float(v) for v in F[k])
+            return WindowStats(start_s, end_s, f, f, f, (0.0,) * len(f), 1.0, 1)
+        lo = max(start_s, t[0])
+        first = int(np.searchsorted(t, lo, side="right")) - 1
+        last = int(np.searchsorted(t, end_s, side="right")) - 1
+        edges = np.concatenate([[lo], t[first + 1:last + 1], [end_s]])
+        w = np.diff(edges)
+        Fw = F[first:last + 1]
+        total = float(w.sum())
+        if total <= 0:
+            f = tuple(float(v) for v in Fw[-1])
+            return WindowStats(start_s, end_s, f, f, f, (0.0,) * len(f), 0.0, 1)
+        mean = (w[:, None] * Fw).sum(axis=0) / total
+        var = (w[:, None] * (Fw - mean) ** 2).sum(axis=0) / total
+        tup = lambda a: tuple(float(v) for v in a)  # noqa: E731
+        return WindowStats(start_s, end_s, tup(mean), tup(Fw.min(axis=0)), tup(Fw.max(axis=0)),
+                           tup(np.sqrt(np.maximum(var, 0.0))), total / (end_s - start_s),
+                           int(Fw.shape[0]))
+
+
+class WindowedMeasurements:
+    """Which prediction a windowed measurement is compared with; shared by the node and the
+    offline replay (times passed in, stamp time in s).
+
+    A measurement from the identifier's stamped output (``modal/identified_modes``) carries its
+    window; a plain array (``modal/measured_frequencies``) covers ``measurement_window_s``
+    before the newest layout's stamp when that parameter is > 0 (0: the old instantaneous
+    comparison, handled by the caller). While stamped measurements keep arriving (within
+    ``measurement_timeout_s``), plain arrays are their duplicates and are ignored.
+    """
+
+    KEEP_S = 3600.0
+
+    def __init__(self, settings: MonitorSettings):
+        self.settings = settings
+        self.history = PredictionHistory(max(self.KEEP_S, 1.5 * settings.window))
+        self._stamped_at: float | None = None
+
+    def predicted(self, stamp_s: float, predicted_hz: Sequence[float]) -> None:
+        """A solve of the layout stamped ``stamp_s`` (s)."""
+        self.history.add(stamp_s, predicted_hz)
+
+    def plain_is_windowed(self, now_s: float) -> bool:
+        """Whether a plain array arriving at ``now_s`` is judged over a window (else it is
+        compared instantaneously by the caller)."""
+        return self.settings.window > 0 or self._recent(now_s)
+
+    def _recent(self, now_s: float) -> bool:
+        return self._stamped_at is not None and now_s - self._stamped_at <= self.settings.timeout
+
+    def plain(self, layout_stamp_s: float, now_s: float) -> WindowStats | None:
+        """The window of a plain array (None: ignore it — a duplicate of stamped output, or
+        no prediction covers its window yet)."""
+        if self._recent(now_s):
+            return None
+        T = self.settings.window
+        return self.history.window(layout_stamp_s - T, layout_stamp_s)
+
+    def stamped(self, start_s: float, end_s: float, now_s: float) -> WindowStats | None:
+        """The window of an identified-modes message (None if no prediction covers it)."""
+        self._stamped_at = now_s
+        return self.history.window(start_s, end_s)
+
+
+@dataclass(frozen=True)
 class ModeStatus:
     """One predicted mode compared with the measurements.
 
@@ -424,13 +567,15 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
                        measured_hz: np.ndarray | None, measured_age_s: float, *,
                        compared_hz: Sequence[float] | None = None,
                        problem: str = "", problem_level: int = 0,
-                       solve_time: bool = True) -> list[dict]:
+                       solve_time: bool = True, window: WindowStats | None = None
+                       ) -> list[dict]:
     """The content of the monitor's ``/diagnostics`` array, free of ROS: one solver status and
     one status per predicted mode (the measurement judged against ``compared_hz``, the
     prediction current when it arrived; see :func:`compare`), each a dict with the fields of
     ``diagnostic_msgs/DiagnosticStatus`` (``level`` an int of :data:`LEVELS`, ``values`` a list
     of ``{"key", "value"}``). ``solve_time=False`` leaves the (wall-clock) solve time out, so
-    that replays are byte-for-byte repeatable."""
+    that replays are byte-for-byte repeatable. ``window``: the measurement's window, whose
+    statistics are reported per mode (``compared_hz`` is then its mean)."""
     r = prediction.result if prediction else None
     level = problem_level if problem else (
         LEVELS["OK"] if r is None or r.count_verified else LEVELS["WARN"])
@@ -442,6 +587,11 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
               ("solve_time_ms", solve_ms),
               ("count_verified", str(r.count_verified).lower() if r else ""),
               ("last_problem", problem)]
+    if window is not None:
+        values += [("measurement_window_start_s", f"{window.start_s:.9f}"),
+                   ("measurement_window_end_s", f"{window.end_s:.9f}"),
+                   ("measurement_window_layouts", str(window.layouts)),
+                   ("measurement_window_coverage", f"{window.coverage:.4f}")]
     out = [{"level": level, "name": f"{prefix}: solver", "message": message,
             "hardware_id": prefix, "values": [{"key": k, "value": v} for k, v in values]}]
     if prediction is None:
@@ -456,6 +606,10 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
                   ("measured_hz", st.measured_hz), ("deviation_percent", st.deviation_percent),
                   ("traffic_shift_percent", st.traffic_shift_percent),
                   ("compensated_hz", st.compensated_hz), ("compared_hz", st.compared_hz)]
+        if window is not None and st.index <= len(window.mean_hz):
+            k = st.index - 1
+            values += [("window_mean_hz", window.mean_hz[k]), ("window_min_hz", window.min_hz[k]),
+                       ("window_max_hz", window.max_hz[k]), ("window_std_hz", window.std_hz[k])]
         out.append({"level": LEVELS[st.level], "name": f"{prefix}: mode {st.index}",
                     "message": text, "hardware_id": prefix,
                     "values": [{"key": k, "value": _fmt(v)} for k, v in values]})

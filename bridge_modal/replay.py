@@ -22,19 +22,22 @@ import numpy as np
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import TOPICS, BagMessage, BagWriter, read_bag
+from bridge_modal.io.identified import parse_identified
 from bridge_modal.monitoring import (LEVELS, MonitorSettings, Prediction, Predictor,
-                                     TrafficState, compare, diagnostics_report,
-                                     validate_measured)
+                                     TrafficState, WindowedMeasurements, compare,
+                                     diagnostics_report, validate_measured)
 from bridge_modal.report import Row
 
 PREFIX = "/bridge_modal_monitor"
 
 
 def topic_kind(topic: str, type_name: str) -> str:
-    """Which monitor input a bag topic is ("positions", "parameters", "measured") or ""."""
+    """Which monitor input a bag topic is ("positions", "parameters", "measured",
+    "identified") or ""."""
     for suffix, kind, t in (("traffic/vehicle_positions", "positions", "JointState"),
                             ("traffic/vehicle_parameters", "parameters", "DiagnosticArray"),
-                            ("modal/measured_frequencies", "measured", "Float64MultiArray")):
+                            ("modal/measured_frequencies", "measured", "Float64MultiArray"),
+                            ("modal/identified_modes", "identified", "DiagnosticArray")):
         if topic.endswith(suffix) and type_name.endswith("/" + t):
             return kind
     return ""
@@ -74,6 +77,8 @@ class OfflineMonitor:
         self.t0_ns: int | None = None
         self._writer = writer
         self._waiting: tuple[np.ndarray, int] | None = None
+        self.windows = WindowedMeasurements(settings)
+        self.window = None
         self._problem, self._problem_level = "", LEVELS["OK"]
 
     def _problem_found(self, level: str, text: str) -> None:
@@ -105,11 +110,31 @@ class OfflineMonitor:
             stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             self.last_layout = (list(msg.name), list(msg.position), stamp)
             self._solve(*self.last_layout, m.log_time_ns)
+        elif kind == "identified":
+            try:
+                win = parse_identified(msg.status)
+                f = validate_measured(win.frequencies_hz)
+            except BridgeModalError as exc:
+                self._problem_found("WARN", f"identified modes dropped: {exc}")
+                return
+            stats = self.windows.stamped(win.start_ns * 1e-9, win.end_ns * 1e-9,
+                                         m.log_time_ns * 1e-9)
+            if stats is None:
+                self._problem_found("WARN", "identified modes: no prediction covers their "
+                                            "window")
+                return
+            self._set_windowed(f, m.log_time_ns, stats)
         elif kind == "measured":
             try:
                 f = validate_measured(list(msg.data))
             except BridgeModalError as exc:
                 self._problem_found("WARN", f"measured frequencies dropped: {exc}")
+                return
+            if self.windows.plain_is_windowed(m.log_time_ns * 1e-9):
+                stats = None if self.last_layout is None else self.windows.plain(
+                    self.last_layout[2], m.log_time_ns * 1e-9)
+                if stats is not None:
+                    self._set_windowed(f, m.log_time_ns, stats)
                 return
             # Every layout is solved as it comes, so the current prediction is the one of
             # this moment; before the first one, the measurement waits for it (as in the node).
@@ -117,6 +142,12 @@ class OfflineMonitor:
             if self.prediction is not None:
                 self._pair()
                 self._emit("measurement", m.log_time_ns)
+
+    def _set_windowed(self, f: np.ndarray, t_ns: int, stats) -> None:
+        self.measured, self.measured_at_ns = f, t_ns
+        self.measured_against, self.window = stats.mean_hz, stats
+        self._waiting = None
+        self._emit("measurement", t_ns)
 
     def _solve(self, names: list, positions: list, stamp_s: float, t_ns: int,
                retry: bool = False) -> None:
@@ -138,6 +169,7 @@ class OfflineMonitor:
         self.prediction = Prediction(stamp_s, predicted, self.predictor.bare_hz, result, 0.0)
         self._problem, self._problem_level = "", LEVELS["OK"]
         self.result.predictions.append((stamp_s, predicted))
+        self.windows.predicted(stamp_s, predicted)
         if self._waiting is not None:
             self._pair()
         if self._writer is not None:
@@ -149,6 +181,7 @@ class OfflineMonitor:
     def _pair(self) -> None:
         self.measured, self.measured_at_ns = self._waiting
         self.measured_against = self.prediction.predicted_hz
+        self.window = None
         self._waiting = None
 
     def _emit(self, event: str, t_ns: int) -> None:
@@ -170,7 +203,7 @@ class OfflineMonitor:
                                              compared_hz=self.measured_against,
                                              problem=self._problem,
                                              problem_level=self._problem_level,
-                                             solve_time=False)}, t_ns)
+                                             solve_time=False, window=self.window)}, t_ns)
 
 
 def count_messages(path: str | os.PathLike) -> int | None:

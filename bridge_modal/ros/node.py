@@ -14,7 +14,11 @@ Topics (relative names, so namespaces and remaps work; one node per bridge):
 * in  ``traffic/vehicle_parameters`` diagnostic_msgs/DiagnosticArray (reliable, transient
   local) — one status per vehicle, name = id, values = scenario keys (SI decimal strings)
   and/or ``class``.
-* in  ``modal/measured_frequencies`` std_msgs/Float64MultiArray — Hz, ascending.
+* in  ``modal/measured_frequencies`` std_msgs/Float64MultiArray — Hz, ascending; compared with
+  the prediction of its moment, or over the ``measurement_window_s`` before it when > 0.
+* in  ``modal/identified_modes`` diagnostic_msgs/DiagnosticArray — the identifier's stamped
+  output (``io/identified.py``): compared with the time-weighted mean prediction over its
+  window; while it arrives, the plain array is its duplicate and ignored.
 * out ``modal/predicted_frequencies`` std_msgs/Float64MultiArray — the loaded frequencies of
   the ``modes`` lowest bridge modes (each bare mode's loaded counterpart), Hz, ascending.
 * out ``/diagnostics`` diagnostic_msgs/DiagnosticArray — solver status and one status per mode.
@@ -33,14 +37,15 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.io.identified import parse_identified
 from bridge_modal.monitoring import (DEFAULTS, LEVELS, MonitorSettings, Prediction, Predictor,
-                                     SolveSchedule, TrafficState, diagnostics_report,
-                                     validate_measured)
+                                     SolveSchedule, TrafficState, WindowedMeasurements,
+                                     diagnostics_report, validate_measured)
 from bridge_modal.ros.recorder import Recorder
 
 NODE_NAME = "bridge_modal_monitor"
@@ -64,6 +69,8 @@ PARAMETERS = (
      "|measured − predicted| / predicted at which a mode is ERROR, %"),
     ("measurement_timeout_s", Parameter.Type.DOUBLE,
      "no measurement for this long makes the modes STALE, s"),
+    ("measurement_window_s", Parameter.Type.DOUBLE,
+     "a plain measured array covers this long before its layout, s (0: that instant)"),
     ("record_path", Parameter.Type.STRING,
      "record every input and output topic to this MCAP file (empty: off; set at start)"),
 )
@@ -95,6 +102,7 @@ class ModalMonitor(Node):
         self._measured = None
         self._measured_at = -math.inf
         self._measured_against: tuple[float, ...] | None = None
+        self._window = None
         # A measurement waiting for the solve of its layout: (Hz, arrival s, layout stamp s).
         self._waiting: tuple[object, float, float] | None = None
         self._problem = ""
@@ -106,8 +114,11 @@ class ModalMonitor(Node):
         self.create_subscription(JointState, "traffic/vehicle_positions", self._on_positions, 10)
         self.create_subscription(DiagnosticArray, "traffic/vehicle_parameters",
                                  self._on_parameters, params_qos)
+        # Best effort hears both best-effort (sensor-data) and reliable publishers.
         self.create_subscription(Float64MultiArray, "modal/measured_frequencies",
-                                 self._on_measured, 10)
+                                 self._on_measured, qos_profile_sensor_data)
+        self.create_subscription(DiagnosticArray, "modal/identified_modes",
+                                 self._on_identified, qos_profile_sensor_data)
         self._pub_pred = self.create_publisher(Float64MultiArray, "modal/predicted_frequencies",
                                                10)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -138,6 +149,7 @@ class ModalMonitor(Node):
                                      settings.tolerance)
         self._predictor = Predictor(settings.bridge, settings.modes)
         self._schedule = SolveSchedule(settings.max_rate)
+        self._windows = WindowedMeasurements(settings)
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         try:
@@ -208,14 +220,47 @@ class ModalMonitor(Node):
             self._report(LEVELS["WARN"], f"measured frequencies dropped: {exc}")
             return
         with self._lock:
-            # A measurement is judged against the layout of its moment: the newest layout
-            # received. If that is not solved yet (the solver is busy or rate-capped), it waits
-            # for the solve that covers it; until then the previous comparison stands.
-            layout_s = self._last_names[2] if self._last_names else -math.inf
-            self._waiting = (f, time.monotonic(), layout_s)
-            paired = self._pending is None and self._pair_measurement(layout_s)
-            self._wake.notify()          # the pending layout may now be urgent
+            now = time.monotonic()
+            if self._windows.plain_is_windowed(now):
+                # Judged over its window (or a duplicate of the stamped output: ignored).
+                layout_s = self._last_names[2] if self._last_names else None
+                stats = None if layout_s is None else self._windows.plain(layout_s, now)
+                if stats is not None:
+                    self._set_windowed(f, now, stats)
+                paired = stats is not None
+            else:
+                # A measurement is judged against the layout of its moment: the newest layout
+                # received. If that is not solved yet (the solver is busy or rate-capped), it
+                # waits for the solve that covers it; until then the previous comparison
+                # stands.
+                layout_s = self._last_names[2] if self._last_names else -math.inf
+                self._waiting = (f, now, layout_s)
+                paired = self._pending is None and self._pair_measurement(layout_s)
+                self._wake.notify()          # the pending layout may now be urgent
         if paired:
+            self._publish_diagnostics()
+
+    def _set_windowed(self, f, now: float, stats) -> None:
+        """A measurement judged over a window (lock held)."""
+        self._measured, self._measured_at = f, now
+        self._measured_against, self._window = stats.mean_hz, stats
+        self._waiting = None
+
+    def _on_identified(self, msg: DiagnosticArray) -> None:
+        try:
+            win = parse_identified(msg.status)
+            f = validate_measured(win.frequencies_hz)
+        except BridgeModalError as exc:
+            self._report(LEVELS["WARN"], f"identified modes dropped: {exc}")
+            return
+        with self._lock:
+            now = time.monotonic()
+            stats = self._windows.stamped(win.start_ns * 1e-9, win.end_ns * 1e-9, now)
+            if stats is not None:
+                self._set_windowed(f, now, stats)
+        if stats is None:
+            self._report(LEVELS["WARN"], "identified modes: no prediction covers their window")
+        else:
             self._publish_diagnostics()
 
     def _measurement_waits_for_pending(self) -> bool:
@@ -233,6 +278,7 @@ class ModalMonitor(Node):
             return False
         self._measured, self._measured_at, _ = self._waiting
         self._measured_against = self._prediction.predicted_hz
+        self._window = None
         self._waiting = None
         return True
 
@@ -277,6 +323,7 @@ class ModalMonitor(Node):
                     continue
                 traffic.mark_solved(scenario)
                 self._prediction = Prediction(stamp, predicted, predictor.bare_hz, result, dt)
+                self._windows.predicted(stamp, predicted)
                 self._pair_measurement(stamp)
                 self._solves += 1
                 self._problem, self._problem_level = "", LEVELS["OK"]
@@ -288,7 +335,7 @@ class ModalMonitor(Node):
         with self._lock:
             pred, s = self._prediction, self._settings
             measured, age = self._measured, time.monotonic() - self._measured_at
-            against = self._measured_against
+            against, window = self._measured_against, self._window
             problem, problem_level = self._problem, self._problem_level
         arr = DiagnosticArray()
         if pred is not None:
@@ -298,7 +345,8 @@ class ModalMonitor(Node):
             arr.header.stamp = self.get_clock().now().to_msg()
         prefix = f"{self.get_namespace().rstrip('/')}/{self.get_name()}"
         for st in diagnostics_report(prefix, pred, s, measured, age, compared_hz=against,
-                                     problem=problem, problem_level=problem_level):
+                                     problem=problem, problem_level=problem_level,
+                                     window=window):
             arr.status.append(DiagnosticStatus(
                 level=bytes([st["level"]]), name=st["name"], message=st["message"],
                 hardware_id=st["hardware_id"],

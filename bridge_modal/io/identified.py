@@ -1,0 +1,90 @@
+"""The identifier's stamped output, ``modal/identified_modes`` (diagnostic_msgs/DiagnosticArray),
+as plain dicts, and reading it back (the monitor, the replay, reports).
+
+``header.stamp`` is the window's end. Status 0, ``<prefix>: window``, carries the window
+(``window_start_ns``, ``window_end_ns``, ``window_s``), the sample rate, the sensors used and
+any sensor problems (level WARN naming the sensor). Then one status per identified mode,
+``<prefix>: mode k`` (k = 1, 2, … by frequency), with ``frequency_hz``, ``frequency_std_hz``,
+``damping_ratio``, ``damping_std``, ``mpc`` and ``n_poles``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+from bridge_modal.errors import BridgeModalError
+
+
+@dataclass(frozen=True)
+class IdentifiedWindow:
+    """What one identified window said: its span (ns since the epoch) and mode frequencies."""
+
+    start_ns: int
+    end_ns: int
+    frequencies_hz: tuple[float, ...]
+    frequency_std_hz: tuple[float, ...]
+
+
+def _fmt(v: float) -> str:
+    return "" if isinstance(v, float) and math.isnan(v) else f"{v:.10g}"
+
+
+def identified_statuses(prefix: str, start_ns: int, end_ns: int, modes: Sequence[Any],
+                        sensors: Sequence[str], sample_rate_hz: float,
+                        problems: Sequence[str] = ()) -> list[dict]:
+    """Statuses of one window (dicts with the fields of DiagnosticStatus; ``modes`` are
+    :class:`~bridge_modal.oma.IdentifiedMode`)."""
+    level = 1 if problems else 0
+    text = "; ".join(problems) if problems else f"{len(modes)} mode(s) identified"
+    window = [("window_start_ns", str(int(start_ns))), ("window_end_ns", str(int(end_ns))),
+              ("window_s", _fmt((end_ns - start_ns) * 1e-9)),
+              ("sample_rate_hz", _fmt(sample_rate_hz)), ("sensors", ",".join(sensors)),
+              ("modes", str(len(modes)))]
+    out = [{"level": level, "name": f"{prefix}: window", "message": text, "hardware_id": prefix,
+            "values": [{"key": k, "value": v} for k, v in window]}]
+    for k, m in enumerate(modes, 1):
+        vals = [("frequency_hz", m.frequency_hz), ("frequency_std_hz", m.frequency_std_hz),
+                ("damping_ratio", m.damping_ratio), ("damping_std", m.damping_std),
+                ("mpc", m.mpc), ("n_poles", float(m.n_poles))]
+        out.append({"level": 0, "name": f"{prefix}: mode {k}", "message": "identified",
+                    "hardware_id": prefix,
+                    "values": [{"key": a, "value": _fmt(b)} for a, b in vals]})
+    return out
+
+
+def parse_identified(statuses: Sequence[Any]) -> IdentifiedWindow:
+    """The window and frequencies of an ``identified_modes`` message's statuses (objects with
+    ``name`` and ``values`` of ``key``/``value``, or the dicts above); BridgeModalError if it is
+    not one."""
+    def values(st) -> dict[str, str]:
+        vals = st["values"] if isinstance(st, dict) else st.values
+        return {(kv["key"] if isinstance(kv, dict) else kv.key):
+                (kv["value"] if isinstance(kv, dict) else kv.value) for kv in vals}
+
+    def name(st) -> str:
+        return st["name"] if isinstance(st, dict) else st.name
+
+    if not statuses or not name(statuses[0]).endswith(": window"):
+        raise BridgeModalError("identified modes: the first status must be the window")
+    w = values(statuses[0])
+    try:
+        start, end = int(w["window_start_ns"]), int(w["window_end_ns"])
+    except (KeyError, ValueError):
+        raise BridgeModalError(f"identified modes: window_start_ns/window_end_ns: expected "
+                               f"integers, got {w.get('window_start_ns')!r}, "
+                               f"{w.get('window_end_ns')!r}") from None
+    if end <= start:
+        raise BridgeModalError(f"identified modes: window end {end} is not after its start "
+                               f"{start}")
+    f, sd = [], []
+    for st in statuses[1:]:
+        v = values(st)
+        try:
+            f.append(float(v["frequency_hz"]))
+            sd.append(float(v["frequency_std_hz"]) if v.get("frequency_std_hz") else math.nan)
+        except (KeyError, ValueError):
+            raise BridgeModalError(f"identified modes: {name(st)}: frequency_hz: expected a "
+                                   f"number, got {v.get('frequency_hz')!r}") from None
+    return IdentifiedWindow(start, end, tuple(f), tuple(sd))

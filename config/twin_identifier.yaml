@@ -1,0 +1,13 @@
+# modal_identifier for the twin bags 4 and 5 (four accelerometers at 60 Hz on 25 + 30 + 25 m).
+# ros2 run bridge_modal modal_identifier --ros-args --params-file config/twin_identifier.yaml
+/**:
+  ros__parameters:
+    sensors: [a1, a2, a3, a4]
+    sensor_positions_m: [12.5, 33.0, 47.0, 67.5]
+    sample_rate_hz: 60.0
+    window_s: 120.0                  # s; a field installation would use 600 or more
+    window_overlap: 0.5
+    f_min_hz: 2.0
+    f_max_hz: 20.0
+    max_order: 60
+    silence_timeout_s: 10.0

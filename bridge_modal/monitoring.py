@@ -21,6 +21,7 @@ replay gives the same answers as the live run.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
@@ -381,15 +382,15 @@ class PredictionHistory:
 
     def __init__(self, keep_s: float):
         self.keep_s = float(keep_s)
-        self._t: list[float] = []
-        self._f: list[tuple[float, ...]] = []
+        self._t: deque[float] = deque()
+        self._f: deque[tuple[float, ...]] = deque()
 
     def __len__(self) -> int:
         return len(self._t)
 
     def add(self, stamp_s: float, predicted_hz: Sequence[float]) -> None:
         """Record the prediction for the layout stamped ``stamp_s`` (s); out-of-order stamps
-        (older than the newest) are ignored."""
+        (older than the newest) are ignored. O(1) amortised."""
         if self._t and stamp_s < self._t[-1]:
             return
         if self._t and stamp_s == self._t[-1]:
@@ -397,19 +398,22 @@ class PredictionHistory:
             return
         self._t.append(float(stamp_s))
         self._f.append(tuple(float(f) for f in predicted_hz))
-        # Keep the newest prediction older than the horizon: it holds into the horizon.
-        cut = int(np.searchsorted(self._t, self._t[-1] - self.keep_s, side="right")) - 1
-        cut = max(cut, len(self._t) - MAX_HISTORY)
-        if cut > 0:
-            del self._t[:cut], self._f[:cut]
+        # Keep the newest prediction at or before the horizon: it holds into the horizon.
+        horizon = self._t[-1] - self.keep_s
+        while len(self._t) >= 2 and self._t[1] <= horizon:
+            self._t.popleft()
+            self._f.popleft()
+        while len(self._t) > MAX_HISTORY:
+            self._t.popleft()
+            self._f.popleft()
 
     def window(self, start_s: float, end_s: float) -> WindowStats | None:
         """Statistics of the prediction over [start_s, end_s] (s), or None if no prediction
         held during it. A zero-length window is the prediction of that instant."""
         if not self._t or end_s < self._t[0]:
             return None
-        t = np.asarray(self._t)
-        F = np.asarray(self._f)
+        t = np.fromiter(self._t, dtype=float, count=len(self._t))
+        F = np.array(self._f)
         if end_s <= start_s:
             k = int(np.searchsorted(t, end_s, side="right")) - 1
             f = tuple(float(v) for v in F[k])

@@ -96,21 +96,22 @@ def rows_from_bag(path: str | os.PathLike) -> list[Row]:
 def summary_table(rows: Sequence[Row], instants: int = 6) -> str:
     """Predicted vs measured vs traffic-compensated frequency at a few instants, and the
     status levels each mode reached."""
-    # Instants where the measurement was judged against that very layout.
-    measured = [r for r in rows if any(not math.isnan(m.measured_hz) for m in r.modes)
-                and all(m.compared_hz == m.predicted_hz for m in r.modes)]
+    # Instants with a measurement; "compared" is the prediction it was judged against (the
+    # layout of its moment, or the mean over its identification window).
+    measured = [r for r in rows if any(not math.isnan(m.measured_hz) for m in r.modes)]
     pick = measured or list(rows)
     idx = sorted({int(round(i)) for i in np.linspace(0, len(pick) - 1, min(instants,
                                                                            len(pick)))})
-    lines = [f"{'t (s)':>8}  {'mode':>4}  {'predicted':>10}  {'measured':>10}  "
+    lines = [f"{'t (s)':>8}  {'mode':>4}  {'predicted':>10}  {'compared':>10}  {'measured':>10}  "
              f"{'compensated':>11}  {'bare':>10}  {'dev %':>7}  level",
-             "-" * 78]
+             "-" * 90]
     for i in idx:
         r = pick[i]
         for m in r.modes:
             def f(v: float, w: int = 10, p: int = 4) -> str:
                 return f"{'—':>{w}}" if math.isnan(v) else f"{v:>{w}.{p}f}"
-            lines.append(f"{r.t_s:>8.1f}  {m.index:>4}  {f(m.predicted_hz)}  {f(m.measured_hz)}"
+            lines.append(f"{r.t_s:>8.1f}  {m.index:>4}  {f(m.predicted_hz)}  "
+                         f"{f(m.compared_hz)}  {f(m.measured_hz)}"
                          f"  {f(m.compensated_hz, 11)}  {f(m.bare_hz)}  "
                          f"{f(m.deviation_percent, 7, 3)}  {m.level}")
     lines.append("")

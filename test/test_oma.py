@@ -4,6 +4,7 @@ koma-python's SSI-cov on the same data, and the twin's parked traffic against th
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
@@ -158,3 +159,18 @@ def test_identify_cli_errors_are_one_line(tmp_path):
         r = cli(*args)
         assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
         assert r.stderr.startswith("bridge-modal: error: ")
+
+
+def test_model_guided_tracking_uses_shapes_and_flags_a_split_mode():
+    from bridge_modal.oma.tracking import match_modes
+    shapes = np.array([[1.0, 1.0], [1.0, -1.0], [0.5, 0.0]])          # (sensors, 2 modes)
+    mk = lambda f, s: oma.IdentifiedMode(f, 0.01, 0.001, 0.0, 1.0, tuple(s), 10)  # noqa: E731
+    # Mode 1 predicted at 4.0 Hz: a pole at 4.05 with the wrong shape, one at 4.1 with its
+    # shape. Mode 2 at 6.0: two poles carrying its shape (a vehicle split it).
+    ident = [mk(4.05, [1.0, -1.0, 0.0]), mk(4.1, [1.0, 0.95, 0.5]),
+             mk(5.9, [1.0, -1.0, 0.05]), mk(6.2, [0.9, -1.0, 0.0])]
+    m1, m2 = match_modes(ident, [4.0, 6.0], shapes)
+    assert (m1.index, m1.split) == (1, False) and m1.mac > 0.99
+    assert m2.split and m2.index == 2                                  # nearest of the two
+    none = match_modes(ident, [9.0], shapes[:, :1])[0]
+    assert none.index == -1 and math.isnan(none.frequency_hz)

@@ -87,6 +87,7 @@ TOPICS = {
     "traffic/vehicle_parameters": ("diagnostic_msgs/msg/DiagnosticArray", PARAMETERS_QOS),
     "modal/measured_frequencies": ("std_msgs/msg/Float64MultiArray", QoS()),
     "modal/predicted_frequencies": ("std_msgs/msg/Float64MultiArray", QoS()),
+    "modal/identified_modes": ("diagnostic_msgs/msg/DiagnosticArray", QoS()),
     "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", QoS()),
 }
 

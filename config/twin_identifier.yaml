@@ -8,6 +8,6 @@
     window_s: 120.0                  # s; a field installation would use 600 or more
     window_overlap: 0.5
     f_min_hz: 2.0
-    f_max_hz: 20.0
+    f_max_hz: 24.0
     max_order: 60
     silence_timeout_s: 10.0

@@ -11,7 +11,8 @@ uncertainty.
    ``cluster_freq`` (relative) of the cluster's median and has MAC ≥ ``cluster_mac`` with its
    representative; a cluster with poles from at least ``min_share`` of the orders is a mode.
    Its frequency and damping are the cluster's medians; its shape is the shape of the pole
-   nearest the median frequency.
+   nearest the median frequency. Of two modes within ``shadow_freq`` of each other with
+   MAC ≥ ``cluster_mac``, the one found at fewer orders is dropped (a noise shadow).
 5. Uncertainty by batch means: the window is cut into ``blocks`` contiguous blocks, each is
    identified the same way, and each mode's standard deviation is the spread of the blocks'
    matching frequencies over √blocks (the standard error of a mean of independent estimates).
@@ -31,6 +32,10 @@ import scipy.signal
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.oma.shapes import mac, mpc, real_shape
 from bridge_modal.oma.ssi import SubspaceModel, correlations
+
+
+#: The most block rows the automatic choice takes.
+MAX_BLOCK_ROWS = 100
 
 
 @dataclass(frozen=True)
@@ -78,12 +83,13 @@ class Options:
     cluster_freq: float = 0.01
     cluster_mac: float = 0.9
     min_share: float = 0.5
+    shadow_freq: float = 0.1
     blocks: int = 6
     decimate: bool = True
 
     FIELDS = ("f_min_hz", "f_max_hz", "block_rows", "max_order", "max_damping", "min_mpc",
               "stab_freq", "stab_damping", "stab_mac", "cluster_freq", "cluster_mac",
-              "min_share", "blocks", "decimate")
+              "min_share", "shadow_freq", "blocks", "decimate")
 
 
 @dataclass
@@ -127,9 +133,11 @@ def _prepare(acc: np.ndarray, fs: float, o: Options) -> tuple[np.ndarray, float]
 def _block_rows(o: Options, fs: float, l: int, n: int) -> int:
     if o.block_rows is not None:
         return int(o.block_rows)
-    # Lags covering a few periods of the lowest mode of interest, and room for the orders.
-    i = max(math.ceil(o.max_order / l) + 1, math.ceil(1.5 * fs / o.f_min_hz / 4))
-    return int(min(i, max(2, n // 20)))
+    # Lags covering a period of the lowest mode of interest (shorter lags leave the
+    # low modes unstable across orders in traffic), and room for the orders; at most 100
+    # block rows (the SVD grows as (channels·rows)³).
+    i = max(math.ceil(o.max_order / l) + 1, math.ceil(fs / o.f_min_hz))
+    return int(min(i, MAX_BLOCK_ROWS, max(2, n // 20)))
 
 
 def _physical_stable(model: SubspaceModel, o: Options, diagram: Stabilisation | None
@@ -178,7 +186,17 @@ def _clusters(poles, n_orders: int, o: Options) -> list[list]:
     need = max(3, int(math.ceil(o.min_share * n_orders)))
     # One pole per order in a mode: duplicates from one order mean two modes merged, so keep
     # the clusters by the number of distinct orders that found them.
-    return [c for c in clusters if len({q[0] for q in c}) >= need]
+    kept = [c for c in clusters if len({q[0] for q in c}) >= need]
+    # Two clusters a few per cent apart with the same shape are one mode and a noise shadow
+    # of it (high orders fit the noise next to a strong mode): keep the better-supported one.
+    kept.sort(key=lambda c: -len({q[0] for q in c}))
+    out: list[list] = []
+    for c in kept:
+        fc = float(np.median([q[1] for q in c]))
+        if all(abs(fc / float(np.median([q[1] for q in d])) - 1) > o.shadow_freq
+               or mac(c[0][3], d[0][3]) < o.cluster_mac for d in out):
+            out.append(c)
+    return sorted(out, key=lambda c: float(np.median([q[1] for q in c])))
 
 
 def _modes_of(y: np.ndarray, fs: float, o: Options, i: int,

@@ -17,17 +17,19 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState, Temperature
 from std_msgs.msg import Float64MultiArray
 
 from bridge_modal.io.bag import TOPICS, BagWriter, QoS
 
-#: Message classes of the types in :data:`bridge_modal.io.bag.TOPICS`.
+#: Message classes of the types the project records and plays (``io/schemas.py: TYPES``).
 MESSAGE_CLASSES = {
     "sensor_msgs/msg/JointState": JointState,
     "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray,
     "std_msgs/msg/Float64MultiArray": Float64MultiArray,
     "rosgraph_msgs/msg/Clock": Clock,
+    "sensor_msgs/msg/Imu": Imu,
+    "sensor_msgs/msg/Temperature": Temperature,
 }
 
 #: The longest a killed process can lose (s).

@@ -480,6 +480,99 @@ class WindowedMeasurements:
         return self.history.window(start_s, end_s)
 
 
+class MeasurementState:
+    """The monitor's measurement side, one state machine for the node and the offline replay
+    (times passed in: the node's clock or a bag's log time, s).
+
+    * a plain measured array is judged against the layout of its moment: the newest layout
+      received (stamp ``layout_s``). If that layout is not solved yet it *waits* for the solve
+      that covers it (:meth:`solved`); until then the previous comparison stands. With
+      ``measurement_window_s`` > 0, or while stamped windows arrive, it is judged over its
+      window instead (:class:`WindowedMeasurements`);
+    * an identified-modes message is judged over its own window at once;
+    * the last input problem (text, level) stands until the next good solve.
+
+    Attributes:
+        measured_hz, measured_at_s: the last paired measurement and when it arrived.
+        compared_hz: the prediction it is judged against (instant or window mean).
+        window: its window's statistics (None for an instantaneous comparison).
+        problem, problem_level: the last input problem ("" / OK when none).
+    """
+
+    def __init__(self, settings: MonitorSettings):
+        self.windows = WindowedMeasurements(settings)
+        self.measured_hz: np.ndarray | None = None
+        self.measured_at_s = -math.inf
+        self.compared_hz: tuple[float, ...] | None = None
+        self.window: WindowStats | None = None
+        self.waiting: tuple[np.ndarray, float, float] | None = None
+        self.problem, self.problem_level = "", LEVELS["OK"]
+
+    def age_s(self, now_s: float) -> float:
+        """Age of the last paired measurement (s; inf before the first)."""
+        return now_s - self.measured_at_s
+
+    def waits_for(self, layout_s: float) -> bool:
+        """Whether a measurement waits for the solve of the layout stamped ``layout_s``."""
+        return self.waiting is not None and self.waiting[2] == layout_s
+
+    def _pair(self, f, now_s: float, compared, window) -> None:
+        self.measured_hz, self.measured_at_s = f, now_s
+        self.compared_hz, self.window = tuple(compared), window
+        self.waiting = None
+
+    def plain(self, f: np.ndarray, now_s: float, layout_s: float | None,
+              prediction: "Prediction | None", solve_pending: bool) -> bool:
+        """A plain measured array arrived at ``now_s``; whether the comparison changed now."""
+        if self.windows.plain_is_windowed(now_s):
+            stats = None if layout_s is None else self.windows.plain(layout_s, now_s)
+            if stats is not None:
+                self._pair(f, now_s, stats.mean_hz, stats)
+            return stats is not None
+        self.waiting = (f, now_s, -math.inf if layout_s is None else layout_s)
+        # Nothing pending: the newest layout is the one last solved (or left unchanged), so
+        # the current prediction is the one of this moment.
+        return not solve_pending and self.solved_covers(prediction, self.waiting[2])
+
+    def solved_covers(self, prediction: "Prediction | None",
+                      layout_s: float | None = None) -> bool:
+        """Pair the waiting measurement with ``prediction`` if that covers its layout (the
+        prediction's own, or ``layout_s`` when a newer layout left it unchanged); whether it
+        did."""
+        stamp = prediction.stamp_s if prediction is not None and layout_s is None else layout_s
+        if self.waiting is None or prediction is None or stamp < self.waiting[2]:
+            return False
+        f, at, _ = self.waiting
+        self._pair(f, at, prediction.predicted_hz, None)
+        return True
+
+    def solved(self, prediction: "Prediction") -> bool:
+        """A new prediction: into the window history; pairs a waiting measurement it covers."""
+        self.windows.predicted(prediction.stamp_s, prediction.predicted_hz)
+        self.problem, self.problem_level = "", LEVELS["OK"]
+        return self.solved_covers(prediction)
+
+    def stamped(self, f: np.ndarray, start_s: float, end_s: float, now_s: float) -> bool:
+        """An identified window [start_s, end_s] arrived; whether a prediction covers it."""
+        stats = self.windows.stamped(start_s, end_s, now_s)
+        if stats is not None:
+            self._pair(f, now_s, stats.mean_hz, stats)
+        return stats is not None
+
+    def report(self, level: str, text: str) -> None:
+        """An input problem (WARN or ERROR) that stands until the next good solve."""
+        self.problem, self.problem_level = text, LEVELS[level]
+
+    def with_settings(self, settings: MonitorSettings) -> "MeasurementState":
+        """The same state under new parameters (history and last measurement kept)."""
+        new = MeasurementState(settings)
+        new.windows.history = self.windows.history
+        new.measured_hz, new.measured_at_s = self.measured_hz, self.measured_at_s
+        new.compared_hz, new.window, new.waiting = self.compared_hz, self.window, self.waiting
+        new.problem, new.problem_level = self.problem, self.problem_level
+        return new
+
+
 @dataclass(frozen=True)
 class ModeStatus:
     """One predicted mode compared with the measurements.

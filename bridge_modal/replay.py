@@ -23,9 +23,9 @@ import numpy as np
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import TOPICS, BagMessage, BagWriter, read_bag
 from bridge_modal.io.identified import parse_identified
-from bridge_modal.monitoring import (LEVELS, MonitorSettings, Prediction, Predictor,
-                                     TrafficState, WindowedMeasurements, compare,
-                                     diagnostics_report, validate_measured)
+from bridge_modal.monitoring import (MeasurementState, MonitorSettings, Prediction, Predictor,
+                                     TrafficState, compare, diagnostics_report,
+                                     validate_measured)
 from bridge_modal.report import Row
 
 PREFIX = "/bridge_modal_monitor"
@@ -69,24 +69,16 @@ class OfflineMonitor:
                                     settings.tolerance)
         self.predictor = Predictor(settings.bridge, settings.modes)
         self.prediction: Prediction | None = None
-        self.measured: np.ndarray | None = None
-        self.measured_at_ns = None
-        self.measured_against: tuple[float, ...] | None = None
+        # The node's measurement state machine, on the bag's log time (s).
+        self.meas = MeasurementState(settings)
         self.last_layout: tuple[list, list, float] | None = None
         self.result = ReplayResult()
         self.t0_ns: int | None = None
         self._writer = writer
-        self._waiting: tuple[np.ndarray, int] | None = None
-        self.windows = WindowedMeasurements(settings)
-        self.window = None
-        self._problem, self._problem_level = "", LEVELS["OK"]
 
     def _problem_found(self, level: str, text: str) -> None:
-        self._problem, self._problem_level = text, LEVELS[level]
+        self.meas.report(level, text)
         self.result.problems.append(text)
-
-    def _age_s(self, t_ns: int) -> float:
-        return math.inf if self.measured_at_ns is None else (t_ns - self.measured_at_ns) * 1e-9
 
     def feed(self, m: BagMessage) -> None:
         """Handle one bag message."""
@@ -117,37 +109,24 @@ class OfflineMonitor:
             except BridgeModalError as exc:
                 self._problem_found("WARN", f"identified modes dropped: {exc}")
                 return
-            stats = self.windows.stamped(win.start_ns * 1e-9, win.end_ns * 1e-9,
-                                         m.log_time_ns * 1e-9)
-            if stats is None:
+            if self.meas.stamped(f, win.start_ns * 1e-9, win.end_ns * 1e-9,
+                                 m.log_time_ns * 1e-9):
+                self._emit("measurement", m.log_time_ns)
+            else:
                 self._problem_found("WARN", "identified modes: no prediction covers their "
                                             "window")
-                return
-            self._set_windowed(f, m.log_time_ns, stats)
         elif kind == "measured":
             try:
                 f = validate_measured(list(msg.data))
             except BridgeModalError as exc:
                 self._problem_found("WARN", f"measured frequencies dropped: {exc}")
                 return
-            if self.windows.plain_is_windowed(m.log_time_ns * 1e-9):
-                stats = None if self.last_layout is None else self.windows.plain(
-                    self.last_layout[2], m.log_time_ns * 1e-9)
-                if stats is not None:
-                    self._set_windowed(f, m.log_time_ns, stats)
-                return
-            # Every layout is solved as it comes, so the current prediction is the one of
-            # this moment; before the first one, the measurement waits for it (as in the node).
-            self._waiting = (f, m.log_time_ns)
-            if self.prediction is not None:
-                self._pair()
+            # Every layout is solved as it comes, so nothing is pending: the current
+            # prediction is the one of this moment (before the first, the measurement waits).
+            layout_s = self.last_layout[2] if self.last_layout else None
+            if self.meas.plain(f, m.log_time_ns * 1e-9, layout_s, self.prediction,
+                               solve_pending=False):
                 self._emit("measurement", m.log_time_ns)
-
-    def _set_windowed(self, f: np.ndarray, t_ns: int, stats) -> None:
-        self.measured, self.measured_at_ns = f, t_ns
-        self.measured_against, self.window = stats.mean_hz, stats
-        self._waiting = None
-        self._emit("measurement", t_ns)
 
     def _solve(self, names: list, positions: list, stamp_s: float, t_ns: int,
                retry: bool = False) -> None:
@@ -167,30 +146,22 @@ class OfflineMonitor:
         self.traffic.mark_solved(scenario)
         # Solve time is wall clock: kept out so that replays repeat exactly.
         self.prediction = Prediction(stamp_s, predicted, self.predictor.bare_hz, result, 0.0)
-        self._problem, self._problem_level = "", LEVELS["OK"]
         self.result.predictions.append((stamp_s, predicted))
-        self.windows.predicted(stamp_s, predicted)
-        if self._waiting is not None:
-            self._pair()
+        self.meas.solved(self.prediction)
         if self._writer is not None:
             self._writer.write("/modal/predicted_frequencies",
                                {"layout": {"dim": [], "data_offset": 0},
                                 "data": list(predicted)}, t_ns)
         self._emit("solve", t_ns)
 
-    def _pair(self) -> None:
-        self.measured, self.measured_at_ns = self._waiting
-        self.measured_against = self.prediction.predicted_hz
-        self.window = None
-        self._waiting = None
-
     def _emit(self, event: str, t_ns: int) -> None:
         if self.prediction is None:
             return
-        s, p = self.settings, self.prediction
-        statuses = compare(p.predicted_hz, p.bare_hz, self.measured, self._age_s(t_ns),
+        s, p, ms = self.settings, self.prediction, self.meas
+        age = ms.age_s(t_ns * 1e-9)
+        statuses = compare(p.predicted_hz, p.bare_hz, ms.measured_hz, age,
                            warn_percent=s.warn, error_percent=s.error, timeout_s=s.timeout,
-                           compared_hz=self.measured_against)
+                           compared_hz=ms.compared_hz)
         self.result.rows.append(Row((t_ns - self.t0_ns) * 1e-9, event,
                                     len(p.result.vehicles_on_deck), tuple(statuses)))
         if self._writer is not None:
@@ -199,11 +170,10 @@ class OfflineMonitor:
                 "header": {"stamp": {"sec": int(sec),
                                      "nanosec": int(round((p.stamp_s - sec) * 1e9)) % 10**9},
                            "frame_id": ""},
-                "status": diagnostics_report(PREFIX, p, s, self.measured, self._age_s(t_ns),
-                                             compared_hz=self.measured_against,
-                                             problem=self._problem,
-                                             problem_level=self._problem_level,
-                                             solve_time=False, window=self.window)}, t_ns)
+                "status": diagnostics_report(PREFIX, p, s, ms.measured_hz, age,
+                                             compared_hz=ms.compared_hz, problem=ms.problem,
+                                             problem_level=ms.problem_level,
+                                             solve_time=False, window=ms.window)}, t_ns)
 
 
 def count_messages(path: str | os.PathLike) -> int | None:

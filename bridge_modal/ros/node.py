@@ -43,8 +43,8 @@ from std_msgs.msg import Float64MultiArray
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.identified import parse_identified
-from bridge_modal.monitoring import (DEFAULTS, LEVELS, MonitorSettings, Prediction, Predictor,
-                                     SolveSchedule, TrafficState, WindowedMeasurements,
+from bridge_modal.monitoring import (DEFAULTS, MeasurementState, MonitorSettings, Prediction,
+                                     Predictor, SolveSchedule, TrafficState,
                                      diagnostics_report, validate_measured)
 from bridge_modal.ros.recorder import Recorder
 
@@ -93,20 +93,15 @@ class ModalMonitor(Node):
         self._lock = threading.Lock()
         self._wake = threading.Condition(self._lock)
         self._settings = MonitorSettings(self._values())
+        # The measurement side: pairing, windows, the last problem (one state machine with the
+        # offline replay; times from the monotonic clock here).
+        self._meas = MeasurementState(self._settings)
         self._reset_state(self._settings)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._pending: tuple[float, object] | None = None
         self._last_names: tuple[Sequence[str], Sequence[float], float] | None = None
         self._prediction: Prediction | None = None
-        self._measured = None
-        self._measured_at = -math.inf
-        self._measured_against: tuple[float, ...] | None = None
-        self._window = None
-        # A measurement waiting for the solve of its layout: (Hz, arrival s, layout stamp s).
-        self._waiting: tuple[object, float, float] | None = None
-        self._problem = ""
-        self._problem_level = LEVELS["OK"]
         self._solves = 0
 
         params_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
@@ -149,7 +144,7 @@ class ModalMonitor(Node):
                                      settings.tolerance)
         self._predictor = Predictor(settings.bridge, settings.modes)
         self._schedule = SolveSchedule(settings.max_rate)
-        self._windows = WindowedMeasurements(settings)
+        self._meas = self._meas.with_settings(settings)
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         try:
@@ -170,9 +165,9 @@ class ModalMonitor(Node):
         return SetParametersResult(successful=True)
 
     # ---- inputs ------------------------------------------------------------------------
-    def _report(self, level: int, text: str) -> None:
+    def _report(self, level: str, text: str) -> None:
         with self._lock:
-            self._problem, self._problem_level = text, level
+            self._meas.report(level, text)
         self.get_logger().warning(text, throttle_duration_sec=5.0)
         self._publish_diagnostics()
 
@@ -187,7 +182,7 @@ class ModalMonitor(Node):
                 self._schedule.arrived(time.monotonic())
                 self._wake.notify()
         except BridgeModalError as exc:
-            self._report(LEVELS["WARN"], f"vehicle positions dropped: {exc}")
+            self._report("WARN", f"vehicle positions dropped: {exc}")
 
     def _requeue(self) -> None:
         names, positions, stamp = self._last_names
@@ -210,56 +205,35 @@ class ModalMonitor(Node):
             if self._last_names is not None:
                 self._requeue()
         if problems:
-            self._report(LEVELS["WARN"], "vehicle parameters dropped: " + "; ".join(
+            self._report("WARN", "vehicle parameters dropped: " + "; ".join(
                 problems[:3]) + (f" (+{len(problems) - 3} more)" if len(problems) > 3 else ""))
 
     def _on_measured(self, msg: Float64MultiArray) -> None:
         try:
             f = validate_measured(msg.data)
         except BridgeModalError as exc:
-            self._report(LEVELS["WARN"], f"measured frequencies dropped: {exc}")
+            self._report("WARN", f"measured frequencies dropped: {exc}")
             return
         with self._lock:
-            now = time.monotonic()
-            if self._windows.plain_is_windowed(now):
-                # Judged over its window (or a duplicate of the stamped output: ignored).
-                layout_s = self._last_names[2] if self._last_names else None
-                stats = None if layout_s is None else self._windows.plain(layout_s, now)
-                if stats is not None:
-                    self._set_windowed(f, now, stats)
-                paired = stats is not None
-            else:
-                # A measurement is judged against the layout of its moment: the newest layout
-                # received. If that is not solved yet (the solver is busy or rate-capped), it
-                # waits for the solve that covers it; until then the previous comparison
-                # stands.
-                layout_s = self._last_names[2] if self._last_names else -math.inf
-                self._waiting = (f, now, layout_s)
-                paired = self._pending is None and self._pair_measurement(layout_s)
-                self._wake.notify()          # the pending layout may now be urgent
+            layout_s = self._last_names[2] if self._last_names else None
+            paired = self._meas.plain(f, time.monotonic(), layout_s, self._prediction,
+                                      solve_pending=self._pending is not None)
+            self._wake.notify()          # the pending layout may now be urgent
         if paired:
             self._publish_diagnostics()
-
-    def _set_windowed(self, f, now: float, stats) -> None:
-        """A measurement judged over a window (lock held)."""
-        self._measured, self._measured_at = f, now
-        self._measured_against, self._window = stats.mean_hz, stats
-        self._waiting = None
 
     def _on_identified(self, msg: DiagnosticArray) -> None:
         try:
             win = parse_identified(msg.status)
             f = validate_measured(win.frequencies_hz)
         except BridgeModalError as exc:
-            self._report(LEVELS["WARN"], f"identified modes dropped: {exc}")
+            self._report("WARN", f"identified modes dropped: {exc}")
             return
         with self._lock:
-            now = time.monotonic()
-            stats = self._windows.stamped(win.start_ns * 1e-9, win.end_ns * 1e-9, now)
-            if stats is not None:
-                self._set_windowed(f, now, stats)
-        if stats is None:
-            self._report(LEVELS["WARN"], "identified modes: no prediction covers their window")
+            covered = self._meas.stamped(f, win.start_ns * 1e-9, win.end_ns * 1e-9,
+                                         time.monotonic())
+        if not covered:
+            self._report("WARN", "identified modes: no prediction covers their window")
         else:
             self._publish_diagnostics()
 
@@ -267,20 +241,7 @@ class ModalMonitor(Node):
         """A measurement waits for the pending layout, its own moment (called with the lock
         held). Once that layout is superseded, the measurement takes the next solve, like any
         coalesced layout."""
-        return self._waiting is not None and self._pending is not None and \
-            self._pending[0] == self._waiting[2]
-
-    def _pair_measurement(self, layout_stamp_s: float) -> bool:
-        """Pair the waiting measurement with the current prediction if that covers its layout
-        (called with the lock held); whether it did."""
-        if self._waiting is None or self._prediction is None or \
-                layout_stamp_s < self._waiting[2]:
-            return False
-        self._measured, self._measured_at, _ = self._waiting
-        self._measured_against = self._prediction.predicted_hz
-        self._window = None
-        self._waiting = None
-        return True
+        return self._pending is not None and self._meas.waits_for(self._pending[0])
 
     # ---- solving -----------------------------------------------------------------------
     def _solve_loop(self) -> None:
@@ -301,7 +262,8 @@ class ModalMonitor(Node):
                 self._pending = None
                 traffic, predictor = self._traffic, self._predictor
                 if not traffic.changed(scenario):
-                    self._pair_measurement(stamp)     # the current prediction still holds
+                    # The current prediction still holds for this layout.
+                    self._meas.solved_covers(self._prediction, stamp)
                     continue
             with self._lock:
                 self._schedule.started(time.monotonic())
@@ -310,12 +272,12 @@ class ModalMonitor(Node):
                 predicted, result = predictor.predict(scenario)
                 dt = time.perf_counter() - t0
             except BridgeModalError as exc:
-                self._report(LEVELS["ERROR"], f"solve failed: {exc}")
+                self._report("ERROR", f"solve failed: {exc}")
                 continue
             except Exception as exc:  # noqa: BLE001 - a numerical failure must not stop the node
                 # Reported as ERROR on /diagnostics and logged; the last good prediction stays
                 # and the next layout is tried.
-                self._report(LEVELS["ERROR"],
+                self._report("ERROR",
                              f"solve failed ({type(exc).__name__}): {exc}")
                 continue
             with self._lock:
@@ -323,10 +285,8 @@ class ModalMonitor(Node):
                     continue
                 traffic.mark_solved(scenario)
                 self._prediction = Prediction(stamp, predicted, predictor.bare_hz, result, dt)
-                self._windows.predicted(stamp, predicted)
-                self._pair_measurement(stamp)
+                self._meas.solved(self._prediction)
                 self._solves += 1
-                self._problem, self._problem_level = "", LEVELS["OK"]
             self._publish(self._pub_pred, Float64MultiArray(data=list(predicted)))
             self._publish_diagnostics()
 
@@ -334,9 +294,10 @@ class ModalMonitor(Node):
     def _publish_diagnostics(self) -> None:
         with self._lock:
             pred, s = self._prediction, self._settings
-            measured, age = self._measured, time.monotonic() - self._measured_at
-            against, window = self._measured_against, self._window
-            problem, problem_level = self._problem, self._problem_level
+            m = self._meas
+            measured, age = m.measured_hz, m.age_s(time.monotonic())
+            against, window = m.compared_hz, m.window
+            problem, problem_level = m.problem, m.problem_level
         arr = DiagnosticArray()
         if pred is not None:
             arr.header.stamp.sec = int(math.floor(pred.stamp_s))

@@ -20,6 +20,7 @@ Topics (relative names; one node per bridge):
 
 from __future__ import annotations
 
+import struct
 import threading
 from typing import Sequence
 
@@ -28,6 +29,7 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
@@ -52,6 +54,8 @@ PARAMETERS = (
      "a sensor this far behind the others is left out of a window, s"),
 )
 READ_ONLY = ("sensors", "sensor_positions_m")
+_STAMP = struct.Struct("<iI")
+_DOUBLE = struct.Struct("<d")
 
 
 class Settings:
@@ -114,9 +118,12 @@ class ModalIdentifier(Node):
         qos = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                          history=HistoryPolicy.KEEP_LAST,
                          depth=max(50, int(2 * self._settings.fs)))
+        # Raw: at 1000 messages a second, decoding whole Imu messages (three covariance arrays
+        # each) is most of the node's CPU; the stamp and z are read from the CDR bytes.
         for name in self._settings.sensors:
             self.create_subscription(Imu, f"sensors/{name}/imu",
-                                     lambda msg, n=name: self._on_imu(n, msg), qos)
+                                     lambda data, n=name: self._on_imu_cdr(n, data), qos,
+                                     raw=True)
         self._pub_f = self.create_publisher(Float64MultiArray, "modal/measured_frequencies", 10)
         self._pub_modes = self.create_publisher(DiagnosticArray, "modal/identified_modes", 10)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -144,11 +151,27 @@ class ModalIdentifier(Node):
             self._assembler = self._new_assembler(new)      # windows restart with new rules
         return SetParametersResult(successful=True)
 
-    def _on_imu(self, name: str, msg: Imu) -> None:
-        t = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+    def _on_imu_cdr(self, name: str, data: bytes) -> None:
+        # CDR: 4-byte encapsulation (0x0001 little endian), header.stamp (int32 sec, uint32
+        # nanosec), ...; the message ends with linear_acceleration (3 doubles) and its
+        # covariance (9 doubles), so z is 80 bytes from the end.
+        if len(data) >= 92 and data[1] == 1:
+            sec, nsec = _STAMP.unpack_from(data, 4)
+            (z,) = _DOUBLE.unpack_from(data, len(data) - 80)
+            self._on_sample(name, sec * NS + nsec, z)
+        else:
+            msg = deserialize_message(data, Imu)
+            self._on_sample(name, msg.header.stamp.sec * NS + msg.header.stamp.nanosec,
+                            msg.linear_acceleration.z)
+
+    def _on_sample(self, name: str, t: int, z: float) -> None:
         with self._lock:
-            self._assembler.add(name, t, msg.linear_acceleration.z)
-            ready = self._assembler.ready()
+            asm = self._assembler
+            asm.add(name, t, z)
+            end = asm.next_end_ns
+            if end is None or t < end:
+                return                       # the hot path: one sample, no window due
+            ready = asm.ready()
             if ready:
                 if self._queue:
                     self._status = (1, "identification falling behind: a window was dropped")

@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bridge_modal import twin  # noqa: E402
-from bridge_modal.core.fe import hermite_element_matrices  # noqa: E402
+from bridge_modal.core.fe import beam_dofs, hermite_element_matrices  # noqa: E402
 from bridge_modal.core.vehicle import vehicle_matrices  # noqa: E402
 from bridge_modal.io.scenario import load_vehicle_classes  # noqa: E402
 from bridge_modal.twin import vbi  # noqa: E402
@@ -78,16 +78,7 @@ def full_fe(run: twin.TwinRun, dt: float, h: float) -> tuple[np.ndarray, np.ndar
     bridge = run.bridge
     x, support, span_of = _mesh(bridge, [], h)
     nn = x.size
-    w_dof = np.full(nn, -1)
-    t_dof = np.empty(nn, int)
-    k = 0
-    for i in range(nn):
-        if not support[i]:
-            w_dof[i] = k
-            k += 1
-        t_dof[i] = k
-        k += 1
-    nd = k
+    w_dof, t_dof, nd = beam_dofs(support)
     nv = len(run.vehicles)
     n = nd + 4 * nv
     Ke, Me = hermite_element_matrices(np.diff(x), np.array(bridge.flexural_rigidity)[span_of],

@@ -12,23 +12,27 @@ CORE = ROOT / "bridge_modal" / "core"
 FORBIDDEN_MODULES = ("rclpy", "mcap", "mcap_ros2", "rosbags", "rosidl_runtime_py")
 
 
+def imported_modules(path) -> list[str]:
+    """Every module a source file imports (absolute names)."""
+    names = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.append(node.module)
+    return names
+
+
 def test_core_sources_import_only_numpy_scipy_and_the_project():
     for path in CORE.glob("*.py"):
-        tree = ast.parse(path.read_text())
-        for node in ast.walk(tree):
-            names = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module:
-                names = [node.module]
-            for name in names:
-                top = name.split(".")[0]
-                assert top in {"numpy", "scipy", "bridge_modal", "__future__", "dataclasses",
-                               "typing", "math", "fractions", "ctypes", "os", "pathlib",
-                               "numbers", "functools"}, f"{path.name} imports {name}"
-                if top == "bridge_modal":
-                    assert name.startswith(("bridge_modal.core", "bridge_modal.errors")), \
-                        f"{path.name} imports {name}"
+        for name in imported_modules(path):
+            top = name.split(".")[0]
+            assert top in {"numpy", "scipy", "bridge_modal", "__future__", "dataclasses",
+                           "typing", "math", "fractions", "ctypes", "os", "pathlib",
+                           "numbers", "functools"}, f"{path.name} imports {name}"
+            if top == "bridge_modal":
+                assert name.startswith(("bridge_modal.core", "bridge_modal.errors")), \
+                    f"{path.name} imports {name}"
 
 
 def test_importing_the_core_loads_no_ros_or_mcap():
@@ -52,19 +56,12 @@ OMA = ROOT / "bridge_modal" / "oma"
 
 def test_twin_and_oma_import_neither_ros_nor_mcap_nor_the_layers_above_them():
     for path in list(TWIN.glob("*.py")) + list(OMA.glob("*.py")):
-        tree = ast.parse(path.read_text())
-        for node in ast.walk(tree):
-            names = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module:
-                names = [node.module]
-            for name in names:
-                assert name.split(".")[0] not in FORBIDDEN_MODULES, f"{path.name} imports {name}"
-                assert not name.startswith(("bridge_modal.ros", "bridge_modal.io.bag",
-                                            "bridge_modal.io.twin_bag", "bridge_modal.cli",
-                                            "bridge_modal.monitoring", "bridge_modal.replay")), \
-                    f"{path.name} imports {name}"
+        for name in imported_modules(path):
+            assert name.split(".")[0] not in FORBIDDEN_MODULES, f"{path.name} imports {name}"
+            assert not name.startswith(("bridge_modal.ros", "bridge_modal.io.bag",
+                                        "bridge_modal.io.twin_bag", "bridge_modal.cli",
+                                        "bridge_modal.monitoring", "bridge_modal.replay")), \
+                f"{path.name} imports {name}"
 
 
 def test_simulating_loads_no_ros_or_mcap():

@@ -144,8 +144,9 @@ def _record_then_kill(proc, pub, pub_par, ex, got, sig=signal.SIGKILL) -> list[f
     return sent
 
 
-def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
-    path = tmp_path / "killed.mcap"
+def _record_and_signal(path, sig) -> tuple[list[float], int, str]:
+    """A recording modal_monitor: probe, send layouts, then ``sig``; (positions sent, exit
+    status, stderr)."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
     proc = subprocess.Popen([str(BIN / "modal_monitor"), "--ros-args", "--params-file",
                              str(ROOT / "config" / "three_span_paper.yaml"),
@@ -153,7 +154,7 @@ def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
                             cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        with ros_tester("kill_tester", DOMAIN) as (node, ex):
+        with ros_tester("signal_tester", DOMAIN) as (node, ex):
             pub = node.create_publisher(JointState, "traffic/vehicle_positions", 10)
             qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -161,11 +162,17 @@ def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
             got: list = []
             node.create_subscription(Float64MultiArray, "modal/predicted_frequencies",
                                      got.append, 10)
-            sent = _record_then_kill(proc, pub, pub_par, ex, got)
+            sent = _record_then_kill(proc, pub, pub_par, ex, got, sig=sig)
     finally:
         if proc.poll() is None:
             proc.kill()
-        proc.communicate()
+        err = proc.communicate()[1]
+    return sent, proc.returncode, err
+
+
+def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
+    path = tmp_path / "killed.mcap"
+    sent, _, _ = _record_and_signal(path, signal.SIGKILL)
     # No footer: the indexed reader cannot use the file as it is.
     with open(path, "rb") as f:
         with pytest.raises(Exception):
@@ -182,27 +189,8 @@ def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
 
 def test_sighup_stops_the_node_cleanly_and_the_recording_keeps_its_footer(tmp_path):
     path = tmp_path / "hup.mcap"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
-    proc = subprocess.Popen([str(BIN / "modal_monitor"), "--ros-args", "--params-file",
-                             str(ROOT / "config" / "three_span_paper.yaml"),
-                             "-p", f"record_path:={path}"],
-                            cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
-        with ros_tester("hup_tester", DOMAIN) as (node, ex):
-            pub = node.create_publisher(JointState, "traffic/vehicle_positions", 10)
-            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            pub_par = node.create_publisher(DiagnosticArray, "traffic/vehicle_parameters", qos)
-            got: list = []
-            node.create_subscription(Float64MultiArray, "modal/predicted_frequencies",
-                                     got.append, 10)
-            sent = _record_then_kill(proc, pub, pub_par, ex, got, sig=signal.SIGHUP)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        err = proc.communicate()[1]
-    assert proc.returncode == 0 and "Traceback" not in err, err
+    sent, code, err = _record_and_signal(path, signal.SIGHUP)
+    assert code == 0 and "Traceback" not in err, err
     # Closed with summary and footer: the indexed reader reads it as it is.
     with open(path, "rb") as f:
         positions = [m.data for _s, c, m in make_reader(f).iter_messages()

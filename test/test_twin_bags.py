@@ -3,7 +3,6 @@ three independent readers agree on it, and nothing of the user's is overwritten.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import struct
 import subprocess
@@ -156,14 +155,7 @@ def test_bad_run_files_get_one_line_naming_the_field(tmp_path, change, words):
     assert not (tmp_path / "o" / "run.mcap").exists()
 
 
-def _generator():
-    spec = importlib.util.spec_from_file_location("make_bags", BAGS / "make_bags.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-make_bags = _generator()
+from test_bags import make_bags  # noqa: E402  (the generator, loaded once)
 
 
 def test_all_bundled_bags_together_are_at_most_10_mb():

@@ -43,6 +43,16 @@ def hermite_element_matrices(L: np.ndarray, EI: np.ndarray, m: np.ndarray
     return K, M
 
 
+def beam_dofs(is_support: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """DOF numbers of a Hermite beam mesh: (w, θ) per node in node order, a support dropping
+    its w. Returns (w_dof with −1 at supports, t_dof, number of DOFs)."""
+    support = np.asarray(is_support, bool)
+    w_count = np.cumsum(~support) - (~support)          # free w's before each node
+    w_dof = np.where(support, -1, np.arange(support.size) + w_count)
+    t_dof = np.arange(support.size) + np.cumsum(~support)
+    return w_dof.astype(np.int64), t_dof.astype(np.int64), int(support.size + (~support).sum())
+
+
 class FEModel:
     """Assembled FE matrices of one layout.
 
@@ -72,15 +82,7 @@ class FEModel:
         nn = self.node_x_m.size
         self._layout_node_mesh = np.array(layout_node_mesh)
         # DOFs: (w, θ) per mesh node, then 4 per vehicle; supports drop w.
-        w_dof = np.full(nn, -1, dtype=np.int64)
-        t_dof = np.empty(nn, dtype=np.int64)
-        k = 0
-        for i in range(nn):
-            if not support[i]:
-                w_dof[i] = k
-                k += 1
-            t_dof[i] = k
-            k += 1
+        w_dof, t_dof, k = beam_dofs(support)
         nv = len(layout.vehicles)
         v_dof = k + np.arange(4 * nv).reshape(nv, 4)
         self.n = k + 4 * nv

@@ -102,13 +102,22 @@ class BagWriter:
     """
 
     def __init__(self, path: str | os.PathLike, *, metadata: dict[str, dict[str, str]] | None
-                 = None, compression: CompressionType = CompressionType.ZSTD):
+                 = None, compression: CompressionType = CompressionType.ZSTD,
+                 overwrite: bool = True, what: str = "record_path"):
         path = Path(path)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            self._file: BinaryIO = open(path, "wb")
         except OSError as exc:
-            raise BridgeModalError(f"record_path: cannot write {str(path)!r}: "
+            raise BridgeModalError(f"{what}: cannot write {str(path)!r}: "
+                                   f"{exc.strerror}") from None
+        try:
+            # overwrite=False: an existing file (yesterday's recording) is never replaced.
+            self._file: BinaryIO = open(path, "wb" if overwrite else "xb")
+        except FileExistsError:
+            raise BridgeModalError(f"{what}: {str(path)!r} exists; choose a new name (it is "
+                                   "never overwritten)") from None
+        except OSError as exc:
+            raise BridgeModalError(f"{what}: cannot write {str(path)!r}: "
                                    f"{exc.strerror}") from None
         self.path = path
         self._writer = Writer(self._file, chunk_size=CHUNK_SIZE, compression=compression)
@@ -230,40 +239,55 @@ def read_bag(path: str | os.PathLike, *, decode: bool = True) -> Iterator[BagMes
 
 def recover(src: str | os.PathLike, dst: str | os.PathLike) -> int:
     """Copy every complete record of a (possibly truncated) MCAP file into a valid, indexed
-    file; returns the number of messages kept."""
+    file; returns the number of messages kept. ``dst`` must not exist (the input, or any other
+    file, is never written over); it is written under a temporary name and renamed when
+    complete, and its folder is created if missing."""
+    src, dst = Path(src), Path(dst)
+    if not src.exists():
+        raise BridgeModalError(f"recover: no such file {str(src)!r}")
+    if dst.exists() or dst.is_symlink():
+        same = dst.exists() and os.path.samefile(src, dst)
+        raise BridgeModalError(f"recover: {str(dst)!r} " + (
+            "is the input itself; write the recovered file under a new name" if same else
+            "exists; choose a new name (it is never overwritten)"))
     try:
-        f = open(src, "rb")
-    except FileNotFoundError:
-        raise BridgeModalError(f"recover: no such file {str(src)!r}") from None
+        dst.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BridgeModalError(f"recover: cannot create {str(dst.parent)!r}: "
+                               f"{exc.strerror}") from None
+    tmp = dst.with_name(f".{dst.name}.partial-{os.getpid()}")
     kept = 0
-    with f:
-        out = open(dst, "wb")
-        writer = Writer(out, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
-        schema_ids: dict[int, int] = {}
-        channel_ids: dict[int, int] = {}
-        started = False
-        try:
-            for record in StreamReader(f, validate_crcs=True).records:
-                if not started:
-                    profile = getattr(record, "profile", "ros2")
-                    writer.start(profile=profile, library=LIBRARY)
-                    started = True
-                if isinstance(record, Schema):
-                    schema_ids[record.id] = writer.register_schema(record.name, record.encoding,
-                                                                   record.data)
-                elif isinstance(record, Channel):
-                    channel_ids[record.id] = writer.register_channel(
-                        record.topic, record.message_encoding,
-                        schema_ids.get(record.schema_id, 0), record.metadata)
-                elif isinstance(record, Message) and record.channel_id in channel_ids:
-                    writer.add_message(channel_ids[record.channel_id], record.log_time,
-                                       record.data, record.publish_time, record.sequence)
-                    kept += 1
-        except Exception:  # noqa: BLE001 - whatever the cut-off tail raises (short read, bad
-            pass           # length, failed decompression or CRC), everything before it is kept
-        if not started:
-            out.close()
-            raise BridgeModalError(f"recover: {str(src)!r} has no MCAP header")
-        writer.finish()
-        out.close()
+    try:
+        with open(src, "rb") as f, open(tmp, "xb") as out:
+            writer = Writer(out, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+            schema_ids: dict[int, int] = {}
+            channel_ids: dict[int, int] = {}
+            started = False
+            try:
+                for record in StreamReader(f, validate_crcs=True).records:
+                    if not started:
+                        profile = getattr(record, "profile", "ros2")
+                        writer.start(profile=profile, library=LIBRARY)
+                        started = True
+                    if isinstance(record, Schema):
+                        schema_ids[record.id] = writer.register_schema(
+                            record.name, record.encoding, record.data)
+                    elif isinstance(record, Channel):
+                        channel_ids[record.id] = writer.register_channel(
+                            record.topic, record.message_encoding,
+                            schema_ids.get(record.schema_id, 0), record.metadata)
+                    elif isinstance(record, Message) and record.channel_id in channel_ids:
+                        writer.add_message(channel_ids[record.channel_id], record.log_time,
+                                           record.data, record.publish_time, record.sequence)
+                        kept += 1
+            except Exception:  # noqa: BLE001 - whatever the cut-off tail raises (short read,
+                pass           # bad length, failed decompression or CRC): the rest is kept
+            if not started:
+                raise BridgeModalError(f"recover: {str(src)!r} has no MCAP header")
+            writer.finish()
+        os.link(tmp, dst)                   # fails rather than replace a file made meanwhile
+    except OSError as exc:
+        raise BridgeModalError(f"recover: cannot write {str(dst)!r}: {exc.strerror}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
     return kept

@@ -5,7 +5,8 @@ as plain dicts, and reading it back (the monitor, the replay, reports).
 (``window_start_ns``, ``window_end_ns``, ``window_s``), the sample rate, the sensors used and
 any sensor problems (level WARN naming the sensor). Then one status per identified mode,
 ``<prefix>: mode k`` (k = 1, 2, … by frequency), with ``frequency_hz``, ``frequency_std_hz``,
-``damping_ratio``, ``damping_std``, ``mpc`` and ``n_poles``.
+``damping_ratio``, ``damping_std``, ``mpc``, ``n_poles`` and ``shape`` (comma-separated, at the
+window's ``sensors``, whose ``sensor_positions_m`` the window status gives).
 """
 
 from __future__ import annotations
@@ -33,14 +34,17 @@ def _fmt(v: float) -> str:
 
 def identified_statuses(prefix: str, start_ns: int, end_ns: int, modes: Sequence[Any],
                         sensors: Sequence[str], sample_rate_hz: float,
-                        problems: Sequence[str] = ()) -> list[dict]:
+                        problems: Sequence[str] = (),
+                        positions_m: Sequence[float] = ()) -> list[dict]:
     """Statuses of one window (dicts with the fields of DiagnosticStatus; ``modes`` are
-    :class:`~bridge_modal.oma.IdentifiedMode`)."""
+    :class:`~bridge_modal.oma.IdentifiedMode`, their shapes at ``sensors``, which stand at
+    ``positions_m``)."""
     level = 1 if problems else 0
     text = "; ".join(problems) if problems else f"{len(modes)} mode(s) identified"
     window = [("window_start_ns", str(int(start_ns))), ("window_end_ns", str(int(end_ns))),
               ("window_s", _fmt((end_ns - start_ns) * 1e-9)),
               ("sample_rate_hz", _fmt(sample_rate_hz)), ("sensors", ",".join(sensors)),
+              ("sensor_positions_m", ",".join(_fmt(float(x)) for x in positions_m)),
               ("modes", str(len(modes)))]
     out = [{"level": level, "name": f"{prefix}: window", "message": text, "hardware_id": prefix,
             "values": [{"key": k, "value": v} for k, v in window]}]
@@ -48,9 +52,10 @@ def identified_statuses(prefix: str, start_ns: int, end_ns: int, modes: Sequence
         vals = [("frequency_hz", m.frequency_hz), ("frequency_std_hz", m.frequency_std_hz),
                 ("damping_ratio", m.damping_ratio), ("damping_std", m.damping_std),
                 ("mpc", m.mpc), ("n_poles", float(m.n_poles))]
+        values = [{"key": a, "value": _fmt(b)} for a, b in vals]
+        values.append({"key": "shape", "value": ",".join(_fmt(float(v)) for v in m.shape)})
         out.append({"level": 0, "name": f"{prefix}: mode {k}", "message": "identified",
-                    "hardware_id": prefix,
-                    "values": [{"key": a, "value": _fmt(b)} for a, b in vals]})
+                    "hardware_id": prefix, "values": values})
     return out
 
 

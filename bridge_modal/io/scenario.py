@@ -121,10 +121,15 @@ def read_structured(path: str | Path) -> Any:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise BridgeModalError(f"{p}: no such file") from None
+    except UnicodeDecodeError as exc:
+        raise BridgeModalError(f"{p}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at "
+                               f"offset {exc.start})") from None
     except OSError as exc:
         raise BridgeModalError(f"{p}: cannot read ({exc.strerror})") from None
     try:
         return json.loads(text) if suffix == ".json" else load_yaml_text(text)
+    except RecursionError:
+        raise BridgeModalError(f"{p}: nested too deeply to read") from None
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise BridgeModalError(f"{p}: not valid {suffix[1:].upper()}: {first}") from None

@@ -198,8 +198,9 @@ class ModalIdentifier(Node):
             prefix = f"{self.get_namespace().rstrip('/')}/{self.get_name()}"
             arr = DiagnosticArray()
             arr.header.stamp.sec, arr.header.stamp.nanosec = divmod(w.end_ns, NS)
+            pos = dict(zip(s.sensors, s.positions))
             for st in identified_statuses(prefix, w.start_ns, w.end_ns, modes, w.sensors, s.fs,
-                                          w.problems):
+                                          w.problems, [pos[n] for n in w.sensors]):
                 arr.status.append(_status_msg(st))
             with self._lock:
                 self._windows += 1

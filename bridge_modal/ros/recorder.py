@@ -51,7 +51,7 @@ class Recorder:
 
     def __init__(self, node: Node, path: str, flush_interval_s: float = FLUSH_INTERVAL_S):
         self._writer = BagWriter(path, metadata={"bridge_modal": {
-            "recorded_by": node.get_fully_qualified_name()}})
+            "recorded_by": node.get_fully_qualified_name()}}, overwrite=False)
         self.path = self._writer.path
         for relative, (type_name, qos) in TOPICS.items():
             topic = node.resolve_topic_name(relative)

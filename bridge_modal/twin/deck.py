@@ -24,7 +24,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
-from bridge_modal.core.fe import hermite_element_matrices
+from bridge_modal.core.fe import beam_dofs, hermite_element_matrices
 from bridge_modal.core.model import Bridge
 from bridge_modal.errors import BridgeModalError
 
@@ -128,16 +128,7 @@ def build_deck(bridge: Bridge, *, modes_up_to_hz: float, element_length_m: float
     if 2 * nn > MAX_DOFS:
         raise BridgeModalError(f"element_length_m: {h:g} m gives {2 * nn} deck DOFs, more than "
                                f"the {MAX_DOFS} the twin meshes")
-    w_dof = np.full(nn, -1, dtype=np.int64)
-    t_dof = np.empty(nn, dtype=np.int64)
-    k = 0
-    for i in range(nn):
-        if not support[i]:
-            w_dof[i] = k
-            k += 1
-        t_dof[i] = k
-        k += 1
-    n = k
+    w_dof, t_dof, n = beam_dofs(support)
     Le = np.diff(x)
     ei = np.array(bridge.flexural_rigidity)[span_of]
     mm = np.array(bridge.mass_per_length)[span_of]

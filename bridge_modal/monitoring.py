@@ -317,6 +317,13 @@ class Predictor:
         self.windows_hz = [tuple(w) for w in wins]
         self._last: ModalResult | None = None
 
+    def bare_shapes_at(self, x_m: Sequence[float]) -> np.ndarray:
+        """The bare modes' deck shapes at positions ``x_m`` (m), (positions, modes): what a
+        loaded counterpart carries by construction (it is tracked by this shape)."""
+        x = self._bare_modes[0].x_m
+        return np.array([[np.interp(p, x, m.deflection) for m in self._bare_modes]
+                         for p in x_m])
+
     def _answer(self, result: ModalResult) -> tuple[float, ...] | None:
         t = track(self.bridge, self._bare_modes, result.modes)
         if not (result.count_verified and t.complete):
@@ -505,6 +512,7 @@ class MeasurementState:
         self.measured_at_s = -math.inf
         self.compared_hz: tuple[float, ...] | None = None
         self.window: WindowStats | None = None
+        self.matched: list | None = None
         self.waiting: tuple[np.ndarray, float, float] | None = None
         self.problem, self.problem_level = "", LEVELS["OK"]
 
@@ -516,9 +524,10 @@ class MeasurementState:
         """Whether a measurement waits for the solve of the layout stamped ``layout_s``."""
         return self.waiting is not None and self.waiting[2] == layout_s
 
-    def _pair(self, f, now_s: float, compared, window) -> None:
+    def _pair(self, f, now_s: float, compared, window, matched=None) -> None:
         self.measured_hz, self.measured_at_s = f, now_s
         self.compared_hz, self.window = tuple(compared), window
+        self.matched = matched
         self.waiting = None
 
     def plain(self, f: np.ndarray, now_s: float, layout_s: float | None,
@@ -552,11 +561,20 @@ class MeasurementState:
         self.problem, self.problem_level = "", LEVELS["OK"]
         return self.solved_covers(prediction)
 
-    def stamped(self, f: np.ndarray, start_s: float, end_s: float, now_s: float) -> bool:
-        """An identified window [start_s, end_s] arrived; whether a prediction covers it."""
+    def stamped(self, f: np.ndarray, start_s: float, end_s: float, now_s: float,
+                modes: Sequence = (), positions_m: Sequence[float] = (),
+                shapes_at=None) -> bool:
+        """An identified window [start_s, end_s] arrived; whether a prediction covers it.
+        With the modes' shapes at ``positions_m`` and ``shapes_at`` (positions → predicted deck
+        shapes, (sensors, modes)), each mode's counterpart is chosen by the model
+        (``oma.tracking.match_modes``), else by the nearest frequency."""
+        from bridge_modal.oma.tracking import match_modes
         stats = self.windows.stamped(start_s, end_s, now_s)
         if stats is not None:
-            self._pair(f, now_s, stats.mean_hz, stats)
+            matched = None
+            if modes and len(positions_m) >= 2 and shapes_at is not None:
+                matched = match_modes(modes, stats.mean_hz, shapes_at(positions_m))
+            self._pair(f, now_s, stats.mean_hz, stats, matched)
         return stats is not None
 
     def report(self, level: str, text: str) -> None:
@@ -569,6 +587,7 @@ class MeasurementState:
         new.windows.history = self.windows.history
         new.measured_hz, new.measured_at_s = self.measured_hz, self.measured_at_s
         new.compared_hz, new.window, new.waiting = self.compared_hz, self.window, self.waiting
+        new.matched = self.matched
         new.problem, new.problem_level = self.problem, self.problem_level
         return new
 
@@ -587,6 +606,8 @@ class ModeStatus:
         level: "OK", "WARN", "ERROR" or "STALE".
         compared_hz: the prediction the measurement was compared with: the one current when
             it arrived (Hz; equals ``predicted_hz`` unless the layout changed since).
+        note: "split" when several identified modes carry this mode's shape (traffic split
+            it into coupled modes): not graded.
     """
 
     index: int
@@ -598,6 +619,7 @@ class ModeStatus:
     compensated_hz: float
     level: str
     compared_hz: float = math.nan
+    note: str = ""
 
 
 def validate_measured(values: Sequence[float]) -> np.ndarray:
@@ -615,7 +637,8 @@ def validate_measured(values: Sequence[float]) -> np.ndarray:
 def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz: np.ndarray,
             measured_age_s: float, *, warn_percent: float, error_percent: float,
             timeout_s: float, match_percent: float = 15.0,
-            compared_hz: Sequence[float] | None = None) -> list[ModeStatus]:
+            compared_hz: Sequence[float] | None = None,
+            matched: Sequence | None = None) -> list[ModeStatus]:
     """Grade each predicted mode against the nearest measured frequency.
 
     A measurement is compared with ``compared_hz``, the prediction that was current when it
@@ -623,7 +646,9 @@ def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz
     second, so a measurement must not be judged against a later layout. A measured frequency
     matches a mode when it lies within ``match_percent`` of it (each used once, nearest first).
     Level by |deviation|: ERROR ≥ error, WARN ≥ warn, else OK; STALE when the last
-    measurement is older than ``timeout_s`` (or none arrived).
+    measurement is older than ``timeout_s`` (or none arrived). ``matched``: per mode, the
+    model-guided match of an identified window (``oma.tracking.Match``: by frequency band and
+    deck shape) replaces the nearest-frequency rule; a split match is not graded.
     """
     out = []
     fresh = measured_hz is not None and measured_age_s <= timeout_s
@@ -633,7 +658,20 @@ def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz
         c = compared[i - 1] if i <= len(compared) else math.nan
         m = dev = comp = math.nan
         level = "STALE"
-        if fresh and measured_hz.size and math.isfinite(c):
+        note = ""
+        if fresh and matched is not None and math.isfinite(c):
+            mt = matched[i - 1] if i <= len(matched) else None
+            if mt is not None and mt.split:
+                note, level = "split", "OK"
+            elif mt is not None and mt.index >= 0:
+                m = float(mt.frequency_hz)
+                dev = (m - c) / c * 100.0
+                comp = traffic_compensated(m, b, c)
+                level = ("ERROR" if abs(dev) >= error_percent else
+                         "WARN" if abs(dev) >= warn_percent else "OK")
+            else:
+                level = "WARN"          # no identified mode with this frequency and shape
+        elif fresh and measured_hz.size and math.isfinite(c):
             d = np.abs(measured_hz - c) / c * 100.0
             for j in np.argsort(d):
                 if int(j) not in used and d[j] <= match_percent:
@@ -648,7 +686,7 @@ def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz
                 level = ("ERROR" if abs(dev) >= error_percent else
                          "WARN" if abs(dev) >= warn_percent else "OK")
         out.append(ModeStatus(i, float(p), float(b), viinf_percent(p, b), m, dev, comp, level,
-                              float(c)))
+                              float(c), note))
     return out
 
 
@@ -664,8 +702,8 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
                        measured_hz: np.ndarray | None, measured_age_s: float, *,
                        compared_hz: Sequence[float] | None = None,
                        problem: str = "", problem_level: int = 0,
-                       solve_time: bool = True, window: WindowStats | None = None
-                       ) -> list[dict]:
+                       solve_time: bool = True, window: WindowStats | None = None,
+                       matched: Sequence | None = None) -> list[dict]:
     """The content of the monitor's ``/diagnostics`` array, free of ROS: one solver status and
     one status per predicted mode (the measurement judged against ``compared_hz``, the
     prediction current when it arrived; see :func:`compare`), each a dict with the fields of
@@ -695,10 +733,12 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
         return out
     for st in compare(prediction.predicted_hz, prediction.bare_hz, measured_hz, measured_age_s,
                       warn_percent=settings.warn, error_percent=settings.error,
-                      timeout_s=settings.timeout, compared_hz=compared_hz):
+                      timeout_s=settings.timeout, compared_hz=compared_hz, matched=matched):
         text = _MODE_MESSAGES[st.level] if not (st.level == "WARN" and
                                                  math.isnan(st.measured_hz)) \
             else "no measured frequency near the prediction"
+        if st.note == "split":
+            text = "traffic-split mode (several identified modes carry its shape): not graded"
         values = [("predicted_hz", st.predicted_hz), ("bare_hz", st.bare_hz),
                   ("measured_hz", st.measured_hz), ("deviation_percent", st.deviation_percent),
                   ("traffic_shift_percent", st.traffic_shift_percent),

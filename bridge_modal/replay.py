@@ -110,7 +110,8 @@ class OfflineMonitor:
                 self._problem_found("WARN", f"identified modes dropped: {exc}")
                 return
             if self.meas.stamped(f, win.start_ns * 1e-9, win.end_ns * 1e-9,
-                                 m.log_time_ns * 1e-9):
+                                 m.log_time_ns * 1e-9, win.modes, win.positions_m,
+                                 self.predictor.bare_shapes_at):
                 self._emit("measurement", m.log_time_ns)
             else:
                 self._problem_found("WARN", "identified modes: no prediction covers their "
@@ -161,7 +162,7 @@ class OfflineMonitor:
         age = ms.age_s(t_ns * 1e-9)
         statuses = compare(p.predicted_hz, p.bare_hz, ms.measured_hz, age,
                            warn_percent=s.warn, error_percent=s.error, timeout_s=s.timeout,
-                           compared_hz=ms.compared_hz)
+                           compared_hz=ms.compared_hz, matched=ms.matched)
         self.result.rows.append(Row((t_ns - self.t0_ns) * 1e-9, event,
                                     len(p.result.vehicles_on_deck), tuple(statuses)))
         if self._writer is not None:
@@ -173,7 +174,8 @@ class OfflineMonitor:
                 "status": diagnostics_report(PREFIX, p, s, ms.measured_hz, age,
                                              compared_hz=ms.compared_hz, problem=ms.problem,
                                              problem_level=ms.problem_level,
-                                             solve_time=False, window=ms.window)}, t_ns)
+                                             solve_time=False, window=ms.window,
+                                             matched=ms.matched)}, t_ns)
 
 
 def count_messages(path: str | os.PathLike) -> int | None:

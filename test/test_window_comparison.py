@@ -122,3 +122,36 @@ def test_identified_modes_round_trip_and_bad_ones_are_named():
         parse_identified(identified_statuses("/x", 20, 10, [mode], ["a"], 60.0))
     with pytest.raises(BridgeModalError, match="first status must be the window"):
         parse_identified(sts[1:])
+
+
+def test_replay_chooses_the_counterpart_by_shape_and_does_not_grade_a_split_mode(tmp_path):
+    from bridge_modal import Bridge, Scenario, solve
+    settings = load_monitor_settings(ROOT / "config" / "two_span_paper.yaml")
+    f1, f2 = solve(Scenario(settings.bridge), modes=2).frequencies_hz
+    # Sensors at 10 m and 30 m of 2 × 20 m: mode 1 is antisymmetric (+, −), mode 2 symmetric.
+    mk = lambda f, sh: IdentifiedMode(float(f), 0.01, 0.001, math.nan, 1.0, sh, 10)  # noqa
+    modes = [mk(f1 * 1.002, (1.0, 1.0)),          # nearest to mode 1, but mode 2's shape
+             mk(f1 * 1.010, (1.0, -1.0)),         # mode 1's shape: the counterpart
+             mk(f2 * 0.990, (1.0, 0.98)), mk(f2 * 1.012, (0.97, 1.0))]   # mode 2, split
+    t0 = 1_780_300_800 * 10**9
+    path = tmp_path / "shapes.mcap"
+    with BagWriter(path) as w:
+        w.add_topic("/traffic/vehicle_positions", "sensor_msgs/msg/JointState", QoS())
+        w.add_topic("/modal/identified_modes", "diagnostic_msgs/msg/DiagnosticArray", QoS())
+        for k in range(50):
+            t = t0 + k * 10**8
+            w.write("/traffic/vehicle_positions", {
+                "header": {"stamp": {"sec": t // 10**9, "nanosec": t % 10**9}, "frame_id": ""},
+                "name": [], "position": [], "velocity": [], "effort": []}, t)
+        end = t0 + 4 * 10**9
+        w.write("/modal/identified_modes", {
+            "header": {"stamp": {"sec": end // 10**9, "nanosec": 0}, "frame_id": ""},
+            "status": identified_statuses("/id", t0 + 10**9, end, modes, ["a", "b"], 50.0,
+                                          positions_m=[10.0, 30.0])}, end + 1)
+    row = [r for r in replay(path, settings).rows if r.event == "measurement"][0]
+    m1, m2 = row.modes[0], row.modes[1]
+    assert m1.measured_hz == pytest.approx(f1 * 1.010)             # by shape, not nearest
+    assert m1.deviation_percent == pytest.approx(1.0, rel=1e-6)
+    assert m1.level == ("ERROR" if settings.error <= 1.0 else
+                        "WARN" if settings.warn <= 1.0 else "OK")
+    assert m2.note == "split" and m2.level == "OK" and math.isnan(m2.measured_hz)

@@ -26,6 +26,21 @@ class IdentifiedWindow:
     end_ns: int
     frequencies_hz: tuple[float, ...]
     frequency_std_hz: tuple[float, ...]
+    shapes: tuple[tuple[float, ...], ...] = ()
+    positions_m: tuple[float, ...] = ()
+
+    @property
+    def modes(self) -> list["WindowMode"]:
+        """The modes as (frequency_hz, shape) pairs, for ``oma.tracking.match_modes``."""
+        return [WindowMode(f, sh) for f, sh in zip(self.frequencies_hz, self.shapes)]
+
+
+@dataclass(frozen=True)
+class WindowMode:
+    """One identified mode of a window: frequency (Hz) and shape at the window's sensors."""
+
+    frequency_hz: float
+    shape: tuple[float, ...]
 
 
 def _fmt(v: float) -> str:
@@ -83,7 +98,7 @@ def parse_identified(statuses: Sequence[Any]) -> IdentifiedWindow:
     if end <= start:
         raise BridgeModalError(f"identified modes: window end {end} is not after its start "
                                f"{start}")
-    f, sd = [], []
+    f, sd, shapes = [], [], []
     for st in statuses[1:]:
         v = values(st)
         try:
@@ -92,4 +107,17 @@ def parse_identified(statuses: Sequence[Any]) -> IdentifiedWindow:
         except (KeyError, ValueError):
             raise BridgeModalError(f"identified modes: {name(st)}: frequency_hz: expected a "
                                    f"number, got {v.get('frequency_hz')!r}") from None
-    return IdentifiedWindow(start, end, tuple(f), tuple(sd))
+        shapes.append(_floats(v.get("shape", "")))
+    positions = _floats(w.get("sensor_positions_m", ""))
+    # Shapes are usable only when every mode has one per sensor position.
+    if not positions or any(len(sh) != len(positions) for sh in shapes):
+        shapes, positions = [], ()
+    return IdentifiedWindow(start, end, tuple(f), tuple(sd), tuple(shapes), positions)
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(x) for x in text.split(",")) if text else ()
+    except ValueError:
+        return ()
+    return out if all(math.isfinite(x) for x in out) else ()

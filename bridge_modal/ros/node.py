@@ -231,7 +231,8 @@ class ModalMonitor(Node):
             return
         with self._lock:
             covered = self._meas.stamped(f, win.start_ns * 1e-9, win.end_ns * 1e-9,
-                                         time.monotonic())
+                                         time.monotonic(), win.modes, win.positions_m,
+                                         self._predictor.bare_shapes_at)
         if not covered:
             self._report("WARN", "identified modes: no prediction covers their window")
         else:
@@ -296,7 +297,7 @@ class ModalMonitor(Node):
             pred, s = self._prediction, self._settings
             m = self._meas
             measured, age = m.measured_hz, m.age_s(time.monotonic())
-            against, window = m.compared_hz, m.window
+            against, window, matched = m.compared_hz, m.window, m.matched
             problem, problem_level = m.problem, m.problem_level
         arr = DiagnosticArray()
         if pred is not None:
@@ -307,7 +308,7 @@ class ModalMonitor(Node):
         prefix = f"{self.get_namespace().rstrip('/')}/{self.get_name()}"
         for st in diagnostics_report(prefix, pred, s, measured, age, compared_hz=against,
                                      problem=problem, problem_level=problem_level,
-                                     window=window):
+                                     window=window, matched=matched):
             arr.status.append(DiagnosticStatus(
                 level=bytes([st["level"]]), name=st["name"], message=st["message"],
                 hardware_id=st["hardware_id"],

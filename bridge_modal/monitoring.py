@@ -33,6 +33,7 @@ from bridge_modal.core.results import ModalResult
 from bridge_modal.core.tracking import track
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.scenario import load_vehicle_classes
+from bridge_modal.oma.tracking import match_modes
 from bridge_modal.solver import solve
 
 #: At most this many vehicles in one layout message (a traffic system gone wrong).
@@ -568,7 +569,6 @@ class MeasurementState:
         With the modes' shapes at ``positions_m`` and ``shapes_at`` (positions → predicted deck
         shapes, (sensors, modes)), each mode's counterpart is chosen by the model
         (``oma.tracking.match_modes``), else by the nearest frequency."""
-        from bridge_modal.oma.tracking import match_modes
         stats = self.windows.stamped(start_s, end_s, now_s)
         if stats is not None:
             matched = None

@@ -102,7 +102,7 @@ class Stabilisation:
     stable: list[bool] = field(default_factory=list)
 
 
-def _options(sample_rate_hz: float, n_channels: int, kw: dict) -> Options:
+def _options(sample_rate_hz: float, kw: dict) -> Options:
     unknown = [k for k in kw if k not in Options.FIELDS]
     if unknown:
         raise BridgeModalError(f"identify: unknown option {unknown[0]!r} (allowed: "
@@ -247,7 +247,7 @@ def identify_with_diagram(acc: np.ndarray, sample_rate_hz: float, **options
     silent = [j for j in range(a.shape[1]) if np.ptp(a[:, j]) == 0]
     if silent:
         raise BridgeModalError(f"identify: acc: channel(s) {silent} are constant (silent)")
-    o = _options(fs, a.shape[1], options)
+    o = _options(fs, options)
     y, fs2 = _prepare(a, fs, o)
     o = Options(**{**{k: getattr(o, k) for k in Options.FIELDS},
                    "f_max_hz": min(o.f_max_hz, 0.45 * fs2)})

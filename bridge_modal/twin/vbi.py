@@ -261,7 +261,8 @@ def steps_numpy(sys: System, st: State, Q: np.ndarray, scale: np.ndarray, dmg: n
     for i in range(Q.shape[0]):
         n = st.n
         t1 = (n + 1) * dt
-        sys.activate(st, np.flatnonzero(V.n_on == n), n * dt) if n > 0 else None
+        if n > 0:       # vehicles entering the road now start static on the ground
+            sys.activate(st, np.flatnonzero(V.n_on == n), n * dt)
         act = np.flatnonzero((V.n_on <= n) & (n + 1 < V.n_off))
         phi, r = sys.wheels(act, t1)
         y, yd, ydd = st.y[act], st.yd[act], st.ydd[act]

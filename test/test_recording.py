@@ -231,3 +231,55 @@ def test_recover_errors(tmp_path):
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"not an mcap file at all")
     assert main(["recover", str(junk), str(tmp_path / "o.mcap")]) == 2
+
+
+def test_a_full_disk_stops_the_recording_not_the_monitoring(tmp_path):
+    import numpy as np
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    # A real file system that fills up: a 64 KiB tmpfs (needs root, as on CI).
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(disk)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a small tmpfs here")
+    try:
+        path = disk / "rec.mcap"
+        h = Harness(record_path=str(path))
+        try:
+            assert h.spin_until(lambda: h.pub_pos.get_subscription_count() >= 2, 10)
+            h.spin_until(lambda: False, 0.5)
+            h.send_parameters({"A": TRUCK})
+            h.send_layout(["A"], [12.5], stamp=1.0)
+            assert h.spin_until(lambda: len(h.predicted) >= 1, 10)
+            # Incompressible layouts until the disk is full (unknown ids: the node drops them
+            # with a WARN, the recorder still records them).
+            rng = np.random.default_rng(0)
+            for k in range(400):
+                h.send_layout([f"x{rng.integers(1 << 60)}" for _ in range(60)],
+                              rng.uniform(0, 100, 60).tolist(), stamp=2.0 + k * 0.01)
+                h.spin_until(lambda: False, 0.01)
+                if h.node._recorder.failed:
+                    break
+            assert h.spin_until(lambda: bool(h.node._recorder.failed), 10)
+            assert "No space left on device" in h.node._recorder.failed
+            # Monitoring goes on: a new layout is still solved and published …
+            n = len(h.predicted)
+            h.send_layout(["A"], [40.0], stamp=20.0)
+            assert h.spin_until(lambda: len(h.predicted) > n, 10)
+            # … and the solver status says ERROR, naming the recording.
+            def reported():
+                for d in h.diagnostics:
+                    for st in d.status:
+                        if st.name.endswith(": solver") and st.level == b"\x02" and \
+                                "recording to" in {kv.key: kv.value for kv in
+                                                   st.values}["last_problem"]:
+                            return True
+                return False
+            assert h.spin_until(reported, 10)
+        finally:
+            h.close()
+        # What was flushed before the failure is readable.
+        kept = recover(path, tmp_path / "kept.mcap")
+        got = readers.with_rosbags(tmp_path / "kept.mcap")
+        assert kept >= 2 and got["/traffic/vehicle_positions"][0]["position"] == [12.5]
+    finally:
+        subprocess.run(["umount", str(disk)], capture_output=True)

@@ -178,8 +178,10 @@ class BagWriter:
         """Write the summary, statistics and footer and close the file."""
         if not self._closed:
             self._closed = True
-            self._writer.finish()
-            self._file.close()
+            try:
+                self._writer.finish()
+            finally:
+                self._file.close()
 
     def __enter__(self) -> "BagWriter":
         return self

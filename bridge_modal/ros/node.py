@@ -43,8 +43,8 @@ from std_msgs.msg import Float64MultiArray
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.identified import parse_identified
-from bridge_modal.monitoring import (DEFAULTS, MeasurementState, MonitorSettings, Prediction,
-                                     Predictor, SolveSchedule, TrafficState,
+from bridge_modal.monitoring import (DEFAULTS, LEVELS, MeasurementState, MonitorSettings,
+                                     Prediction, Predictor, SolveSchedule, TrafficState,
                                      diagnostics_report, validate_measured)
 from bridge_modal.ros.recorder import Recorder
 
@@ -299,6 +299,10 @@ class ModalMonitor(Node):
             measured, age = m.measured_hz, m.age_s(time.monotonic())
             against, window, matched = m.compared_hz, m.window, m.matched
             problem, problem_level = m.problem, m.problem_level
+        if self._recorder is not None and self._recorder.failed:
+            # A recording that stopped is an ERROR for as long as the node runs.
+            problem = "; ".join(p for p in (self._recorder.failed, problem) if p)
+            problem_level = LEVELS["ERROR"]
         arr = DiagnosticArray()
         if pred is not None:
             arr.header.stamp.sec = int(math.floor(pred.stamp_s))

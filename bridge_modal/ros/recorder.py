@@ -47,9 +47,15 @@ def qos_profile(qos: QoS) -> QoSProfile:
 
 
 class Recorder:
-    """Records the node's topics (resolved in its namespace and remaps) to ``path``."""
+    """Records the node's topics (resolved in its namespace and remaps) to ``path``.
+
+    A write that fails (disk full, file system gone) stops the recording, never the node:
+    :attr:`failed` then says why, once in the log, and what was flushed before stays readable
+    (``bridge-modal recover`` makes it an indexed file)."""
 
     def __init__(self, node: Node, path: str, flush_interval_s: float = FLUSH_INTERVAL_S):
+        self.failed = ""
+        self._logger = node.get_logger()
         self._writer = BagWriter(path, metadata={"bridge_modal": {
             "recorded_by": node.get_fully_qualified_name()}}, overwrite=False)
         self.path = self._writer.path
@@ -59,10 +65,29 @@ class Recorder:
             node.create_subscription(MESSAGE_CLASSES[type_name], topic,
                                      partial(self._on_message, topic), qos_profile(qos),
                                      raw=True)
-        self._timer = node.create_timer(flush_interval_s, self._writer.flush)
+        self._timer = node.create_timer(flush_interval_s, self.flush)
+
+    def _fail(self, exc: OSError) -> None:
+        self.failed = (f"recording to {str(self.path)!r} stopped: {exc.strerror or exc}; "
+                       "what was flushed before is kept (bridge-modal recover)")
+        self._logger.error(self.failed)
 
     def _on_message(self, topic: str, data: bytes) -> None:
-        self._writer.write_cdr(topic, data, time.time_ns())
+        if self.failed:
+            return
+        try:
+            self._writer.write_cdr(topic, data, time.time_ns())
+        except OSError as exc:
+            self._fail(exc)
+
+    def flush(self) -> None:
+        """Push the open chunk to the file (a failure stops the recording, see above)."""
+        if self.failed:
+            return
+        try:
+            self._writer.flush()
+        except OSError as exc:
+            self._fail(exc)
 
     @property
     def message_count(self) -> int:
@@ -70,5 +95,10 @@ class Recorder:
         return self._writer.message_count
 
     def close(self) -> None:
-        """Write the summary and close the file (idempotent)."""
-        self._writer.close()
+        """Write the summary and close the file (idempotent; after a failed write the file is
+        left as it was flushed)."""
+        try:
+            self._writer.close()
+        except OSError as exc:
+            if not self.failed:
+                self._fail(exc)

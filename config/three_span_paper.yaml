@@ -1,6 +1,6 @@
 # modal_monitor for the paper's three-span bridge (25 + 30 + 25 m, see shared/seed/ERRATA.md).
 # ros2 run bridge_modal modal_monitor --ros-args --params-file config/three_span_paper.yaml
-bridge_modal_monitor:
+/**:                                  # any node name and namespace (-r __ns:=/bridge_a works)
   ros__parameters:
     bridge:
       spans: [25.0, 30.0, 25.0]           # m

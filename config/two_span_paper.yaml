@@ -1,7 +1,7 @@
 # modal_monitor for the paper's two-span bridge (2 x 20 m, see shared/seed/ERRATA.md).
 # ros2 run bridge_modal modal_monitor --ros-args --params-file config/two_span_paper.yaml
 # (relative file names are resolved from the working directory)
-bridge_modal_monitor:
+/**:                                  # any node name and namespace (-r __ns:=/bridge_a works)
   ros__parameters:
     bridge:
       spans: [20.0, 20.0]                 # m

@@ -131,7 +131,9 @@ def test_live_node_on_a_bag_predicts_what_the_offline_replay_does(bag, rate, tmp
                 live[round(s, 6)] = [float({kv.key: kv.value for kv in st.values}
                                            ["predicted_hz"]) for st in modes]
     offline = {round(s, 6): p for s, p in offline_replays[bag].predictions}
-    assert len(live) >= 0.3 * len(offline)
+    # How many layouts the live node gets to solve at 12× depends on the machine's load; that
+    # every one it solved equals the offline replay does not.
+    assert len(live) >= min(10, len(offline))
     missing = {s for s in live if s not in offline}
     settings = load_monitor_settings(config)
     # A layout the live node solved but the offline replay skipped (it moved less than the

@@ -110,3 +110,57 @@ def test_invalid_parameters_exit_non_zero(prefix, tmp_path, monkeypatch):
     assert r.returncode == 1
     assert "bridge.spans[1]: must be > 0, got -3.0" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def _node_env():
+    return dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+
+
+def test_help_prints_usage_and_starts_nothing():
+    for exe in ("modal_monitor", "modal_identifier"):
+        r = subprocess.run([str(Path(sys.executable).parent / exe), "--help"],
+                           capture_output=True, text=True, timeout=60, env=_node_env())
+        assert r.returncode == 0 and "usage:" in r.stdout and "parameters:" in r.stdout
+        assert "window_s" in r.stdout if exe == "modal_identifier" else "modes" in r.stdout
+
+
+def test_namespaced_node_gets_its_parameters_and_warns_of_a_misspelt_one():
+    """The shipped params files are keyed /**: a node pushed into a namespace still gets them;
+    a parameter it does not declare is named in a warning."""
+    proc = subprocess.Popen([str(Path(sys.executable).parent / "modal_monitor"), "--ros-args",
+                             "--params-file", str(ROOT / "config" / "three_span_paper.yaml"),
+                             "-r", "__ns:=/bridge_a", "-p", "mdoes:=3"],
+                            cwd=ROOT, env=_node_env(), stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    node = rclpy.create_node("ns_tester", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    got: list = []
+    node.create_subscription(Float64MultiArray, "/bridge_a/modal/predicted_frequencies",
+                             lambda m: got.append(list(m.data)), 10)
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    pub_par = node.create_publisher(DiagnosticArray, "/bridge_a/traffic/vehicle_parameters", qos)
+    pub_pos = node.create_publisher(JointState, "/bridge_a/traffic/vehicle_positions", 10)
+    try:
+        pub_par.publish(DiagnosticArray(status=[DiagnosticStatus(name="truck", values=[
+            KeyValue(key=k, value=repr(v)) for k, v in ANCHOR_VEHICLE.items()])]))
+        deadline = time.monotonic() + 30.0
+        while not got and time.monotonic() < deadline and proc.poll() is None:
+            pub_pos.publish(JointState(name=["truck"], position=[10.0]))
+            ex.spin_once(timeout_sec=0.2)
+        assert got, proc.stderr.read() if proc.poll() is not None else "no prediction"
+        assert len(got[-1]) == 5
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+        assert proc.returncode == 0, err
+        assert "parameter 'mdoes' is not one of this node's" in err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        ex.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()

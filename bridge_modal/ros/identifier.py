@@ -249,8 +249,9 @@ def _status_msg(st: dict) -> DiagnosticStatus:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``modal_identifier``: exit 0 on SIGINT/SIGTERM/SIGHUP, 1 on invalid
     parameters."""
-    from bridge_modal.ros.runner import run_node
-    return run_node("modal_identifier", ModalIdentifier, argv)
+    from bridge_modal.ros.runner import run_node, usage
+    return run_node("modal_identifier", ModalIdentifier, argv,
+                    usage("modal_identifier", __doc__, PARAMETERS))
 
 
 if __name__ == "__main__":

@@ -347,8 +347,9 @@ class ModalMonitor(Node):
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``modal_monitor``: exit 0 on SIGINT/SIGTERM/SIGHUP, 1 on invalid
     parameters."""
-    from bridge_modal.ros.runner import run_node
-    return run_node("modal_monitor", ModalMonitor, argv)
+    from bridge_modal.ros.runner import run_node, usage
+    return run_node("modal_monitor", ModalMonitor, argv,
+                    usage("modal_monitor", __doc__, PARAMETERS))
 
 
 if __name__ == "__main__":

@@ -22,11 +22,39 @@ from bridge_modal.errors import BridgeModalError
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
-def run_node(name: str, make_node: Callable[[], object], argv: Sequence[str] | None = None
-             ) -> int:
+def usage(name: str, doc: str, parameters: Sequence[tuple]) -> str:
+    """The ``--help`` text of a node: its summary, how to run it, its parameters."""
+    summary = " ".join(doc.strip().split("\n\n")[0].split())
+    lines = [summary, "",
+             f"usage: {name} [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NS ...]",
+             "", "parameters:"]
+    for entry in parameters:
+        lines.append(f"  {entry[0]:<28} {entry[-1]}")
+    return "\n".join(lines) + "\n"
+
+
+def warn_undeclared(node) -> list[str]:
+    """Log one warning per parameter given to ``node`` (params file, -p) that it does not
+    declare — a misspelt name would otherwise be ignored silently; returns the names."""
+    declared = set(node._parameters)          # rclpy keeps them here; no public accessor
+    extra = sorted(n for n in node._parameter_overrides if n not in declared
+                   and n != "use_sim_time")
+    for n in extra:
+        node.get_logger().warning(f"parameter {n!r} is not one of this node's; ignored "
+                                  f"(misspelt?)")
+    return extra
+
+
+def run_node(name: str, make_node: Callable[[], object], argv: Sequence[str] | None = None,
+             help_text: str = "") -> int:
     """Run the node ``make_node()`` until a stop signal; 0 then, 1 with one line on stderr
-    when the node refuses its parameters (``BridgeModalError`` or ``ParameterException``)."""
+    when the node refuses its parameters (``BridgeModalError`` or ``ParameterException``).
+    ``-h``/``--help`` before any ``--ros-args`` prints ``help_text`` and starts nothing."""
     args = list(sys.argv if argv is None else argv)
+    own = args[1:args.index("--ros-args")] if "--ros-args" in args else args[1:]
+    if "-h" in own or "--help" in own:
+        sys.stdout.write(help_text or f"{name}: a bridge_modal node\n")
+        return 0
     stopped: list[int] = []
 
     def stop(signum, _frame) -> None:
@@ -44,6 +72,7 @@ def run_node(name: str, make_node: Callable[[], object], argv: Sequence[str] | N
         except (BridgeModalError, ParameterException) as exc:
             sys.stderr.write(f"{name}: error: {exc}\n")
             return 1
+        warn_undeclared(node)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:

@@ -143,24 +143,52 @@ class TrafficState:
         classes: named vehicle parameter sets.
         default_class: used for vehicles whose parameters never arrived ("" = none).
         position_tolerance_m: a vehicle moving less than this is not a new layout.
+        forget_after_s: a vehicle neither announced nor in a layout for this long (stamp time,
+            s) is forgotten, so that years of traffic do not grow the node; classes are kept.
     """
 
     bridge: Bridge
     classes: Mapping[str, dict] = field(default_factory=dict)
     default_class: str = ""
     position_tolerance_m: float = 0.05
+    forget_after_s: float = 3600.0
     params: dict[str, dict[str, float]] = field(default_factory=dict)
     _solved: dict[str, tuple[float, tuple]] | None = None
+    _seen: dict[str, float] = field(default_factory=dict)
+    _pruned_at: float = -math.inf
 
-    def update_parameters(self, vid: str, values: Mapping[str, str]) -> None:
-        """Record a vehicle's parameters (raises BridgeModalError, recording nothing, if bad)."""
+    def update_parameters(self, vid: str, values: Mapping[str, str],
+                          stamp_s: float | None = None) -> None:
+        """Record a vehicle's parameters (raises BridgeModalError, recording nothing, if bad);
+        ``stamp_s``: the newest layout's stamp (s) when they came, if any (announcements often
+        carry no stamp of their own), for forgetting the vehicle later."""
         if not isinstance(vid, str) or not vid:
             raise BridgeModalError("vehicle parameters: status name (vehicle id) is empty")
         self.params[vid] = parse_parameters(vid, values, self.classes)
+        if stamp_s is not None:
+            self._seen[vid] = stamp_s
 
-    def scenario(self, names: Sequence[str], positions: Sequence[float]) -> Scenario:
-        """The scenario of a layout message (raises BridgeModalError naming the problem)."""
+    def _forget(self, now_s: float) -> None:
+        """Drop vehicles not seen for ``forget_after_s`` (checked once a minute of stamps)."""
+        if now_s - self._pruned_at < 60.0:
+            return
+        self._pruned_at = now_s
+        for v in self.params:              # announced before any layout: counted from now
+            self._seen.setdefault(v, now_s)
+        old = [v for v, t in self._seen.items() if now_s - t > self.forget_after_s]
+        for v in old:
+            del self._seen[v]
+            self.params.pop(v, None)
+
+    def scenario(self, names: Sequence[str], positions: Sequence[float],
+                 stamp_s: float | None = None) -> Scenario:
+        """The scenario of a layout message (raises BridgeModalError naming the problem);
+        ``stamp_s``: the layout's time (s), which keeps its vehicles remembered."""
         names, positions = list(names), list(positions)
+        if stamp_s is not None:
+            for vid in names:
+                self._seen[vid] = stamp_s
+            self._forget(stamp_s)
         if len(names) != len(positions):
             raise BridgeModalError(f"vehicle positions: {len(names)} names but "
                                    f"{len(positions)} positions")

@@ -91,7 +91,9 @@ class OfflineMonitor:
             for st in msg.status:
                 try:
                     self.traffic.update_parameters(st.name, {kv.key: kv.value
-                                                             for kv in st.values})
+                                                             for kv in st.values},
+                                                   self.last_layout[2] if self.last_layout
+                                                   else None)
                 except BridgeModalError as exc:
                     problems.append(str(exc))
             if problems:
@@ -132,7 +134,7 @@ class OfflineMonitor:
     def _solve(self, names: list, positions: list, stamp_s: float, t_ns: int,
                retry: bool = False) -> None:
         try:
-            scenario = self.traffic.scenario(names, positions)
+            scenario = self.traffic.scenario(names, positions, stamp_s)
         except BridgeModalError as exc:
             if not retry:
                 self._problem_found("WARN", f"vehicle positions dropped: {exc}")

@@ -142,3 +142,23 @@ def test_schedule_after_a_burst_ends_with_the_newest_layout():
     assert starts[-1][1] == arrivals[-1]
     assert starts[-1][0] - arrivals[-1] <= 0.05 + 1e-3
 
+
+
+def test_traffic_state_forgets_vehicles_long_gone_and_keeps_the_current_ones():
+    from bridge_modal.monitoring import TrafficState
+    from bridge_modal.core.model import Bridge
+    classes = {"car": dict(wheel_mass_1=45.0, wheel_mass_2=45.0, body_mass=1400.0,
+                           body_pitch_inertia=2000.0, suspension_stiffness_1=2.5e4,
+                           suspension_stiffness_2=2.5e4, tyre_stiffness_1=2.0e5,
+                           tyre_stiffness_2=2.0e5, wheelbase=2.7, cg_fraction=0.45)}
+    ts = TrafficState(Bridge([30.0], 1e10, 1e4), classes, forget_after_s=3600.0)
+    # A day of traffic: 10 000 distinct vehicles, each announced and seen for a minute.
+    for k in range(10_000):
+        t = k * 8.64
+        vid = f"v{k}"
+        ts.update_parameters(vid, {"class": "car"}, stamp_s=t)
+        ts.scenario([vid], [5.0], stamp_s=t)
+    # Only the last hour's vehicles (and none older) are remembered.
+    assert 400 <= len(ts.params) <= 430
+    assert "v9999" in ts.params and "v0" not in ts.params
+    assert set(ts.params) == set(ts._seen)

@@ -177,7 +177,7 @@ class ModalMonitor(Node):
             with self._lock:
                 # Kept even if it fails: parameters that arrive later re-try this layout.
                 self._last_names = (list(msg.name), list(msg.position), stamp)
-                scenario = self._traffic.scenario(list(msg.name), list(msg.position))
+                scenario = self._traffic.scenario(list(msg.name), list(msg.position), stamp)
                 self._pending = (stamp, scenario)
                 self._schedule.arrived(time.monotonic())
                 self._wake.notify()
@@ -199,7 +199,9 @@ class ModalMonitor(Node):
             for status in msg.status:
                 try:
                     self._traffic.update_parameters(status.name,
-                                                    {kv.key: kv.value for kv in status.values})
+                                                    {kv.key: kv.value for kv in status.values},
+                                                    self._last_names[2] if self._last_names
+                                                    else None)
                 except BridgeModalError as exc:
                     problems.append(str(exc))
             if self._last_names is not None:

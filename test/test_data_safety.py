@@ -82,3 +82,24 @@ def test_non_utf8_and_absurdly_nested_files_are_one_line(tmp_path):
     run = tmp_path / "run.yaml"
     run.write_bytes("bridge: {spans: [10.0]}\n# \xe9\n".encode("latin-1"))
     one_line_error(cli("simulate", str(run), "--out", str(tmp_path / "o")), "not UTF-8")
+
+
+def test_a_corrupted_bag_is_one_line_for_replay_and_report(tmp_path):
+    bad = tmp_path / "bad.mcap"
+    data = bytearray((ROOT / "bags" / "2_mixed_three_span.mcap").read_bytes())
+    for k in range(len(data) // 2, len(data) // 2 + 64):       # inside a compressed chunk
+        data[k] ^= 0x5A
+    bad.write_bytes(bytes(data))
+    one_line_error(cli("replay", str(bad), "--config",
+                       str(ROOT / "config" / "three_span_paper.yaml"), "--out",
+                       str(tmp_path / "o")), "bad.mcap")
+    one_line_error(cli("report", str(bad)), "bad.mcap")
+
+
+def test_a_missing_params_file_is_one_line():
+    r = subprocess.run([os.path.dirname(sys.executable) + "/modal_monitor", "--ros-args",
+                        "--params-file", "/no/such/params.yaml"], capture_output=True,
+                       text=True, timeout=60, stdin=subprocess.DEVNULL)
+    assert r.returncode == 1
+    assert r.stderr == "modal_monitor: error: --params-file: no such file " \
+                       "'/no/such/params.yaml'\n"

@@ -234,9 +234,15 @@ def read_bag(path: str | os.PathLike, *, decode: bool = True) -> Iterator[BagMes
                                  msg.data, dec(msg.data) if dec else None, qos[channel.id])
     except FileNotFoundError:
         raise BridgeModalError(f"bag: no such file {str(path)!r}") from None
-    except (McapError, EOFError, ValueError) as exc:
+    except BridgeModalError:
+        raise
+    except (McapError, EOFError, ValueError, KeyError, OverflowError, OSError) as exc:
         raise BridgeModalError(f"bag: {str(path)!r} is not a readable MCAP file ({exc}); "
                                "if it was cut short, try `bridge-modal recover`") from None
+    except Exception as exc:  # noqa: BLE001 - a corrupted chunk raises the decompressor's
+        # own error type (zstandard.ZstdError, lz4's): one line, naming the file, all the same
+        raise BridgeModalError(f"bag: {str(path)!r} has a corrupted record "
+                               f"({type(exc).__name__}: {exc})") from None
 
 
 def recover(src: str | os.PathLike, dst: str | os.PathLike) -> int:

@@ -9,6 +9,7 @@ RuntimeError with a traceback — so it is replaced by a handler that only asks 
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from typing import Callable, Sequence
@@ -16,6 +17,9 @@ from typing import Callable, Sequence
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+RCLError = _rclpy.RCLError
 
 from bridge_modal.errors import BridgeModalError
 
@@ -55,6 +59,10 @@ def run_node(name: str, make_node: Callable[[], object], argv: Sequence[str] | N
     if "-h" in own or "--help" in own:
         sys.stdout.write(help_text or f"{name}: a bridge_modal node\n")
         return 0
+    for i, a in enumerate(args[:-1]):
+        if a == "--params-file" and not os.path.isfile(args[i + 1]):
+            sys.stderr.write(f"{name}: error: --params-file: no such file {args[i + 1]!r}\n")
+            return 1
     stopped: list[int] = []
 
     def stop(signum, _frame) -> None:
@@ -64,7 +72,14 @@ def run_node(name: str, make_node: Callable[[], object], argv: Sequence[str] | N
     previous = {s: signal.signal(s, stop) for s in STOP_SIGNALS}
     node = None
     try:
-        rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        try:
+            rclpy.init(args=args,
+                       signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        except RCLError as exc:
+            # rcl's own message names the file and what is wrong with it; keep its first part.
+            text = str(exc).split(", at /")[0]
+            sys.stderr.write(f"{name}: error: {text}\n")
+            return 1
         if stopped:
             return 0
         try:

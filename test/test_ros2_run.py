@@ -62,18 +62,27 @@ def test_ros2_run(prefix, monkeypatch, sig):
     proc = subprocess.Popen([str(exe), "--ros-args", "--params-file", str(config)],
                             cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out, err = drive_and_stop(proc, sig)
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err
+
+
+def drive_and_stop(proc: subprocess.Popen, sig, ns: str = "") -> tuple[str, str]:
+    """Send a truck to the monitor ``proc`` (in namespace ``ns``) until it publishes a
+    prediction of five ascending frequencies, then send ``sig``; its (stdout, stderr)."""
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)
     node = rclpy.create_node("ros2_run_tester", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     got: list[list[float]] = []
-    node.create_subscription(Float64MultiArray, "modal/predicted_frequencies",
+    prefix = f"{ns}/" if ns else ""
+    node.create_subscription(Float64MultiArray, f"{prefix}modal/predicted_frequencies",
                              lambda m: got.append(list(m.data)), 10)
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    pub_par = node.create_publisher(DiagnosticArray, "traffic/vehicle_parameters", qos)
-    pub_pos = node.create_publisher(JointState, "traffic/vehicle_positions", 10)
+    pub_par = node.create_publisher(DiagnosticArray, f"{prefix}traffic/vehicle_parameters", qos)
+    pub_pos = node.create_publisher(JointState, f"{prefix}traffic/vehicle_positions", 10)
     try:
         pub_par.publish(DiagnosticArray(status=[DiagnosticStatus(name="truck", values=[
             KeyValue(key=k, value=repr(v)) for k, v in ANCHOR_VEHICLE.items()])]))
@@ -84,9 +93,7 @@ def test_ros2_run(prefix, monkeypatch, sig):
         assert got, proc.stderr.read() if proc.poll() is not None else "no prediction"
         assert len(got[-1]) == 5 and np.all(np.diff(got[-1]) > 0)
         proc.send_signal(sig)
-        out, err = proc.communicate(timeout=20)
-        assert proc.returncode == 0, err
-        assert "Traceback" not in err
+        return proc.communicate(timeout=20)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -132,35 +139,6 @@ def test_namespaced_node_gets_its_parameters_and_warns_of_a_misspelt_one():
                              "-r", "__ns:=/bridge_a", "-p", "mdoes:=3"],
                             cwd=ROOT, env=_node_env(), stdin=subprocess.DEVNULL,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
-    node = rclpy.create_node("ns_tester", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    got: list = []
-    node.create_subscription(Float64MultiArray, "/bridge_a/modal/predicted_frequencies",
-                             lambda m: got.append(list(m.data)), 10)
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    pub_par = node.create_publisher(DiagnosticArray, "/bridge_a/traffic/vehicle_parameters", qos)
-    pub_pos = node.create_publisher(JointState, "/bridge_a/traffic/vehicle_positions", 10)
-    try:
-        pub_par.publish(DiagnosticArray(status=[DiagnosticStatus(name="truck", values=[
-            KeyValue(key=k, value=repr(v)) for k, v in ANCHOR_VEHICLE.items()])]))
-        deadline = time.monotonic() + 30.0
-        while not got and time.monotonic() < deadline and proc.poll() is None:
-            pub_pos.publish(JointState(name=["truck"], position=[10.0]))
-            ex.spin_once(timeout_sec=0.2)
-        assert got, proc.stderr.read() if proc.poll() is not None else "no prediction"
-        assert len(got[-1]) == 5
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=20)
-        assert proc.returncode == 0, err
-        assert "parameter 'mdoes' is not one of this node's" in err
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-        ex.shutdown()
-        node.destroy_node()
-        ctx.try_shutdown()
+    _, err = drive_and_stop(proc, signal.SIGINT, ns="/bridge_a")
+    assert proc.returncode == 0, err
+    assert "parameter 'mdoes' is not one of this node's" in err

@@ -32,6 +32,7 @@ from bridge_modal.core.model import VEHICLE_PARAMETER_KEYS, Bridge, Scenario, Ve
 from bridge_modal.core.results import ModalResult
 from bridge_modal.core.tracking import track
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.io.identified import parse_identified
 from bridge_modal.io.scenario import load_vehicle_classes
 from bridge_modal.oma.tracking import match_modes
 from bridge_modal.solver import solve
@@ -604,6 +605,15 @@ class MeasurementState:
                 matched = match_modes(modes, stats.mean_hz, shapes_at(positions_m))
             self._pair(f, now_s, stats.mean_hz, stats, matched)
         return stats is not None
+
+    def identified(self, statuses: Sequence, now_s: float, shapes_at=None) -> bool:
+        """An identifier's ``modal/identified_modes`` message (its statuses) arrived at
+        ``now_s``: judged over its window (see :meth:`stamped`); whether a prediction covers
+        it. Raises BridgeModalError, changing nothing, if the message is malformed."""
+        win = parse_identified(statuses)
+        f = validate_measured(win.frequencies_hz)
+        return self.stamped(f, win.start_ns * 1e-9, win.end_ns * 1e-9, now_s, win.modes,
+                            win.positions_m, shapes_at)
 
     def report(self, level: str, text: str) -> None:
         """An input problem (WARN or ERROR) that stands until the next good solve."""

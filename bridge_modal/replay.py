@@ -18,11 +18,9 @@ import os
 from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
-import numpy as np
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import TOPICS, BagMessage, BagWriter, read_bag
-from bridge_modal.io.identified import parse_identified
 from bridge_modal.monitoring import (MeasurementState, MonitorSettings, Prediction, Predictor,
                                      TrafficState, compare, diagnostics_report,
                                      validate_measured)
@@ -106,14 +104,12 @@ class OfflineMonitor:
             self._solve(*self.last_layout, m.log_time_ns)
         elif kind == "identified":
             try:
-                win = parse_identified(msg.status)
-                f = validate_measured(win.frequencies_hz)
+                covered = self.meas.identified(msg.status, m.log_time_ns * 1e-9,
+                                               self.predictor.bare_shapes_at)
             except BridgeModalError as exc:
                 self._problem_found("WARN", f"identified modes dropped: {exc}")
                 return
-            if self.meas.stamped(f, win.start_ns * 1e-9, win.end_ns * 1e-9,
-                                 m.log_time_ns * 1e-9, win.modes, win.positions_m,
-                                 self.predictor.bare_shapes_at):
+            if covered:
                 self._emit("measurement", m.log_time_ns)
             else:
                 self._problem_found("WARN", "identified modes: no prediction covers their "

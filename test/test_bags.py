@@ -7,7 +7,6 @@ import importlib.util
 import math
 
 import numpy as np
-import numpy as np
 import pytest
 
 from bridge_modal.io.bag import read_bag

@@ -11,7 +11,7 @@ import pytest
 import scipy.optimize
 import scipy.signal
 
-from bridge_modal import Bridge, Scenario, Vehicle, solve, twin
+from bridge_modal import Bridge, Scenario, solve, twin
 from bridge_modal.io.scenario import load_vehicle_classes
 from bridge_modal.twin import vbi
 from bridge_modal.twin.deck import build_deck

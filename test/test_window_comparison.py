@@ -125,7 +125,7 @@ def test_identified_modes_round_trip_and_bad_ones_are_named():
 
 
 def test_replay_chooses_the_counterpart_by_shape_and_does_not_grade_a_split_mode(tmp_path):
-    from bridge_modal import Bridge, Scenario, solve
+    from bridge_modal import Scenario, solve
     settings = load_monitor_settings(ROOT / "config" / "two_span_paper.yaml")
     f1, f2 = solve(Scenario(settings.bridge), modes=2).frequencies_hz
     # Sensors at 10 m and 30 m of 2 × 20 m: mode 1 is antisymmetric (+, −), mode 2 symmetric.

@@ -52,14 +52,17 @@ BRIDGE_KEYS = ("spans", "flexural_rigidity", "mass_per_length")
 TOP_KEYS = ("description", "bridge", "vehicles")
 
 
-def _mapping(value: Any, where: str) -> Mapping:
+def as_mapping(value: Any, where: str) -> Mapping:
+    """``value`` if it is a mapping, else BridgeModalError naming ``where``."""
     if not isinstance(value, Mapping):
         raise BridgeModalError(f"{where}: expected a mapping, got {type(value).__name__}")
     return value
 
 
-def _check_keys(data: Mapping, allowed: tuple[str, ...], required: tuple[str, ...],
-                where: str) -> None:
+def check_keys(data: Mapping, allowed: tuple[str, ...], required: tuple[str, ...],
+               where: str) -> None:
+    """BridgeModalError naming ``where`` for the first key not ``allowed``, or the first
+    ``required`` key missing."""
     unknown = [k for k in data if k not in allowed]
     if unknown:
         raise BridgeModalError(f"{where}: unknown key {unknown[0]!r} (allowed: "
@@ -72,17 +75,17 @@ def _check_keys(data: Mapping, allowed: tuple[str, ...], required: tuple[str, ..
 def bridge_from_mapping(data: Any, where: str = "bridge") -> Bridge:
     """A :class:`Bridge` from a mapping with the keys ``spans``, ``flexural_rigidity`` and
     ``mass_per_length``."""
-    data = _mapping(data, where)
-    _check_keys(data, BRIDGE_KEYS, BRIDGE_KEYS, where)
+    data = as_mapping(data, where)
+    check_keys(data, BRIDGE_KEYS, BRIDGE_KEYS, where)
     return Bridge(spans=data["spans"], flexural_rigidity=data["flexural_rigidity"],
                   mass_per_length=data["mass_per_length"])
 
 
 def vehicle_from_mapping(data: Any, where: str = "vehicle") -> Vehicle:
     """A :class:`Vehicle` from a mapping with ``id``, ``x`` and the ten parameter keys."""
-    data = _mapping(data, where)
+    data = as_mapping(data, where)
     keys = ("id", "x") + VEHICLE_PARAMETER_KEYS
-    _check_keys(data, keys, keys, where)
+    check_keys(data, keys, keys, where)
     vid = data["id"]
     if isinstance(vid, (int, float)) and not isinstance(vid, bool):
         vid = str(vid)
@@ -91,8 +94,8 @@ def vehicle_from_mapping(data: Any, where: str = "vehicle") -> Vehicle:
 
 def scenario_from_mapping(data: Any, where: str = "scenario") -> Scenario:
     """A :class:`Scenario` from the parsed content of a scenario file."""
-    data = _mapping(data, where)
-    _check_keys(data, TOP_KEYS, ("bridge",), where)
+    data = as_mapping(data, where)
+    check_keys(data, TOP_KEYS, ("bridge",), where)
     bridge = bridge_from_mapping(data["bridge"], "bridge")
     raw = data.get("vehicles") or []
     if not isinstance(raw, list):
@@ -146,12 +149,12 @@ def load_scenario(path: str | Path) -> Scenario:
 
 def vehicle_classes_from_mapping(data: Any, where: str = "vehicle classes") -> dict[str, dict]:
     """Named parameter sets ``{class: {key: value}}``, each checked by building a vehicle."""
-    data = _mapping(data, where)
+    data = as_mapping(data, where)
     out: dict[str, dict] = {}
     for name, params in data.items():
         here = f"{where}: class {name!r}"
-        params = _mapping(params, here)
-        _check_keys(params, VEHICLE_PARAMETER_KEYS, VEHICLE_PARAMETER_KEYS, here)
+        params = as_mapping(params, here)
+        check_keys(params, VEHICLE_PARAMETER_KEYS, VEHICLE_PARAMETER_KEYS, here)
         v = Vehicle(id=str(name), x=0.0, **{k: params[k] for k in VEHICLE_PARAMETER_KEYS})
         out[str(name)] = v.parameters()
     return out

@@ -24,7 +24,7 @@ Everything is deterministic (no random numbers) and takes no time from a clock.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 import scipy.signal
@@ -87,10 +87,6 @@ class Options:
     blocks: int = 6
     decimate: bool = True
 
-    FIELDS = ("f_min_hz", "f_max_hz", "block_rows", "max_order", "max_damping", "min_mpc",
-              "stab_freq", "stab_damping", "stab_mac", "cluster_freq", "cluster_mac",
-              "min_share", "shadow_freq", "blocks", "decimate")
-
 
 @dataclass
 class Stabilisation:
@@ -103,10 +99,11 @@ class Stabilisation:
 
 
 def _options(sample_rate_hz: float, kw: dict) -> Options:
-    unknown = [k for k in kw if k not in Options.FIELDS]
+    names = [f.name for f in fields(Options)]
+    unknown = [k for k in kw if k not in names]
     if unknown:
         raise BridgeModalError(f"identify: unknown option {unknown[0]!r} (allowed: "
-                               f"{', '.join(Options.FIELDS)})")
+                               f"{', '.join(names)})")
     o = Options(**kw)
     fmax = o.f_max_hz if o.f_max_hz is not None else 0.4 * sample_rate_hz
     if not (0 < o.f_min_hz < fmax <= 0.5 * sample_rate_hz):
@@ -115,7 +112,7 @@ def _options(sample_rate_hz: float, kw: dict) -> Options:
     if isinstance(o.max_order, bool) or not isinstance(o.max_order, int) or o.max_order < 2:
         raise BridgeModalError(f"identify: max_order: expected an integer >= 2, got "
                                f"{o.max_order!r}")
-    return Options(**{**kw, "f_max_hz": fmax})
+    return replace(o, f_max_hz=fmax)
 
 
 def _prepare(acc: np.ndarray, fs: float, o: Options) -> tuple[np.ndarray, float]:
@@ -249,8 +246,7 @@ def identify_with_diagram(acc: np.ndarray, sample_rate_hz: float, **options
         raise BridgeModalError(f"identify: acc: channel(s) {silent} are constant (silent)")
     o = _options(fs, options)
     y, fs2 = _prepare(a, fs, o)
-    o = Options(**{**{k: getattr(o, k) for k in Options.FIELDS},
-                   "f_max_hz": min(o.f_max_hz, 0.45 * fs2)})
+    o = replace(o, f_max_hz=min(o.f_max_hz, 0.45 * fs2))
     i = _block_rows(o, fs2, y.shape[1], y.shape[0])
     diagram = Stabilisation()
     main = _modes_of(y, fs2, o, i, diagram)

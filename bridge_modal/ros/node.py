@@ -27,12 +27,10 @@ Topics (relative names, so namespaces and remaps work; one node per bridge):
 from __future__ import annotations
 
 import math
-import sys
 import threading
 import time
 from typing import Sequence
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
@@ -42,7 +40,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from bridge_modal.errors import BridgeModalError
-from bridge_modal.io.identified import parse_identified
 from bridge_modal.monitoring import (DEFAULTS, LEVELS, MeasurementState, MonitorSettings,
                                      Prediction, Predictor, SolveSchedule, TrafficState,
                                      diagnostics_report, validate_measured)
@@ -226,15 +223,12 @@ class ModalMonitor(Node):
 
     def _on_identified(self, msg: DiagnosticArray) -> None:
         try:
-            win = parse_identified(msg.status)
-            f = validate_measured(win.frequencies_hz)
+            with self._lock:
+                covered = self._meas.identified(msg.status, time.monotonic(),
+                                                self._predictor.bare_shapes_at)
         except BridgeModalError as exc:
             self._report("WARN", f"identified modes dropped: {exc}")
             return
-        with self._lock:
-            covered = self._meas.stamped(f, win.start_ns * 1e-9, win.end_ns * 1e-9,
-                                         time.monotonic(), win.modes, win.positions_m,
-                                         self._predictor.bare_shapes_at)
         if not covered:
             self._report("WARN", "identified modes: no prediction covers their window")
         else:

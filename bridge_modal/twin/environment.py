@@ -13,7 +13,6 @@ Both are pure functions of the time passed in (s from the start of the run).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -21,6 +20,7 @@ import numpy as np
 
 from bridge_modal.core.model import Bridge
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.twin.checks import as_mapping, check_keys, number
 
 SECONDS_PER_DAY = 86400.0
 DAYS_PER_YEAR = 365.25
@@ -28,12 +28,6 @@ DAYS_PER_YEAR = 365.25
 #: Default temperature coefficient of EI (1/°C): about −0.1 %/°C in frequency, typical of
 #: concrete decks.
 DEFAULT_ALPHA_PER_C = -2.0e-3
-
-
-def _num(where: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise BridgeModalError(f"{where}: expected a finite number, got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -78,13 +72,10 @@ class TemperatureModel:
         if value is None:
             return cls()
         if not isinstance(value, Mapping):
-            t = _num("temperature", value)
+            t = number("temperature", value)
             return cls(mean_c=t, reference_c=t)
-        for k in value:
-            if k not in cls.KEYS:
-                raise BridgeModalError(f"temperature: unknown key {k!r} (allowed: "
-                                       f"{', '.join(cls.KEYS)})")
-        kw = {k: _num(f"temperature: {k}", v) for k, v in value.items() if k != "series"}
+        check_keys(value, cls.KEYS, (), "temperature")
+        kw = {k: number(f"temperature: {k}", v) for k, v in value.items() if k != "series"}
         if "reference_c" not in kw:
             kw["reference_c"] = kw.get("mean_c", 15.0)
         if kw.get("daily_amplitude_c", 0.0) < 0 or kw.get("seasonal_amplitude_c", 0.0) < 0:
@@ -96,8 +87,8 @@ class TemperatureModel:
             if not isinstance(s, Mapping) or set(s) != {"t_s", "temperature_c"}:
                 raise BridgeModalError("temperature: series: expected {t_s: [...], "
                                        f"temperature_c: [...]}}, got {s!r}")
-            t = [_num(f"temperature: series: t_s[{i}]", x) for i, x in enumerate(s["t_s"])]
-            c = [_num(f"temperature: series: temperature_c[{i}]", x)
+            t = [number(f"temperature: series: t_s[{i}]", x) for i, x in enumerate(s["t_s"])]
+            c = [number(f"temperature: series: temperature_c[{i}]", x)
                  for i, x in enumerate(s["temperature_c"])]
             if len(t) != len(c) or not t:
                 raise BridgeModalError("temperature: series: t_s and temperature_c must have "
@@ -156,31 +147,23 @@ class DamageZone:
     def from_mapping(cls, where: str, data: Any, bridge: Bridge) -> "DamageZone":
         """From ``{span, from_m, to_m, loss, start_s, end_s}``; ``from_m``/``to_m`` default to
         the whole span, ``end_s`` to ``start_s`` (a step)."""
-        if not isinstance(data, Mapping):
-            raise BridgeModalError(f"{where}: expected a mapping, got {data!r}")
-        allowed = ("span", "from_m", "to_m", "loss", "start_s", "end_s")
-        for k in data:
-            if k not in allowed:
-                raise BridgeModalError(f"{where}: unknown key {k!r} (allowed: "
-                                       f"{', '.join(allowed)})")
-        for k in ("span", "loss"):
-            if k not in data:
-                raise BridgeModalError(f"{where}: missing key {k!r}")
+        check_keys(as_mapping(data, where),
+                   ("span", "from_m", "to_m", "loss", "start_s", "end_s"), ("span", "loss"), where)
         span = data["span"]
         n = len(bridge.spans)
         if isinstance(span, bool) or not isinstance(span, int) or not 0 <= span < n:
             raise BridgeModalError(f"{where}: span: expected an index 0…{n - 1}, got {span!r}")
         length = bridge.spans[span]
-        a = _num(f"{where}: from_m", data.get("from_m", 0.0))
-        b = _num(f"{where}: to_m", data.get("to_m", length))
+        a = number(f"{where}: from_m", data.get("from_m", 0.0))
+        b = number(f"{where}: to_m", data.get("to_m", length))
         if not 0.0 <= a < b <= length:
             raise BridgeModalError(f"{where}: from_m/to_m: need 0 <= from_m < to_m <= {length:g}"
                                    f" (the span), got {a!r}, {b!r}")
-        loss = _num(f"{where}: loss", data["loss"])
+        loss = number(f"{where}: loss", data["loss"])
         if not 0.0 < loss < 1.0:
             raise BridgeModalError(f"{where}: loss: must lie in (0, 1), got {data['loss']!r}")
-        start = _num(f"{where}: start_s", data.get("start_s", 0.0))
-        end = _num(f"{where}: end_s", data.get("end_s", start))
+        start = number(f"{where}: start_s", data.get("start_s", 0.0))
+        end = number(f"{where}: end_s", data.get("end_s", start))
         if end < start:
             raise BridgeModalError(f"{where}: end_s: must be >= start_s {start:g}, got {end!r}")
         left = bridge.support_positions_m[span]

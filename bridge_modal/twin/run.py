@@ -44,6 +44,7 @@ import numpy as np
 from bridge_modal.core.model import VEHICLE_PARAMETER_KEYS, Bridge, Vehicle
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.traffic import mirrored
+from bridge_modal.twin.checks import as_mapping, check_keys, number
 from bridge_modal.twin.environment import DamageZone, TemperatureModel
 
 ISO_CLASSES = "ABCDEFGH"
@@ -53,33 +54,7 @@ TOP_KEYS = ("description", "bridge", "vehicle_classes", "vehicles", "traffic", "
             "time_step_s", "accurate_up_to_hz", "element_length_m", "bridge_modes_up_to_hz",
             "approach_m")
 VEHICLE_EXTRA_KEYS = ("suspension_damping_1", "suspension_damping_2")
-
-
-def _number(where: str, value: Any, *, low: float | None = None, high: float | None = None,
-            low_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise BridgeModalError(f"{where}: expected a number, got {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise BridgeModalError(f"{where}: must be finite, got {value!r}")
-    if low is not None and (x < low or (low_open and x == low)):
-        raise BridgeModalError(f"{where}: must be {'>' if low_open else '>='} {low:g}, "
-                               f"got {value!r}")
-    if high is not None and x > high:
-        raise BridgeModalError(f"{where}: must be <= {high:g}, got {value!r}")
-    return x
-
-
-def _mapping(where: str, value: Any) -> Mapping:
-    if not isinstance(value, Mapping):
-        raise BridgeModalError(f"{where}: expected a mapping, got {value!r}")
-    return value
-
-
-def _keys(where: str, data: Mapping, allowed: tuple[str, ...]) -> None:
-    for k in data:
-        if k not in allowed:
-            raise BridgeModalError(f"{where}: unknown key {k!r} (allowed: {', '.join(allowed)})")
+NOISE_KEYS = ("acceleration_m_s2_per_sqrt_hz", "deflection_m_per_sqrt_hz")
 
 
 @dataclass(frozen=True)
@@ -175,12 +150,9 @@ class TwinRun:
 
 
 def _vehicle(where: str, data: Any, classes: Mapping[str, Mapping[str, float]]) -> TwinVehicle:
-    data = _mapping(where, data)
+    data = as_mapping(data, where)
     allowed = ("id", "x", "speed_m_s", "class") + VEHICLE_PARAMETER_KEYS + VEHICLE_EXTRA_KEYS
-    _keys(where, data, allowed)
-    for k in ("id", "x", "speed_m_s"):
-        if k not in data:
-            raise BridgeModalError(f"{where}: missing key {k!r}")
+    check_keys(data, allowed, ("id", "x", "speed_m_s"), where)
     vid = data["id"]
     if isinstance(vid, (int, float)) and not isinstance(vid, bool):
         vid = str(vid)
@@ -204,8 +176,8 @@ def _vehicle(where: str, data: Any, classes: Mapping[str, Mapping[str, float]]) 
         v = Vehicle(id=vid, x=data["x"], **params)
     except BridgeModalError as exc:
         raise BridgeModalError(f"{where}: {exc}") from None
-    speed = _number(f"{where}: speed_m_s", data["speed_m_s"])
-    damp = tuple(_number(f"{where}: {k}", data.get(k, 0.0), low=0.0) for k in VEHICLE_EXTRA_KEYS)
+    speed = number(f"{where}: speed_m_s", data["speed_m_s"])
+    damp = tuple(number(f"{where}: {k}", data.get(k, 0.0), low=0.0) for k in VEHICLE_EXTRA_KEYS)
     return TwinVehicle(v, speed, damp, cls or "")
 
 
@@ -219,8 +191,8 @@ def _sensors(data: Any) -> tuple[Sensor, ...]:
     out, seen = [], set()
     for i, s in enumerate(data):
         where = f"sensors[{i}]"
-        s = _mapping(where, s)
-        _keys(where, s, ("name", "x"))
+        s = as_mapping(s, where)
+        check_keys(s, ("name", "x"), ("name", "x"), where)
         name = s.get("name")
         if not isinstance(name, str) or not name or not all(
                 c.isalnum() or c == "_" for c in name) or name[0].isdigit():
@@ -229,9 +201,7 @@ def _sensors(data: Any) -> tuple[Sensor, ...]:
         if name in seen:
             raise BridgeModalError(f"{where}: name: duplicate {name!r}")
         seen.add(name)
-        if "x" not in s:
-            raise BridgeModalError(f"{where}: missing key 'x'")
-        out.append(Sensor(name, _number(f"{where}: x", s["x"])))
+        out.append(Sensor(name, number(f"{where}: x", s["x"])))
     return tuple(out)
 
 
@@ -239,7 +209,7 @@ def _damping(value: Any) -> tuple[float, ...]:
     values = value if isinstance(value, list) else [value]
     if not values:
         raise BridgeModalError("damping_ratio: expected a number or a non-empty list, got []")
-    return tuple(_number(f"damping_ratio[{i}]" if isinstance(value, list) else "damping_ratio",
+    return tuple(number(f"damping_ratio[{i}]" if isinstance(value, list) else "damping_ratio",
                          v, low=0.0, high=0.5) for i, v in enumerate(values))
 
 
@@ -257,13 +227,13 @@ def _ambient(value: Any, deck_m: float, sample_rate_hz: float, bridge: Bridge) -
     else:
         if isinstance(value, str):
             raise BridgeModalError(f"ambient: expected none, default or a mapping, got {value!r}")
-        data = {**default, **_mapping("ambient", value)}
-        _keys("ambient", data, tuple(default))
+        data = {**default, **as_mapping(value, "ambient")}
+        check_keys(data, tuple(default), (), "ambient")
     band = data["band_hz"]
     if not isinstance(band, (list, tuple)) or len(band) != 2:
         raise BridgeModalError(f"ambient: band_hz: expected [low, high] in Hz, got {band!r}")
-    lo = _number("ambient: band_hz[0]", band[0], low=0.0, low_open=True)
-    hi = _number("ambient: band_hz[1]", band[1], low=lo, low_open=True)
+    lo = number("ambient: band_hz[0]", band[0], low=0.0, low_open=True)
+    hi = number("ambient: band_hz[1]", band[1], low=lo, low_open=True)
     if hi >= 0.5 * sample_rate_hz * 4:
         raise BridgeModalError(f"ambient: band_hz[1]: must lie below twice the sample rate, "
                                f"got {band[1]!r}")
@@ -274,8 +244,8 @@ def _ambient(value: Any, deck_m: float, sample_rate_hz: float, bridge: Bridge) -
     if end is None or end == "never" or (isinstance(end, float) and end == math.inf):
         end = math.inf
     else:
-        end = _number("ambient: end_s", end, low=0.0)
-    return Ambient(_number("ambient: force_psd_n2_per_hz", data["force_psd_n2_per_hz"], low=0.0),
+        end = number("ambient: end_s", end, low=0.0)
+    return Ambient(number("ambient: force_psd_n2_per_hz", data["force_psd_n2_per_hz"], low=0.0),
                    (lo, hi), pts, end)
 
 
@@ -299,17 +269,14 @@ def run_from_mapping(data: Any, base_dir: str | Path | None = None) -> TwinRun:
     (``vehicle_classes``) are looked up beside ``base_dir`` when not found as given."""
     from bridge_modal.io.scenario import bridge_from_mapping
     from bridge_modal.twin.traffic import random_traffic
-    data = _mapping("run", data)
-    _keys("run", data, TOP_KEYS)
-    for k in ("bridge", "sensors", "duration_s", "sample_rate_hz"):
-        if k not in data:
-            raise BridgeModalError(f"run: missing key {k!r}")
+    data = as_mapping(data, "run")
+    check_keys(data, TOP_KEYS, ("bridge", "sensors", "duration_s", "sample_rate_hz"), "run")
     bridge = bridge_from_mapping(data["bridge"])
     deck = bridge.length_m
     base = Path(base_dir) if base_dir is not None else None
     classes = _classes(data.get("vehicle_classes"), base)
-    duration = _number("duration_s", data["duration_s"], low=0.0, low_open=True)
-    fs = _number("sample_rate_hz", data["sample_rate_hz"], low=0.0, low_open=True)
+    duration = number("duration_s", data["duration_s"], low=0.0, low_open=True)
+    fs = number("sample_rate_hz", data["sample_rate_hz"], low=0.0, low_open=True)
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise BridgeModalError(f"seed: expected a non-negative integer, got {seed!r}")
@@ -342,10 +309,9 @@ def run_from_mapping(data: Any, base_dir: str | Path | None = None) -> TwinRun:
     initial = data.get("initial_state", "static")
     if initial not in ("static", "rest"):
         raise BridgeModalError(f"initial_state: expected static or rest, got {initial!r}")
-    noise_d = _mapping("noise", data.get("noise") or {})
-    _keys("noise", noise_d, ("acceleration_m_s2_per_sqrt_hz", "deflection_m_per_sqrt_hz"))
-    noise = Noise(*(_number(f"noise: {k}", noise_d.get(k, 0.0), low=0.0)
-                    for k in ("acceleration_m_s2_per_sqrt_hz", "deflection_m_per_sqrt_hz")))
+    noise_d = as_mapping(data.get("noise") or {}, "noise")
+    check_keys(noise_d, NOISE_KEYS, (), "noise")
+    noise = Noise(*(number(f"noise: {k}", noise_d.get(k, 0.0), low=0.0) for k in NOISE_KEYS))
     damage_raw = data.get("damage") or []
     if not isinstance(damage_raw, list):
         raise BridgeModalError(f"damage: expected a list, got {damage_raw!r}")
@@ -353,7 +319,7 @@ def run_from_mapping(data: Any, base_dir: str | Path | None = None) -> TwinRun:
                    for i, d in enumerate(damage_raw))
 
     def optional(key: str, **kw) -> float | None:
-        return None if data.get(key) is None else _number(key, data[key], **kw)
+        return None if data.get(key) is None else number(key, data[key], **kw)
 
     dt = optional("time_step_s", low=0.0, low_open=True)
     if dt is not None:
@@ -362,6 +328,7 @@ def run_from_mapping(data: Any, base_dir: str | Path | None = None) -> TwinRun:
             raise BridgeModalError(f"time_step_s: must divide the sample interval 1/{fs:g} s "
                                    f"a whole number of times, got {data['time_step_s']!r}")
     desc = data.get("description", "")
+    approach = optional("approach_m", low=0.0)
     return TwinRun(
         bridge=bridge, vehicles=tuple(vehicles), sensors=sensors, duration_s=duration,
         sample_rate_hz=fs, damping_ratio=_damping(data.get("damping_ratio", 0.01)),
@@ -373,8 +340,7 @@ def run_from_mapping(data: Any, base_dir: str | Path | None = None) -> TwinRun:
         accurate_up_to_hz=optional("accurate_up_to_hz", low=0.0, low_open=True),
         element_length_m=optional("element_length_m", low=0.0, low_open=True),
         bridge_modes_up_to_hz=optional("bridge_modes_up_to_hz", low=0.0, low_open=True),
-        approach_m=optional("approach_m", low=0.0) if data.get("approach_m") is not None
-        else 30.0,
+        approach_m=30.0 if approach is None else approach,
         description=str(desc), classes=classes)
 
 

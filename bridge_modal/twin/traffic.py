@@ -14,6 +14,7 @@ import numpy as np
 from bridge_modal.core.model import Vehicle
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.traffic import mirrored
+from bridge_modal.twin.checks import as_mapping, check_keys, number
 
 #: Where a generated vehicle's front is at its arrival time (m before the deck).
 ENTRY_M = 30.0
@@ -30,12 +31,12 @@ def random_traffic(spec: Any, classes: Mapping[str, Mapping[str, float]], deck_m
     ``speed_m_s`` ([low, high], uniform), ``directions`` (both, positive or negative),
     ``start_s``/``end_s`` (arrivals between them; default the whole run).
     """
-    from bridge_modal.twin.run import TwinVehicle, _keys, _mapping, _number
-    spec = _mapping("traffic", spec)
-    _keys("traffic", spec, KEYS)
-    rate = _number("traffic: vehicles_per_minute", spec.get("vehicles_per_minute", 2.0),
+    from bridge_modal.twin.run import TwinVehicle     # run.py imports this module
+    spec = as_mapping(spec, "traffic")
+    check_keys(spec, KEYS, (), "traffic")
+    rate = number("traffic: vehicles_per_minute", spec.get("vehicles_per_minute", 2.0),
                    low=0.0, low_open=True)
-    shares = _mapping("traffic: classes", spec.get("classes") or {})
+    shares = as_mapping(spec.get("classes") or {}, "traffic: classes")
     if not shares:
         raise BridgeModalError("traffic: classes: expected {class: share, ...}, got {}")
     names = []
@@ -43,22 +44,22 @@ def random_traffic(spec: Any, classes: Mapping[str, Mapping[str, float]], deck_m
         if name not in classes:
             known = ", ".join(sorted(classes)) or "none: give vehicle_classes"
             raise BridgeModalError(f"traffic: classes: unknown {name!r} (known: {known})")
-        _number(f"traffic: classes: {name}", share, low=0.0, low_open=True)
+        number(f"traffic: classes: {name}", share, low=0.0, low_open=True)
         names.append(name)
     p = np.array([float(shares[n]) for n in names])
     p /= p.sum()
     speeds = spec.get("speed_m_s", [12.0, 25.0])
     if not isinstance(speeds, list) or len(speeds) != 2:
         raise BridgeModalError(f"traffic: speed_m_s: expected [low, high], got {speeds!r}")
-    lo = _number("traffic: speed_m_s[0]", speeds[0], low=0.0, low_open=True)
-    hi = _number("traffic: speed_m_s[1]", speeds[1], low=lo)
+    lo = number("traffic: speed_m_s[0]", speeds[0], low=0.0, low_open=True)
+    hi = number("traffic: speed_m_s[1]", speeds[1], low=lo)
     directions = spec.get("directions", "both")
     dirs = {"both": (1, -1), "positive": (1,), "negative": (-1,)}.get(directions)
     if dirs is None:
         raise BridgeModalError(f"traffic: directions: expected both, positive or negative, "
                                f"got {directions!r}")
-    t0 = _number("traffic: start_s", spec.get("start_s", 0.0), low=0.0)
-    t1 = _number("traffic: end_s", spec.get("end_s", duration_s), low=t0)
+    t0 = number("traffic: start_s", spec.get("start_s", 0.0), low=0.0)
+    t1 = number("traffic: end_s", spec.get("end_s", duration_s), low=t0)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x7AFF1C]))
     per_dir = rate / 60.0 / len(dirs)
     out = []

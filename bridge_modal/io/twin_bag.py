@@ -124,7 +124,7 @@ def write_twin_bag(path: str | os.PathLike, run: TwinRun, resp: TwinResponse, *,
     deck = run.deck_length_m
     every_traffic = max(1, int(round(fs / traffic_rate_hz)))
     every_temp = max(1, int(round(fs / temperature_rate_hz)))
-    x = resp.vehicle_x_m()
+    x_traffic = resp.vehicle_x_m(resp.t_s[::every_traffic])    # only where it is reported
     wb = np.array([v.vehicle.wheelbase for v in resp.vehicles])
     announced: set[str] = set()
     with BagWriter(path, metadata={"bridge_modal": run_metadata(run, resp, source)}) as w:
@@ -140,8 +140,9 @@ def write_twin_bag(path: str | os.PathLike, run: TwinRun, resp: TwinResponse, *,
         for i in range(n):
             ti = int(t_ns[i])
             if i % every_traffic == 0:
-                on = np.flatnonzero((x[i] + wb >= -TRAFFIC_MARGIN_M)
-                                    & (x[i] <= deck + TRAFFIC_MARGIN_M))
+                x = x_traffic[i // every_traffic]
+                on = np.flatnonzero((x + wb >= -TRAFFIC_MARGIN_M)
+                                    & (x <= deck + TRAFFIC_MARGIN_M))
                 new = [j for j in on if resp.vehicles[j].id not in announced]
                 if new:
                     status = []
@@ -159,7 +160,7 @@ def write_twin_bag(path: str | os.PathLike, run: TwinRun, resp: TwinResponse, *,
                 w.write("/traffic/vehicle_positions", {
                     "header": {"stamp": _stamp(ti), "frame_id": "deck"},
                     "name": [resp.vehicles[j].id for j in on],
-                    "position": [float(x[i, j]) for j in on],
+                    "position": [float(x[j]) for j in on],
                     "velocity": [float(resp.vehicles[j].speed_m_s) for j in on],
                     "effort": []}, ti)
             if i % every_temp == 0:

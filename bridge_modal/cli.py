@@ -9,6 +9,9 @@
 analysis of a .npy/.csv (samples × channels) or of a bag's sensor_msgs/Imu topics)
 ``bridge-modal simulate RUN --out DIR [--plot] [--overwrite]`` (the digital twin: a bag of
 accelerations, temperature and traffic)
+``bridge-modal baseline fit INPUT… --out FILE [--model temperature|factor|mean]`` and
+``bridge-modal baseline check FILE INPUT… [--chart PNG] [--csv FILE]`` (healthy baseline,
+alarms at a stated false-alarm rate; inputs are tracked or slot CSVs, or bags with --config)
 ``bridge-modal vehicle-frequencies SCENARIO [--plot FILE] [--json]`` (the paper's Table 4)
 ``bridge-modal modes SCENARIO [--modes N] [--plot FILE]`` (Figs. 5–7)
 ``bridge-modal sweep SCENARIO --vehicle ID [--vehicle ID …] --from X0 --to X1 --step DX
@@ -137,6 +140,45 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-order", type=_positive_int, default=60, help="highest model order")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
+    p = sub.add_parser("baseline", help="healthy baseline and alarms: fit from windows of "
+                                        "healthy operation, check new windows against it")
+    bsub = p.add_subparsers(dest="action", required=True, parser_class=_Parser)
+    for name, text in (("fit", "learn a baseline (temperature model, factor model or mean)"),
+                       ("check", "judge windows against a baseline: alarms, realised "
+                                 "false-alarm rate, control chart")):
+        q = bsub.add_parser(name, help=text)
+        if name == "check":
+            q.add_argument("baseline", help="baseline file (JSON, from `baseline fit` or the "
+                                            "node)")
+        q.add_argument("inputs", nargs="+", help="windows: tracked or slot CSV, or MCAP bags "
+                                                 "(with --config)")
+        q.add_argument("--config", help="node config file (bags: the monitor's settings; "
+                                        "also the bridge the baseline belongs to)")
+        q.add_argument("--temperature", help="CSV of temperatures joined on the time column")
+        q.add_argument("--modes-near", help="slot CSV: reference frequencies, Hz, comma "
+                                            "separated (default: found in the data)")
+        q.add_argument("--min-mpc", type=float, default=0.0,
+                       help="slot CSV: leave out poles with a lower MPC")
+        q.add_argument("--from", dest="t_from", help="only windows from this time (s or ISO)")
+        q.add_argument("--until", help="only windows before this time (s or ISO)")
+        q.add_argument("--false-alarm-days", type=_positive_float, default=30.0,
+                       help="stated rate: one false alarm per this many days (default 30)")
+        q.add_argument("--persistence", type=_positive_int, nargs=2, default=(2, 3),
+                       metavar=("K", "N"), help="alarm when K of the last N windows exceed "
+                                                "(default 2 3)")
+        if name == "fit":
+            q.add_argument("--out", required=True, help="baseline file to write (JSON)")
+            q.add_argument("--model", choices=("temperature", "factor", "mean"),
+                           default="temperature", help="default temperature")
+            q.add_argument("--factors", type=_positive_int, default=1,
+                           help="factor model: retained components (default 1)")
+            q.add_argument("--replace", action="store_true",
+                           help="if --out exists, rename it aside (never deleted) and write")
+        else:
+            q.add_argument("--chart", help="write the control chart (PNG) here")
+            q.add_argument("--csv", help="write every window's residuals here")
+            q.add_argument("--json", action="store_true", help="print one JSON object")
+
     p = sub.add_parser("recover", help="make a valid MCAP of a truncated one")
     p.add_argument("src", help="truncated MCAP file")
     p.add_argument("dst", help="recovered file to write")
@@ -226,6 +268,12 @@ def _cmd_replay(args: argparse.Namespace) -> int:
           f"{elapsed:.1f} s; {len(result.problems)} input problem(s)")
     for text in result.problems[:5]:
         print(f"problem: {text}")
+    if result.assessments:
+        from bridge_modal.monitoring.health import summarise
+        summ = summarise(result.assessments)
+        print(f"health: {summ.assessed} of {summ.windows} windows assessed against "
+              f"{settings.health.baseline_file}; {summ.exceeded} beyond a limit, "
+              f"{summ.alarm_windows} in alarm ({summ.episodes} episode(s))")
     print(f"wrote {out / 'predictions.csv'}, {out / 'outputs.mcap'}, {out / 'plot.png'}")
     return 0
 
@@ -390,6 +438,133 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def _baseline_inputs(args: argparse.Namespace):
+    """The windows of ``args.inputs`` (and the monitor's settings when --config is given)."""
+    import math
+    from bridge_modal.io.windows_table import load_windows, parse_time
+    settings = None
+    if args.config:
+        from bridge_modal.io.node_config import load_monitor_settings
+        settings = load_monitor_settings(args.config)
+    refs = None
+    if args.modes_near:
+        try:
+            refs = [float(x) for x in args.modes_near.split(",")]
+        except ValueError:
+            raise BridgeModalError(f"--modes-near: expected comma-separated Hz, got "
+                                   f"{args.modes_near!r}") from None
+        if not refs or any(not (r > 0 and math.isfinite(r)) for r in refs):
+            raise BridgeModalError(f"--modes-near: expected positive Hz, got {args.modes_near!r}")
+    table = load_windows(args.inputs, settings, temperature_path=args.temperature,
+                         references_hz=refs, min_mpc=args.min_mpc)
+    lo = parse_time(args.t_from, "--from") if args.t_from else -math.inf
+    hi = parse_time(args.until, "--until") if args.until else math.inf
+    return table.between(lo, hi), settings
+
+
+def _health_settings(args, settings, modes: int, model: str = "temperature", factors: int = 1):
+    from dataclasses import replace
+    from bridge_modal.monitoring.health import HealthSettings
+    base = settings.health if settings is not None else HealthSettings()
+    return replace(base, model=model, factors=factors, false_alarm_days=args.false_alarm_days,
+                   k=args.persistence[0], n=args.persistence[1], training_windows=0,
+                   modes=max(modes, base.modes if settings is not None else modes)).check()
+
+
+def _cmd_baseline(args: argparse.Namespace) -> int:
+    import math
+    from pathlib import Path
+    import numpy as np
+    from bridge_modal.io.baseline_file import load_baseline, write_baseline
+    from bridge_modal.monitoring.alarms import Limits
+    from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline
+    from bridge_modal.monitoring.health import assess_series, check_baseline, summarise
+    table, settings = _baseline_inputs(args)
+    if table.t_s.size == 0:
+        raise BridgeModalError("inputs: no window in the chosen time range")
+    if table.references_hz:
+        print("tracked modes (Hz): " + ", ".join(f"{r:.4g}" for r in table.references_hz))
+    if args.action == "fit":
+        out = Path(args.out)
+        if (out.exists() or out.is_symlink()) and not args.replace:
+            raise BridgeModalError(f"--out {args.out!r}: exists; give --replace to rename it "
+                                   "aside and write a new one")
+        hs = _health_settings(args, settings, len(table.modes), args.model, args.factors)
+        b = fit_baseline(TrainingSet.of(table.t_s, table.frequency_hz, table.temperature_c,
+                                        table.modes), args.model, factors=args.factors,
+                         bridge=hs.bridge if settings is not None else None)
+        lim = Limits.of(b.window_period_s, hs.false_alarm_days, hs.k, hs.n, len(b.modes),
+                        min(b.windows))
+        write_baseline(out, b)
+        knot = f", freezing knot at {b.knot_c:g} °C" if math.isfinite(b.knot_c) else ""
+        print(f"{table.source}: {table.t_s.size} windows, one every "
+              f"{b.window_period_s / 3600:.3g} h; {b.model} model{knot}")
+        head = f"{'mode':>4}  {'windows':>7}  {'out':>3}  {'mean (Hz)':>10}  {'std (mHz)':>9}"
+        head += f"  {'residual (mHz)':>14}"
+        if b.model == "temperature":
+            head += f"  {'slope (mHz/°C)':>14}  {'(%/°C)':>7}  {'frost (mHz/°C)':>14}"
+        print(head)
+        for j, k in enumerate(b.modes):
+            mean = float(np.nanmean(table.frequency_hz[:, j]))
+            line = (f"{k:>4}  {b.windows[j]:>7}  {b.rejected[j]:>3}  {mean:>10.4f}  "
+                    f"{b.raw_std_hz[j] * 1e3:>9.2f}  {b.cv_rms_hz[j] * 1e3:>14.2f}")
+            if b.model == "temperature":
+                a, sl, fr = b.coefficients[j]
+                line += (f"  {sl * 1e3:>14.3f}  {sl / mean * 100:>+7.3f}  "
+                         f"{fr * 1e3 if math.isfinite(b.knot_c) else math.nan:>14.3f}")
+            print(line)
+        print(f"limits for one false alarm per {hs.false_alarm_days:g} days with {hs.k} of "
+              f"{hs.n} persistence: T² ≤ {lim.t2_limit(b.dof):.3g} ({b.dof} dof), "
+              f"|z| ≤ {lim.z_limit:.3g} per mode")
+        print(f"wrote {out}")
+        return 0
+    b = load_baseline(args.baseline)
+    cols = list(table.modes)
+    if [k for k in b.modes if k not in cols]:
+        raise BridgeModalError(f"{args.baseline}: baseline covers modes {list(b.modes)}; the "
+                               f"inputs hold {cols}")
+    hs = _health_settings(args, settings, max(cols), b.model, max(1, b.components.shape[1]))
+    check_baseline(b, hs, f"baseline {args.baseline!r}")
+    F = np.full((table.t_s.size, max(cols)), np.nan)
+    for j, k in enumerate(cols):
+        F[:, k - 1] = table.frequency_hz[:, j]
+    results = assess_series(b, hs, table.t_s, F, table.temperature_c)
+    lim = Limits.of(b.window_period_s, hs.false_alarm_days, hs.k, hs.n, len(b.modes),
+                    min(b.windows))
+    summ = summarise(results, lim.rate_per_window)
+    days = (table.t_s[-1] - table.t_s[0]) / 86400.0 if table.t_s.size > 1 else 0.0
+    if args.csv:
+        from bridge_modal.io.windows_table import write_table
+        extra = {"level": [a.level for a in results], "t2": [a.t2 for a in results],
+                 "t2_limit": [a.t2_limit for a in results]}
+        for k in b.modes:
+            extra[f"z_{k}"] = [a.z[k - 1] for a in results]
+        write_table(args.csv, table, extra)
+    if args.chart:
+        from bridge_modal.report import plot_control_chart
+        plot_control_chart(results, b, args.chart, title=f"{table.source} against "
+                                                         f"{Path(args.baseline).name}")
+    doc = {"windows": summ.windows, "assessed": summ.assessed, "exceeded": summ.exceeded,
+           "alarm_windows": summ.alarm_windows, "alarm_episodes": summ.episodes,
+           "first_alarm_s": None if math.isnan(summ.first_alarm_s) else summ.first_alarm_s,
+           "rate_per_window": summ.rate_per_window,
+           "stated_rate_per_window": summ.stated_rate_per_window, "days": days}
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    print(f"{table.source}: {summ.windows} windows over {days:.1f} days, {summ.assessed} "
+          f"assessed against {args.baseline} ({b.model} model)")
+    print(f"beyond a limit: {summ.exceeded} windows; in alarm ({hs.k} of {hs.n}): "
+          f"{summ.alarm_windows} windows in {summ.episodes} episode(s)")
+    print(f"alarm rate per window: {summ.rate_per_window:.4f} (stated "
+          f"{summ.stated_rate_per_window:.4f}, one per {hs.false_alarm_days:g} days)")
+    if args.chart:
+        print(f"wrote {args.chart}")
+    if args.csv:
+        print(f"wrote {args.csv}")
+    return 0
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from bridge_modal.simulation import simulate_to_folder
     summary = simulate_to_folder(args.run, args.out, plot=args.plot, overwrite=args.overwrite,
@@ -412,7 +587,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return {"solve": _cmd_solve, "replay": _cmd_replay, "report": _cmd_report,
                 "recover": _cmd_recover, "vehicle-frequencies": _cmd_vehicle_frequencies,
                 "modes": _cmd_modes, "sweep": _cmd_sweep,
-                "simulate": _cmd_simulate, "identify": _cmd_identify}[args.command](args)
+                "simulate": _cmd_simulate, "identify": _cmd_identify,
+                "baseline": _cmd_baseline}[args.command](args)
     except BridgeModalError as exc:
         sys.stderr.write(f"bridge-modal: error: {exc}\n")
         return 2

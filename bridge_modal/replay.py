@@ -15,15 +15,17 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Iterable
 
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import TOPICS, BagMessage, BagWriter, read_bag
+from bridge_modal.io.baseline_file import ReadOnlyStore
 from bridge_modal.monitoring import (MeasurementState, MonitorSettings, Prediction, Predictor,
                                      TrafficState, compare, diagnostics_report,
                                      validate_measured)
+from bridge_modal.monitoring.health import open_health
 from bridge_modal.report import Row
 
 PREFIX = "/bridge_modal_monitor"
@@ -31,11 +33,12 @@ PREFIX = "/bridge_modal_monitor"
 
 def topic_kind(topic: str, type_name: str) -> str:
     """Which monitor input a bag topic is ("positions", "parameters", "measured",
-    "identified") or ""."""
+    "identified", "temperature") or ""."""
     for suffix, kind, t in (("traffic/vehicle_positions", "positions", "JointState"),
                             ("traffic/vehicle_parameters", "parameters", "DiagnosticArray"),
                             ("modal/measured_frequencies", "measured", "Float64MultiArray"),
-                            ("modal/identified_modes", "identified", "DiagnosticArray")):
+                            ("modal/identified_modes", "identified", "DiagnosticArray"),
+                            ("environment/temperature", "temperature", "Temperature")):
         if topic.endswith(suffix) and type_name.endswith("/" + t):
             return kind
     return ""
@@ -50,12 +53,15 @@ class ReplayResult:
         predictions: (layout stamp s, predicted Hz) per solve, in order.
         problems: the input problems met (each also reported in the diagnostics).
         messages: bag messages read.
+        assessments: the health judgement of each measurement window (with a
+            ``baseline_file``), in order.
     """
 
     rows: list[Row] = field(default_factory=list)
     predictions: list[tuple[float, tuple[float, ...]]] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
     messages: int = 0
+    assessments: list = field(default_factory=list)
 
 
 class OfflineMonitor:
@@ -67,10 +73,17 @@ class OfflineMonitor:
                                     settings.tolerance)
         self.predictor = Predictor(settings.bridge, settings.modes)
         self.prediction: Prediction | None = None
-        # The node's measurement state machine, on the bag's log time (s).
-        self.meas = MeasurementState(settings)
-        self.last_layout: tuple[list, list, float] | None = None
+        # The node's measurement state machine, on the bag's log time (s). A baseline is
+        # read, never written: training offline is `bridge-modal baseline fit`.
         self.result = ReplayResult()
+        health = None
+        if settings.health.baseline_file:
+            health, level, text = open_health(replace(settings.health, training_windows=0),
+                                              ReadOnlyStore(settings.health.baseline_file))
+            if level != "OK":
+                self.result.problems.append(text)
+        self.meas = MeasurementState(settings, health)
+        self.last_layout: tuple[list, list, float] | None = None
         self.t0_ns: int | None = None
         self._writer = writer
 
@@ -114,6 +127,12 @@ class OfflineMonitor:
             else:
                 self._problem_found("WARN", "identified modes: no prediction covers their "
                                             "window")
+        elif kind == "temperature":
+            try:
+                self.meas.temperature(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
+                                      float(msg.temperature), msg.header.frame_id)
+            except BridgeModalError as exc:
+                self._problem_found("WARN", f"temperature dropped: {exc}")
         elif kind == "measured":
             try:
                 f = validate_measured(list(msg.data))
@@ -161,6 +180,9 @@ class OfflineMonitor:
         statuses = compare(p.predicted_hz, p.bare_hz, ms.measured_hz, age,
                            warn_percent=s.warn, error_percent=s.error, timeout_s=s.timeout,
                            compared_hz=ms.compared_hz, matched=ms.matched)
+        if event == "measurement" and ms.assessment is not None and (
+                not self.result.assessments or self.result.assessments[-1] is not ms.assessment):
+            self.result.assessments.append(ms.assessment)
         self.result.rows.append(Row((t_ns - self.t0_ns) * 1e-9, event,
                                     len(p.result.vehicles_on_deck), tuple(statuses)))
         if self._writer is not None:
@@ -173,7 +195,8 @@ class OfflineMonitor:
                                              compared_hz=ms.compared_hz, problem=ms.problem,
                                              problem_level=ms.problem_level,
                                              solve_time=False, window=ms.window,
-                                             matched=ms.matched)}, t_ns)
+                                             matched=ms.matched, health=ms.health,
+                                             assessment=ms.assessment)}, t_ns)
 
 
 def count_messages(path: str | os.PathLike) -> int | None:

@@ -182,3 +182,57 @@ def plot(rows: Sequence[Row], path: str | os.PathLike, *, warn_percent: float,
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_control_chart(assessments: Sequence, baseline, path: str | os.PathLike, *,
+                       title: str = "", damage_s: float | None = None,
+                       origin_s: float | None = None) -> None:
+    """The control chart of a series of health assessments, over time (days from
+    ``origin_s``, default the first window): the novelty index T² of each window against its
+    limit, the drift index (EWMA of the residuals) against its limit, both with the alarm
+    windows marked, and each mode's standardised residual against ±z limit. ``damage_s``:
+    draw a line where damage began."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    a = list(assessments)
+    if not a:
+        raise BridgeModalError("control chart: no windows")
+    t0 = a[0].end_s if origin_s is None else origin_s
+    d = np.array([(x.end_s - t0) / 86400.0 for x in a])
+    alarm = np.array(["ERROR" in (x.level,) + tuple(x.mode_levels) for x in a])
+    drift = np.array([x.drift for x in a])
+    panels = 3 if np.isfinite(drift).any() else 2
+    fig, axes = plt.subplots(panels, 1, figsize=(10, 2.6 * panels + 0.6), sharex=True)
+    series = [("t2", "t2_limit", "novelty T² (one window)")]
+    if panels == 3:
+        series.append(("drift", "drift_limit", "drift (EWMA of the residuals)"))
+    for ax, (key, lim_key, label) in zip(axes, series):
+        v = np.array([getattr(x, key) for x in a])
+        lim = np.array([getattr(x, lim_key) for x in a])
+        ax.semilogy(d, v, ".", ms=4, color="0.3", label=label)
+        ax.semilogy(d, lim, "-", color="tab:red", lw=1, label="limit")
+        ax.semilogy(d[alarm], v[alarm], "o", mfc="none", color="tab:red", ms=6,
+                    label="window in alarm")
+        ax.set_ylabel(key.replace("t2", "Hotelling T²"))
+        ax.legend(fontsize=8, loc="upper left")
+    ax = axes[-1]
+    z = np.array([[x.z[k - 1] for k in baseline.modes] for x in a])
+    for j, k in enumerate(baseline.modes):
+        ax.plot(d, z[:, j], ".", ms=3, label=f"mode {k}")
+    zl = a[-1].z_limit
+    if np.isfinite(zl):
+        ax.axhline(zl, color="tab:red", lw=1)
+        ax.axhline(-zl, color="tab:red", lw=1)
+    ax.set_ylabel("residual / σ")
+    ax.set_xlabel("days" if origin_s is None else "day")
+    ax.legend(fontsize=7, ncol=min(6, len(baseline.modes)), loc="lower left")
+    for ax in axes:
+        if damage_s is not None:
+            ax.axvline((damage_s - t0) / 86400.0, color="k", ls="--", lw=1)
+    if title:
+        axes[0].set_title(title, fontsize=9)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -163,4 +163,6 @@ def test_paper_fe_procedure_converges_from_above_to_the_full_mesh():
         if prev is not None:
             assert np.all(w <= prev * (1 + 1e-10))
         prev = w
-    assert np.allclose(prev, full, rtol=1e-10)
+    # Equal to rounding: 1e-8, since multithreaded BLAS orders the sums of the 159-mode
+    # reduction differently (6e-10 apart with 2 threads, 0 with 1).
+    assert np.allclose(prev, full, rtol=1e-8)

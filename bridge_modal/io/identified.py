@@ -28,6 +28,13 @@ class IdentifiedWindow:
     frequency_std_hz: tuple[float, ...]
     shapes: tuple[tuple[float, ...], ...] = ()
     positions_m: tuple[float, ...] = ()
+    excitation_block_s: float = 0.0
+    excitation: tuple[float, ...] = ()
+
+    @property
+    def weights(self) -> tuple[float, tuple[float, ...]] | None:
+        """(block s, mean squares) of the response over the window, or None if not sent."""
+        return (self.excitation_block_s, self.excitation) if self.excitation else None
 
     @property
     def modes(self) -> list["WindowMode"]:
@@ -50,10 +57,13 @@ def _fmt(v: float) -> str:
 def identified_statuses(prefix: str, start_ns: int, end_ns: int, modes: Sequence[Any],
                         sensors: Sequence[str], sample_rate_hz: float,
                         problems: Sequence[str] = (),
-                        positions_m: Sequence[float] = ()) -> list[dict]:
+                        positions_m: Sequence[float] = (),
+                        excitation: Sequence[float] = (),
+                        excitation_block_s: float = 0.0) -> list[dict]:
     """Statuses of one window (dicts with the fields of DiagnosticStatus; ``modes`` are
     :class:`~bridge_modal.oma.IdentifiedMode`, their shapes at ``sensors``, which stand at
-    ``positions_m``)."""
+    ``positions_m``; ``excitation``: the response's mean square per block of
+    ``excitation_block_s`` from the window's start, ``oma.excitation_profile``)."""
     level = 1 if problems else 0
     text = "; ".join(problems) if problems else f"{len(modes)} mode(s) identified"
     window = [("window_start_ns", str(int(start_ns))), ("window_end_ns", str(int(end_ns))),
@@ -61,6 +71,9 @@ def identified_statuses(prefix: str, start_ns: int, end_ns: int, modes: Sequence
               ("sample_rate_hz", _fmt(sample_rate_hz)), ("sensors", ",".join(sensors)),
               ("sensor_positions_m", ",".join(_fmt(float(x)) for x in positions_m)),
               ("modes", str(len(modes)))]
+    if len(excitation):
+        window += [("excitation_block_s", _fmt(float(excitation_block_s))),
+                   ("excitation_ms2", ",".join(f"{float(v):.4g}" for v in excitation))]
     out = [{"level": level, "name": f"{prefix}: window", "message": text, "hardware_id": prefix,
             "values": [{"key": k, "value": v} for k, v in window]}]
     for k, m in enumerate(modes, 1):
@@ -112,7 +125,18 @@ def parse_identified(statuses: Sequence[Any]) -> IdentifiedWindow:
     # Shapes are usable only when every mode has one per sensor position.
     if not positions or any(len(sh) != len(positions) for sh in shapes):
         shapes, positions = [], ()
-    return IdentifiedWindow(start, end, tuple(f), tuple(sd), tuple(shapes), positions)
+    block, profile = 0.0, _floats(w.get("excitation_ms2", ""))
+    try:
+        block = float(w.get("excitation_block_s", "0") or 0)
+    except ValueError:
+        profile = ()
+    # A profile is used only when it is well formed: positive blocks, non-negative values,
+    # not all zero, and no longer than the window plus one block.
+    if not (block > 0 and profile and min(profile) >= 0 and max(profile) > 0 and
+            (len(profile) - 1) * block <= (end - start) * 1e-9 + 1e-9):
+        block, profile = 0.0, ()
+    return IdentifiedWindow(start, end, tuple(f), tuple(sd), tuple(shapes), positions, block,
+                            profile)
 
 
 def _floats(text: str) -> tuple[float, ...]:

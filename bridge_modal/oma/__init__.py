@@ -15,6 +15,8 @@ Use::
 
 from __future__ import annotations
 
+from bridge_modal.oma.excitation import excitation_profile
 from bridge_modal.oma.identify import IdentifiedMode, Options, identify, identify_with_diagram
 
-__all__ = ["IdentifiedMode", "Options", "identify", "identify_with_diagram"]
+__all__ = ["IdentifiedMode", "Options", "excitation_profile", "identify",
+           "identify_with_diagram"]

@@ -35,7 +35,8 @@ from std_msgs.msg import Float64MultiArray
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.identified import identified_statuses
-from bridge_modal.oma import identify
+from bridge_modal.oma import excitation_profile, identify
+from bridge_modal.oma.excitation import BLOCK_S as EXCITATION_BLOCK_S
 from bridge_modal.oma.windowing import NS, Window, WindowAssembler
 
 NODE_NAME = "bridge_modal_identifier"
@@ -190,6 +191,10 @@ class ModalIdentifier(Node):
             try:
                 modes = identify(w.acc, s.fs, f_min_hz=s.f_min, f_max_hz=s.f_max,
                                  max_order=s.max_order)
+                # How hard the deck rang, second by second: the monitor weights its
+                # prediction by it (see oma/excitation.py).
+                profile = excitation_profile(w.acc, s.fs, f_min_hz=s.f_min,
+                                             f_max_hz=s.f_max)
             except Exception as exc:  # noqa: BLE001 - a bad window must not stop the node
                 with self._lock:
                     self._status = (2, f"window ending {w.end_ns} not identified: {exc}")
@@ -200,7 +205,8 @@ class ModalIdentifier(Node):
             arr.header.stamp.sec, arr.header.stamp.nanosec = divmod(w.end_ns, NS)
             pos = dict(zip(s.sensors, s.positions))
             for st in identified_statuses(prefix, w.start_ns, w.end_ns, modes, w.sensors, s.fs,
-                                          w.problems, [pos[n] for n in w.sensors]):
+                                          w.problems, [pos[n] for n in w.sensors],
+                                          profile, EXCITATION_BLOCK_S):
                 arr.status.append(_status_msg(st))
             with self._lock:
                 self._windows += 1

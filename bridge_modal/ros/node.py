@@ -19,6 +19,10 @@ Topics (relative names, so namespaces and remaps work; one node per bridge):
 * in  ``modal/identified_modes`` diagnostic_msgs/DiagnosticArray — the identifier's stamped
   output (``io/identified.py``): compared with the time-weighted mean prediction over its
   window; while it arrives, the plain array is its duplicate and ignored.
+* in  ``environment/temperature`` sensor_msgs/Temperature (best effort) — deck temperature,
+  °C, one or more sensors (told apart by header.frame_id); the baseline's input.
+* service ``~/start_training``, ``~/stop_training`` std_srvs/Trigger — collect healthy windows,
+  then fit the baseline and save it to ``baseline_file``.
 * out ``modal/predicted_frequencies`` std_msgs/Float64MultiArray — the loaded frequencies of
   the ``modes`` lowest bridge modes (each bare mode's loaded counterpart), Hz, ascending.
 * out ``/diagnostics`` diagnostic_msgs/DiagnosticArray — solver status and one status per mode.
@@ -36,10 +40,13 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
 
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.io.baseline_file import BaselineStore
+from bridge_modal.monitoring.health import open_health
 from bridge_modal.monitoring import (DEFAULTS, LEVELS, MeasurementState, MonitorSettings,
                                      Prediction, Predictor, SolveSchedule, TrafficState,
                                      diagnostics_report, validate_measured)
@@ -70,6 +77,21 @@ PARAMETERS = (
      "a plain measured array covers this long before its layout, s (0: that instant)"),
     ("record_path", Parameter.Type.STRING,
      "record every input and output topic to this MCAP file (empty: off; set at start)"),
+    ("baseline_file", Parameter.Type.STRING,
+     "the healthy baseline (JSON; empty: fixed percentages instead; set at start)"),
+    ("baseline_model", Parameter.Type.STRING,
+     "baseline to train: temperature (linear + freezing hinge), factor (PCA), mean"),
+    ("baseline_factors", Parameter.Type.INTEGER, "factor model: retained components"),
+    ("false_alarm_days", Parameter.Type.DOUBLE,
+     "stated false-alarm rate: one per this many days"),
+    ("alarm_persistence", Parameter.Type.INTEGER_ARRAY,
+     "[k, n]: alarm when k of the last n windows exceed their limit"),
+    ("ewma_lambda", Parameter.Type.DOUBLE,
+     "drift index: weight of the newest window in the residuals' EWMA (0: off)"),
+    ("baseline_training_windows", Parameter.Type.INTEGER,
+     "> 0: with no baseline, train at start and fit after this many windows"),
+    ("temperature_timeout_s", Parameter.Type.DOUBLE,
+     "a temperature sensor silent this long before a window's end is stale, s"),
 )
 
 
@@ -92,7 +114,18 @@ class ModalMonitor(Node):
         self._settings = MonitorSettings(self._values())
         # The measurement side: pairing, windows, the last problem (one state machine with the
         # offline replay; times from the monotonic clock here).
-        self._meas = MeasurementState(self._settings)
+        health = None
+        if self._settings.health.baseline_file:
+            health, level, text = open_health(
+                self._settings.health, BaselineStore(self._settings.health.baseline_file))
+            # (rclpy ties a log call site to one severity: one call per level.)
+            if level == "ERROR":
+                self.get_logger().error(text)
+            elif level == "WARN":
+                self.get_logger().warning(text)
+            elif text:
+                self.get_logger().info(text)
+        self._meas = MeasurementState(self._settings, health)
         self._reset_state(self._settings)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -111,6 +144,10 @@ class ModalMonitor(Node):
                                  self._on_measured, qos_profile_sensor_data)
         self.create_subscription(DiagnosticArray, "modal/identified_modes",
                                  self._on_identified, qos_profile_sensor_data)
+        self.create_subscription(Temperature, "environment/temperature", self._on_temperature,
+                                 qos_profile_sensor_data)
+        self.create_service(Trigger, "~/start_training", self._on_start_training)
+        self.create_service(Trigger, "~/stop_training", self._on_stop_training)
         self._pub_pred = self.create_publisher(Float64MultiArray, "modal/predicted_frequencies",
                                                10)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -131,7 +168,8 @@ class ModalMonitor(Node):
             vals[name] = None if p.type_ == Parameter.Type.NOT_SET else p.value
         if override:
             vals.update(override)
-        for key in ("bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length"):
+        for key in ("bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length",
+                    "alarm_persistence"):
             if vals[key] is not None:
                 vals[key] = list(vals[key])
         return vals
@@ -150,6 +188,10 @@ class ModalMonitor(Node):
                 raise BridgeModalError(f"record_path: can only be set at start (is "
                                        f"{self._settings.record_path!r}, got "
                                        f"{new.record_path!r})")
+            if new.health.baseline_file != self._settings.health.baseline_file:
+                raise BridgeModalError(f"baseline_file: can only be set at start (is "
+                                       f"{self._settings.health.baseline_file!r}, got "
+                                       f"{new.health.baseline_file!r})")
         except BridgeModalError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         with self._lock:
@@ -234,6 +276,51 @@ class ModalMonitor(Node):
         else:
             self._publish_diagnostics()
 
+    def _on_temperature(self, msg: Temperature) -> None:
+        try:
+            with self._lock:
+                self._meas.temperature(_stamp_s(msg.header.stamp), msg.temperature,
+                                       msg.header.frame_id)
+        except BridgeModalError as exc:
+            self._report("WARN", f"temperature dropped: {exc}")
+
+    def _on_start_training(self, request, response):
+        with self._lock:
+            health = self._meas.health
+            try:
+                if health is None:
+                    raise BridgeModalError("baseline_file: not set, so there is nothing to train")
+                response.message = health.start_training()
+                response.success = True
+            except BridgeModalError as exc:
+                response.success, response.message = False, str(exc)
+        self.get_logger().info(f"start_training: {response.message}")
+        self._publish_diagnostics()
+        return response
+
+    def _on_stop_training(self, request, response):
+        with self._lock:
+            health = self._meas.health
+            try:
+                if health is None:
+                    raise BridgeModalError("baseline_file: not set, so there is nothing to train")
+                b = health.stop_training()
+                knot = f", freezing knot {b.knot_c:g} °C" if b.knot_c == b.knot_c else ""
+                response.success = True
+                response.message = (f"baseline fitted ({b.model} model{knot}, "
+                                    f"{min(b.windows)} windows) and saved to "
+                                    f"{health.settings.baseline_file}")
+            except BridgeModalError as exc:
+                # A fitted baseline that could not be saved is in use all the same; the
+                # message says so, and success is false: it is not on disk.
+                response.success, response.message = False, str(exc)
+        if response.success:
+            self.get_logger().info(f"stop_training: {response.message}")
+        else:
+            self.get_logger().error(f"stop_training: {response.message}")
+        self._publish_diagnostics()
+        return response
+
     def _measurement_waits_for_pending(self) -> bool:
         """A measurement waits for the pending layout, its own moment (called with the lock
         held). Once that layout is superseded, the measurement takes the next solve, like any
@@ -295,6 +382,7 @@ class ModalMonitor(Node):
             measured, age = m.measured_hz, m.age_s(time.monotonic())
             against, window, matched = m.compared_hz, m.window, m.matched
             problem, problem_level = m.problem, m.problem_level
+            health, assessment = m.health, m.assessment
         if self._recorder is not None and self._recorder.failed:
             # A recording that stopped is an ERROR for as long as the node runs.
             problem = "; ".join(p for p in (self._recorder.failed, problem) if p)
@@ -308,7 +396,8 @@ class ModalMonitor(Node):
         prefix = f"{self.get_namespace().rstrip('/')}/{self.get_name()}"
         for st in diagnostics_report(prefix, pred, s, measured, age, compared_hz=against,
                                      problem=problem, problem_level=problem_level,
-                                     window=window, matched=matched):
+                                     window=window, matched=matched, health=health,
+                                     assessment=assessment):
             arr.status.append(DiagnosticStatus(
                 level=bytes([st["level"]]), name=st["name"], message=st["message"],
                 hardware_id=st["hardware_id"],

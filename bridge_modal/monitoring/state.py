@@ -1,4 +1,4 @@
-"""Online monitoring logic, free of ROS: traffic state → loaded-bridge prediction → comparison
+"""The monitor's state machine, free of ROS: traffic state → loaded-bridge prediction → comparison
 with measured frequencies. The ROS node (``bridge_modal.ros.node``) only converts messages to
 these calls and the results back to messages; everything here takes time as an argument, so a
 replay gives the same answers as the live run.
@@ -34,6 +34,9 @@ from bridge_modal.core.tracking import track
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.identified import parse_identified
 from bridge_modal.io.scenario import load_vehicle_classes
+from bridge_modal.monitoring.levels import LEVELS
+from bridge_modal.monitoring.health import Assessment, HealthMonitor, HealthSettings
+from bridge_modal.monitoring.temperature import TemperatureHistory
 from bridge_modal.oma.tracking import match_modes
 from bridge_modal.solver import solve
 
@@ -48,6 +51,10 @@ DEFAULTS: dict[str, object] = {
     "max_solve_rate_hz": 20.0, "position_tolerance_m": 0.05, "warn_deviation_percent": 1.0,
     "error_deviation_percent": 3.0, "measurement_timeout_s": 10.0, "record_path": "",
     "measurement_window_s": 0.0,
+    "baseline_file": "", "baseline_model": "temperature", "baseline_factors": 1,
+    "false_alarm_days": 30.0, "alarm_persistence": [2, 3], "ewma_lambda": 0.1,
+    "baseline_training_windows": 0,
+    "temperature_timeout_s": 3600.0,
 }
 
 #: The longest measurement window the monitor keeps predictions for (s): two hours.
@@ -55,8 +62,13 @@ MAX_WINDOW_S = 7200.0
 #: At most this many predictions are kept (a bound on memory whatever the solve rate).
 MAX_HISTORY = 200_000
 
-#: diagnostic_msgs/DiagnosticStatus levels.
-LEVELS = {"OK": 0, "WARN": 1, "ERROR": 2, "STALE": 3}
+
+
+def bridge_fingerprint(bridge: Bridge) -> dict:
+    """What identifies a bridge in a baseline file: spans (m), EI (N·m²), m (kg/m) per span."""
+    return {"spans": [float(v) for v in bridge.spans],
+            "flexural_rigidity": [float(v) for v in bridge.flexural_rigidity],
+            "mass_per_length": [float(v) for v in bridge.mass_per_length]}
 
 
 class MonitorSettings:
@@ -103,6 +115,24 @@ class MonitorSettings:
             raise BridgeModalError(f"measurement_window_s: at most {MAX_WINDOW_S:g} s, got "
                                    f"{self.window:g}")
         self.record_path = values["record_path"]
+        self.temperature_timeout = num("temperature_timeout_s")
+        persistence = values["alarm_persistence"]
+        if not (isinstance(persistence, (list, tuple)) and len(persistence) == 2 and
+                all(isinstance(v, int) and not isinstance(v, bool) for v in persistence)):
+            raise BridgeModalError(f"alarm_persistence: expected [k, n] (alarm when k of the "
+                                   f"last n windows exceed), got {persistence!r}")
+        for key, kind in (("baseline_file", str), ("baseline_model", str),
+                          ("baseline_factors", int), ("baseline_training_windows", int)):
+            if not isinstance(values[key], kind) or isinstance(values[key], bool):
+                raise BridgeModalError(f"{key}: expected {kind.__name__}, got "
+                                       f"{values[key]!r}")
+        self.health = HealthSettings(
+            baseline_file=values["baseline_file"], model=values["baseline_model"],
+            factors=values["baseline_factors"], false_alarm_days=num("false_alarm_days"),
+            k=int(persistence[0]), n=int(persistence[1]),
+            ewma_lambda=num("ewma_lambda", strict=False),
+            training_windows=values["baseline_training_windows"],
+            bridge=bridge_fingerprint(self.bridge), modes=self.modes).check()
 
 
 
@@ -244,8 +274,8 @@ class SolveSchedule:
     :attr:`SLACK` periods at most, and then the newest layout is solved. Solving the stale
     layout instead would publish, at the same CPU cost, a prediction for a moment that is
     already a period old. A layout a measurement waits for is solved without waiting (the
-    measurement is judged against its own moment). A layout without successor (the end of a burst) waits at most
-    1 + SLACK periods; with no period known yet (fewer than two arrivals) nothing waits.
+    measurement is judged against its own moment). A layout without successor (the end of a
+    burst) waits at most 1 + SLACK periods; with no period known yet (fewer than two arrivals) nothing waits.
     The input period is the median of the last :attr:`HISTORY` arrival intervals.
 
     Times are seconds on any monotonic clock, passed in (this class never reads a clock).
@@ -390,14 +420,17 @@ class WindowStats:
     """The prediction over a measurement window [start_s, end_s] (stamp time, s).
 
     Each prediction holds from its layout's stamp until the next one's (the layout is the
-    traffic until the next report); the window's statistics weight each by the time it held.
+    traffic until the next report); the window's statistics weight each by the time it held,
+    or — when the identifier sent the window's excitation profile — by the response energy
+    during it (OMA sees the moments the deck rang hardest: ``oma/excitation.py``).
 
     Attributes:
         start_s, end_s: the window.
-        mean_hz, min_hz, max_hz, std_hz: per mode, the time-weighted mean, the extremes and the
-            time-weighted standard deviation of the predicted loaded frequency (Hz).
+        mean_hz, min_hz, max_hz, std_hz: per mode, the weighted mean, the extremes and the
+            weighted standard deviation of the predicted loaded frequency (Hz).
         coverage: the fraction of the window that predictions cover (0 before the first).
         layouts: predictions that held during the window.
+        weighting: "time" or "excitation".
     """
 
     start_s: float
@@ -408,6 +441,7 @@ class WindowStats:
     std_hz: tuple[float, ...]
     coverage: float
     layouts: int
+    weighting: str = "time"
 
 
 class PredictionHistory:
@@ -444,9 +478,12 @@ class PredictionHistory:
             self._t.popleft()
             self._f.popleft()
 
-    def window(self, start_s: float, end_s: float) -> WindowStats | None:
+    def window(self, start_s: float, end_s: float,
+               weights: tuple[float, Sequence[float]] | None = None) -> WindowStats | None:
         """Statistics of the prediction over [start_s, end_s] (s), or None if no prediction
-        held during it. A zero-length window is the prediction of that instant."""
+        held during it. A zero-length window is the prediction of that instant. ``weights``:
+        (block s, values) — a piecewise-constant weight from ``start_s`` (the response's mean
+        square per block); time beyond the last block weighs like the last block."""
         if not self._t or end_s < self._t[0]:
             return None
         t = np.fromiter(self._t, dtype=float, count=len(self._t))
@@ -462,6 +499,8 @@ class PredictionHistory:
         w = np.diff(edges)
         Fw = F[first:last + 1]
         total = float(w.sum())
+        if weights is not None and total > 0:
+            return self._weighted(start_s, end_s, t, F, lo, first, total, weights)
         if total <= 0:
             f = tuple(float(v) for v in Fw[-1])
             return WindowStats(start_s, end_s, f, f, f, (0.0,) * len(f), 0.0, 1)
@@ -471,6 +510,29 @@ class PredictionHistory:
         return WindowStats(start_s, end_s, tup(mean), tup(Fw.min(axis=0)), tup(Fw.max(axis=0)),
                            tup(np.sqrt(np.maximum(var, 0.0))), total / (end_s - start_s),
                            int(Fw.shape[0]))
+
+    @staticmethod
+    def _weighted(start_s, end_s, t, F, lo, first, total, weights) -> WindowStats:
+        block, values = float(weights[0]), np.asarray(weights[1], float)
+        # Segments: every change of prediction and every block edge inside [lo, end_s].
+        cuts = start_s + block * np.arange(1, values.size)
+        edges = np.unique(np.concatenate([[lo, end_s], t[(t > lo) & (t < end_s)],
+                                          cuts[(cuts > lo) & (cuts < end_s)]]))
+        mid = 0.5 * (edges[:-1] + edges[1:])
+        dur = np.diff(edges)
+        k = np.searchsorted(t, mid, side="right") - 1
+        b = np.clip(((mid - start_s) // block).astype(int), 0, values.size - 1)
+        w = dur * values[b]
+        Fw = F[k]
+        if not w.sum() > 0:
+            w = dur
+        mean = (w[:, None] * Fw).sum(axis=0) / w.sum()
+        var = (w[:, None] * (Fw - mean) ** 2).sum(axis=0) / w.sum()
+        held = F[first:k[-1] + 1]
+        tup = lambda a: tuple(float(v) for v in a)  # noqa: E731
+        return WindowStats(start_s, end_s, tup(mean), tup(held.min(axis=0)),
+                           tup(held.max(axis=0)), tup(np.sqrt(np.maximum(var, 0.0))),
+                           total / (end_s - start_s), int(held.shape[0]), "excitation")
 
 
 class WindowedMeasurements:
@@ -511,10 +573,12 @@ class WindowedMeasurements:
         T = self.settings.window
         return self.history.window(layout_stamp_s - T, layout_stamp_s)
 
-    def stamped(self, start_s: float, end_s: float, now_s: float) -> WindowStats | None:
-        """The window of an identified-modes message (None if no prediction covers it)."""
+    def stamped(self, start_s: float, end_s: float, now_s: float,
+                weights: tuple[float, Sequence[float]] | None = None) -> WindowStats | None:
+        """The window of an identified-modes message (None if no prediction covers it);
+        ``weights``: its excitation profile (see :meth:`PredictionHistory.window`)."""
         self._stamped_at = now_s
-        return self.history.window(start_s, end_s)
+        return self.history.window(start_s, end_s, weights)
 
 
 class MeasurementState:
@@ -536,8 +600,14 @@ class MeasurementState:
         problem, problem_level: the last input problem ("" / OK when none).
     """
 
-    def __init__(self, settings: MonitorSettings):
+    def __init__(self, settings: MonitorSettings, health: HealthMonitor | None = None):
+        self.settings = settings
         self.windows = WindowedMeasurements(settings)
+        # The alarm side (None: no baseline_file) and the temperatures it needs.
+        self.health = health
+        self.temperatures = TemperatureHistory(settings.temperature_timeout)
+        self.assessment: Assessment | None = None
+        self.bare_hz: tuple[float, ...] | None = None
         self.measured_hz: np.ndarray | None = None
         self.measured_at_s = -math.inf
         self.compared_hz: tuple[float, ...] | None = None
@@ -559,6 +629,24 @@ class MeasurementState:
         self.compared_hz, self.window = tuple(compared), window
         self.matched = matched
         self.waiting = None
+        if window is not None and self.health is not None and self.bare_hz is not None:
+            self.assessment = self.health.assess(window.end_s, self.compensated(),
+                                                 self.temperatures.window(window.start_s,
+                                                                          window.end_s))
+
+    def compensated(self) -> np.ndarray:
+        """The last paired measurement's traffic-compensated frequency per bare mode (Hz:
+        measured × bare ÷ compared; NaN where no mode matched or it was traffic-split)."""
+        s = self.settings
+        st = compare(self.compared_hz, self.bare_hz, self.measured_hz, 0.0,
+                     warn_percent=s.warn, error_percent=s.error, timeout_s=math.inf,
+                     matched=self.matched)
+        return np.array([m.compensated_hz for m in st])
+
+    def temperature(self, stamp_s: float, value_c: float, sensor: str = "") -> None:
+        """A temperature reading (stamp s, °C); BridgeModalError (nothing kept) if it is not
+        finite, implausible or out of order."""
+        self.temperatures.add(stamp_s, value_c, sensor)
 
     def plain(self, f: np.ndarray, now_s: float, layout_s: float | None,
               prediction: "Prediction | None", solve_pending: bool) -> bool:
@@ -588,17 +676,18 @@ class MeasurementState:
     def solved(self, prediction: "Prediction") -> bool:
         """A new prediction: into the window history; pairs a waiting measurement it covers."""
         self.windows.predicted(prediction.stamp_s, prediction.predicted_hz)
+        self.bare_hz = tuple(prediction.bare_hz)
         self.problem, self.problem_level = "", LEVELS["OK"]
         return self.solved_covers(prediction)
 
     def stamped(self, f: np.ndarray, start_s: float, end_s: float, now_s: float,
                 modes: Sequence = (), positions_m: Sequence[float] = (),
-                shapes_at=None) -> bool:
+                shapes_at=None, weights=None) -> bool:
         """An identified window [start_s, end_s] arrived; whether a prediction covers it.
         With the modes' shapes at ``positions_m`` and ``shapes_at`` (positions → predicted deck
         shapes, (sensors, modes)), each mode's counterpart is chosen by the model
         (``oma.tracking.match_modes``), else by the nearest frequency."""
-        stats = self.windows.stamped(start_s, end_s, now_s)
+        stats = self.windows.stamped(start_s, end_s, now_s, weights)
         if stats is not None:
             matched = None
             if modes and len(positions_m) >= 2 and shapes_at is not None:
@@ -613,7 +702,7 @@ class MeasurementState:
         win = parse_identified(statuses)
         f = validate_measured(win.frequencies_hz)
         return self.stamped(f, win.start_ns * 1e-9, win.end_ns * 1e-9, now_s, win.modes,
-                            win.positions_m, shapes_at)
+                            win.positions_m, shapes_at, win.weights)
 
     def report(self, level: str, text: str) -> None:
         """An input problem (WARN or ERROR) that stands until the next good solve."""
@@ -621,8 +710,13 @@ class MeasurementState:
 
     def with_settings(self, settings: MonitorSettings) -> "MeasurementState":
         """The same state under new parameters (history and last measurement kept)."""
-        new = MeasurementState(settings)
+        health = self.health
+        if health is not None and settings.health.baseline_file:
+            health = health.with_settings(settings.health)
+        new = MeasurementState(settings, health if settings.health.baseline_file else None)
         new.windows.history = self.windows.history
+        new.temperatures = self.temperatures.with_timeout(settings.temperature_timeout)
+        new.assessment, new.bare_hz = self.assessment, self.bare_hz
         new.measured_hz, new.measured_at_s = self.measured_hz, self.measured_at_s
         new.compared_hz, new.window, new.waiting = self.compared_hz, self.window, self.waiting
         new.matched = self.matched
@@ -741,14 +835,18 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
                        compared_hz: Sequence[float] | None = None,
                        problem: str = "", problem_level: int = 0,
                        solve_time: bool = True, window: WindowStats | None = None,
-                       matched: Sequence | None = None) -> list[dict]:
+                       matched: Sequence | None = None, health: HealthMonitor | None = None,
+                       assessment: Assessment | None = None) -> list[dict]:
     """The content of the monitor's ``/diagnostics`` array, free of ROS: one solver status and
     one status per predicted mode (the measurement judged against ``compared_hz``, the
     prediction current when it arrived; see :func:`compare`), each a dict with the fields of
     ``diagnostic_msgs/DiagnosticStatus`` (``level`` an int of :data:`LEVELS`, ``values`` a list
     of ``{"key", "value"}``). ``solve_time=False`` leaves the (wall-clock) solve time out, so
     that replays are byte-for-byte repeatable. ``window``: the measurement's window, whose
-    statistics are reported per mode (``compared_hz`` is then its mean)."""
+    statistics are reported per mode (``compared_hz`` is then its mean). ``health``: the alarm
+    side (a ``<prefix>: health`` status, and each mode's level from the baseline's per-mode
+    limit in ``assessment`` instead of the fixed percentages: TRAINING — STALE — until a
+    baseline exists)."""
     r = prediction.result if prediction else None
     level = problem_level if problem else (
         LEVELS["OK"] if r is None or r.count_verified else LEVELS["WARN"])
@@ -764,9 +862,12 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
         values += [("measurement_window_start_s", f"{window.start_s:.9f}"),
                    ("measurement_window_end_s", f"{window.end_s:.9f}"),
                    ("measurement_window_layouts", str(window.layouts)),
-                   ("measurement_window_coverage", f"{window.coverage:.4f}")]
+                   ("measurement_window_coverage", f"{window.coverage:.4f}"),
+                   ("measurement_window_weighting", window.weighting)]
     out = [{"level": level, "name": f"{prefix}: solver", "message": message,
             "hardware_id": prefix, "values": [{"key": k, "value": v} for k, v in values]}]
+    if health is not None:
+        out.append(health.status(prefix, assessment))
     if prediction is None:
         return out
     for st in compare(prediction.predicted_hz, prediction.bare_hz, measured_hz, measured_age_s,
@@ -785,7 +886,23 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
             k = st.index - 1
             values += [("window_mean_hz", window.mean_hz[k]), ("window_min_hz", window.min_hz[k]),
                        ("window_max_hz", window.max_hz[k]), ("window_std_hz", window.std_hz[k])]
-        out.append({"level": LEVELS[st.level], "name": f"{prefix}: mode {st.index}",
+        level = st.level
+        if health is not None:
+            k = st.index - 1
+            a = assessment
+            level = a.mode_levels[k] if a is not None and k < len(a.mode_levels) else "STALE"
+            if health.baseline is None:
+                text = "TRAINING: no baseline yet"
+            elif a is None or k >= len(a.mode_levels) or not math.isfinite(a.z[k]):
+                text = "not assessed against the baseline (no window, mode or temperature)"
+            else:
+                text = {"OK": "within its baseline limit",
+                        "WARN": "beyond its baseline limit in this window",
+                        "ERROR": "ALARM: beyond its baseline limit, persistently"}[level]
+            if a is not None and k < len(a.mode_levels):
+                values += [("baseline_hz", a.expected_hz[k]), ("residual_hz", a.residual_hz[k]),
+                           ("z", a.z[k]), ("z_limit", a.z_limit)]
+        out.append({"level": LEVELS[level], "name": f"{prefix}: mode {st.index}",
                     "message": text, "hardware_id": prefix,
                     "values": [{"key": k, "value": _fmt(v)} for k, v in values]})
     return out

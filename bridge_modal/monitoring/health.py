@@ -1,0 +1,484 @@
+"""The monitor's health judgement, window by window: training a baseline, then assessing each
+identified window against it.
+
+States:
+
+* ``NO_BASELINE`` — no baseline, not training: modes are reported as TRAINING (STALE level),
+  never OK: nothing says what healthy looks like yet.
+* ``TRAINING`` — collecting windows of healthy operation (started by a service call, the CLI,
+  or at start when ``baseline_training_windows`` > 0 and no baseline exists). A baseline that
+  already exists keeps assessing meanwhile.
+* ``MONITORING`` — each window's traffic-compensated frequencies (measured × bare ÷ window-mean
+  prediction) and temperature are compared with the baseline: residuals, Hotelling T² with its
+  limit, per-mode limits, k-of-n persistence (:mod:`~bridge_modal.monitoring.alarms`).
+
+Storage (the training windows as they come, the baseline when training stops) is delegated to
+a ``store`` (``bridge_modal.io.baseline_file.BaselineStore``); a store that fails (full disk)
+is reported, and nothing in memory is lost. Times are stamps (s) passed in.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from bridge_modal.errors import BridgeModalError
+from bridge_modal.monitoring.alarms import Ewma, Limits, Persistence
+from bridge_modal.monitoring.levels import LEVELS
+from bridge_modal.monitoring.baseline import MODELS, Baseline, TrainingSet, fit_baseline
+from bridge_modal.monitoring.temperature import WindowTemperature
+
+#: Most training windows kept (a year of 10-minute windows).
+MAX_TRAINING = 60_000
+#: A temperature this far outside the training range (°C) is flagged as an extrapolation.
+EXTRAPOLATION_C = 3.0
+
+
+@dataclass(frozen=True)
+class HealthSettings:
+    """The alarm side's parameters.
+
+    Attributes:
+        baseline_file: where the baseline is kept ("" disables the health judgement).
+        model: "temperature", "factor" or "mean".
+        factors: retained components of the factor model.
+        false_alarm_days: one false alarm per this many days (stated rate).
+        k, n: persistence: alarm when k of the last n windows exceed.
+        ewma_lambda: weight of the newest window in the drift index (0: no drift index).
+        training_windows: > 0: train automatically (when no baseline exists) and stop after
+            this many windows.
+        bridge: the monitored bridge's fingerprint (a baseline for another is refused).
+        modes: how many bare modes the monitor predicts.
+    """
+
+    baseline_file: str = ""
+    model: str = "temperature"
+    factors: int = 1
+    false_alarm_days: float = 30.0
+    k: int = 2
+    n: int = 3
+    ewma_lambda: float = 0.1
+    training_windows: int = 0
+    bridge: dict | None = None
+    modes: int = 5
+
+    def check(self) -> "HealthSettings":
+        """Self, validated (BridgeModalError naming the parameter)."""
+        if self.model not in MODELS:
+            raise BridgeModalError(f"baseline_model: expected one of {', '.join(MODELS)}, got "
+                                   f"{self.model!r}")
+        if not (isinstance(self.false_alarm_days, (int, float)) and
+                math.isfinite(self.false_alarm_days) and self.false_alarm_days > 0):
+            raise BridgeModalError(f"false_alarm_days: must be > 0, got "
+                                   f"{self.false_alarm_days!r}")
+        if not (1 <= self.k <= self.n <= 100):
+            raise BridgeModalError(f"alarm_persistence: needs 1 ≤ k ≤ n ≤ 100, got "
+                                   f"[{self.k}, {self.n}]")
+        if not (isinstance(self.ewma_lambda, (int, float)) and 0 <= self.ewma_lambda < 1):
+            raise BridgeModalError(f"ewma_lambda: must be in [0, 1) (0: off), got "
+                                   f"{self.ewma_lambda!r}")
+        if not 0 <= self.training_windows <= MAX_TRAINING:
+            raise BridgeModalError(f"baseline_training_windows: must be in 0…{MAX_TRAINING}, "
+                                   f"got {self.training_windows!r}")
+        if self.model == "factor" and not 1 <= self.factors < self.modes:
+            raise BridgeModalError(f"baseline_factors: must be in 1…{self.modes - 1}, got "
+                                   f"{self.factors!r}")
+        return self
+
+
+class Store(Protocol):
+    """Where training windows and baselines are kept (see ``io.baseline_file``)."""
+
+    def exists(self) -> bool: ...
+
+    def load(self) -> Baseline: ...
+
+    def training_windows(self) -> list | None: ...
+
+    def append_training(self, end_s: float, frequency_hz: Sequence[float],
+                        temperature_c: float) -> None: ...
+
+    def save_baseline(self, baseline: Baseline) -> str: ...
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """One window judged.
+
+    Attributes:
+        end_s: the window's end stamp (s).
+        state: NO_BASELINE, TRAINING or MONITORING (at the time of the window).
+        level: the novelty level: "OK", "WARN" (this window exceeds), "ERROR" (k of the last n
+            exceed), or "STALE" (not assessed: no baseline, no temperature, too few modes).
+        message: what a reader of /diagnostics needs to know.
+        temperature_c: the window's temperature (°C; NaN if none).
+        frequency_hz: the traffic-compensated frequency of each monitored mode (Hz; NaN).
+        expected_hz, residual_hz, z: the baseline's figure, measured − expected, and that in
+            units of its σ, per mode (NaN where not assessed).
+        mode_levels: per mode: "OK", "WARN", "ERROR" or "STALE" (TRAINING / missing).
+        t2, t2_limit, dof: the novelty index, its limit and its dimension.
+        z_limit: the per-mode limit on |z|.
+        training_windows: windows collected by the current training (0 when not training).
+        drift, drift_limit: the drift index (EWMA of the residuals) and its limit (NaN: off).
+    """
+
+    end_s: float
+    state: str
+    level: str
+    message: str
+    temperature_c: float
+    frequency_hz: tuple[float, ...]
+    expected_hz: tuple[float, ...]
+    residual_hz: tuple[float, ...]
+    z: tuple[float, ...]
+    mode_levels: tuple[str, ...]
+    t2: float = math.nan
+    t2_limit: float = math.nan
+    dof: int = 0
+    z_limit: float = math.nan
+    training_windows: int = 0
+    drift: float = math.nan
+    drift_limit: float = math.nan
+
+
+def check_baseline(baseline: Baseline, settings: HealthSettings, where: str) -> Baseline:
+    """``baseline`` if it fits the monitor (bridge, modes), else BridgeModalError."""
+    mine, theirs = settings.bridge, baseline.bridge
+    if mine is not None and theirs is not None:
+        for key in ("spans", "flexural_rigidity", "mass_per_length"):
+            a, b = np.atleast_1d(mine.get(key)).astype(float), \
+                np.atleast_1d(theirs.get(key)).astype(float)
+            if a.shape != b.shape or not np.allclose(a, b, rtol=1e-9):
+                raise BridgeModalError(f"{where}: baseline is for another bridge ({key} "
+                                       f"{list(b)} against this bridge's {list(a)})")
+    if max(baseline.modes) > settings.modes:
+        raise BridgeModalError(f"{where}: baseline covers modes {list(baseline.modes)}; the "
+                               f"monitor predicts {settings.modes}")
+    return baseline
+
+
+class HealthMonitor:
+    """Training and assessment (see the module doc)."""
+
+    def __init__(self, settings: HealthSettings, baseline: Baseline | None = None,
+                 store: Store | None = None):
+        self.settings = settings.check()
+        self.store = store
+        self.baseline: Baseline | None = None
+        self.limits: Limits | None = None
+        self._t2 = Persistence(settings.k, settings.n)
+        self._modes: list[Persistence] = []
+        self._ewma: Ewma | None = None
+        self.training: list[tuple[float, tuple[float, ...], float]] | None = None
+        # What the store or the start met ("" / "OK" when nothing): stands until cleared by a
+        # baseline fitted and saved.
+        self.problem, self.problem_level = "", "OK"
+        if baseline is not None:
+            self.use(baseline)
+
+    # --- state ---------------------------------------------------------------------------
+    @property
+    def state(self) -> str:
+        """NO_BASELINE, TRAINING or MONITORING."""
+        if self.training is not None:
+            return "TRAINING"
+        return "MONITORING" if self.baseline is not None else "NO_BASELINE"
+
+    def use(self, baseline: Baseline) -> None:
+        """Assess against ``baseline`` from now on (persistence restarts)."""
+        check_baseline(baseline, self.settings, "baseline")
+        s = self.settings
+        self.limits = Limits.of(baseline.window_period_s, s.false_alarm_days, s.k, s.n,
+                                len(baseline.modes), min(baseline.windows))
+        self.baseline = baseline
+        self._t2 = Persistence(s.k, s.n)
+        self._modes = [Persistence(s.k, s.n) for _ in baseline.modes]
+        self._ewma = Ewma(len(baseline.modes), s.ewma_lambda, min(baseline.windows)) \
+            if s.ewma_lambda > 0 else None
+
+    def start_training(self, resume: Sequence[tuple[float, Sequence[float], float]] = ()
+                       ) -> str:
+        """Start collecting training windows (``resume``: windows already collected, e.g.
+        read back from the store after a restart). BridgeModalError if already training."""
+        if self.training is not None:
+            raise BridgeModalError(f"training: already running ({len(self.training)} windows "
+                                   "collected)")
+        self.training = [(float(t), tuple(float(x) for x in f), float(T))
+                         for t, f, T in resume][-MAX_TRAINING:]
+        return f"training started ({len(self.training)} windows collected)"
+
+    def training_set(self) -> TrainingSet:
+        """The collected windows as a :class:`TrainingSet`."""
+        rows = sorted(self.training or [])
+        m = self.settings.modes
+        if not rows:
+            return TrainingSet.of([], np.zeros((0, m)), [])
+        return TrainingSet.of([r[0] for r in rows], [r[1] for r in rows],
+                              [r[2] for r in rows])
+
+    def stop_training(self) -> Baseline:
+        """Fit the baseline from the collected windows, store it, use it. BridgeModalError
+        (training goes on, nothing lost) when too few windows; a store failure is raised as
+        BridgeModalError after the baseline is in use (it is then kept in memory only)."""
+        if self.training is None:
+            raise BridgeModalError("training: not running")
+        s = self.settings
+        baseline = fit_baseline(self.training_set(), s.model, factors=s.factors,
+                                bridge=s.bridge)
+        self.training = None
+        self.use(baseline)
+        if self.store is not None:
+            try:
+                self.store.save_baseline(baseline)
+            except (OSError, BridgeModalError) as exc:
+                self.problem, self.problem_level = f"baseline not saved: {exc}", "ERROR"
+                raise BridgeModalError(self.problem) from None
+        self.problem, self.problem_level = "", "OK"
+        return baseline
+
+    # --- one window ----------------------------------------------------------------------
+    def assess(self, end_s: float, frequency_hz: Sequence[float],
+               temperature: WindowTemperature | None) -> Assessment:
+        """Judge one window: ``frequency_hz`` per bare mode 1…modes (traffic-compensated, Hz,
+        NaN where not identified or not graded), its temperature. Collected when training;
+        assessed when a baseline exists."""
+        f_all = np.asarray(frequency_hz, float)
+        T = temperature.mean_c if temperature is not None else math.nan
+        notes = []
+        if temperature is not None and temperature.stale:
+            notes.append("stale temperature sensor(s): " + ", ".join(temperature.stale))
+        if self.training is not None:
+            self.training.append((float(end_s), tuple(float(x) for x in f_all), float(T)))
+            del self.training[:-MAX_TRAINING]
+            if self.store is not None:
+                try:
+                    self.store.append_training(end_s, f_all, T)
+                except (OSError, BridgeModalError) as exc:
+                    self.problem = f"training window not stored (kept in memory): {exc}"
+                    self.problem_level = "ERROR"
+            auto = self.settings.training_windows
+            if auto and len(self.training) >= auto:
+                try:
+                    self.stop_training()
+                    notes.append(f"training stopped after {auto} windows: baseline fitted")
+                except BridgeModalError as exc:
+                    notes.append(str(exc))
+        b = self.baseline
+        n_train = len(self.training) if self.training is not None else 0
+        m = len(f_all)
+        nan = (math.nan,) * m
+        if b is None:
+            msg = (f"TRAINING: {n_train} windows collected, no baseline yet" if n_train or
+                   self.training is not None else "TRAINING needed: no baseline (start it with "
+                   "the start_training service or `bridge-modal baseline fit`)")
+            return Assessment(end_s, self.state, "STALE", "; ".join([msg] + notes), T,
+                              tuple(f_all), nan, nan, nan, ("STALE",) * m,
+                              training_windows=n_train)
+        cols = [k - 1 for k in b.modes]
+        f = f_all[cols]
+        if b.needs_temperature and not math.isfinite(T):
+            msg = "not assessed: no valid temperature for the window"
+            return Assessment(end_s, self.state, "STALE", "; ".join([msg] + notes), T,
+                              tuple(f_all), nan, nan, nan, ("STALE",) * m,
+                              training_windows=n_train)
+        lo, hi = b.temperature_range_c
+        if math.isfinite(T) and math.isfinite(lo) and not (lo - EXTRAPOLATION_C <= T <= hi +
+                                                           EXTRAPOLATION_C):
+            notes.append(f"temperature {T:.1f} °C outside the training range "
+                         f"{lo:.1f}…{hi:.1f} °C: extrapolated")
+        r = b.residuals(f, T)
+        expected = f - r if b.model == "factor" else b.expected(T)
+        sd = np.sqrt(np.diag(b.residual_cov))
+        z = r / sd
+        t2, p = b.t2(r)
+        lim = self.limits
+        t2_limit = lim.t2_limit(p)
+        zl = lim.z_limit
+        out_exp, out_r, out_z = list(nan), list(nan), list(nan)
+        levels = ["STALE"] * m
+        for j, c in enumerate(cols):
+            out_exp[c] = float(expected[j])
+            if math.isfinite(r[j]):
+                out_r[c], out_z[c] = float(r[j]), float(z[j])
+                levels[c] = self._modes[j].push(abs(z[j]) > zl)
+        drift = drift_limit = math.nan
+        if self._ewma is not None:
+            drift, q = b.t2(self._ewma.push(r))
+            drift_limit = lim.ewma_limit(q, self._ewma.lam)
+        drifting = math.isfinite(drift_limit) and drift > drift_limit
+        if p >= 1 and math.isfinite(t2_limit):
+            level = self._t2.push(t2 > t2_limit)
+            msg = {"OK": "healthy", "WARN": "novelty above its limit in this window",
+                   "ERROR": f"ALARM: novelty above its limit in {self._t2.count} of the last "
+                            f"{self.settings.n} windows"}[level]
+            worst = max((j for j in range(len(cols)) if math.isfinite(z[j])),
+                        key=lambda j: abs(z[j]), default=None)
+            if level != "OK" and worst is not None:
+                msg += f" (largest: mode {b.modes[worst]}, {z[worst]:+.1f} σ)"
+        else:
+            level, msg = "STALE", "not assessed: too few modes identified"
+        if drifting:
+            zz = self._ewma.z / np.sqrt(np.diag(b.residual_cov) * self._ewma.scale)
+            j = int(np.argmax(np.abs(zz)))
+            msg = (f"ALARM: drift — the residuals' running mean is beyond its limit (largest: "
+                   f"mode {b.modes[j]}, {self._ewma.z[j] / expected[j] * 100:+.2f} %)"
+                   + ("" if level != "ERROR" else "; " + msg))
+            level = "ERROR"
+        return Assessment(end_s, self.state, level, "; ".join([msg] + notes), float(T),
+                          tuple(float(x) for x in f_all),
+                          tuple(out_exp), tuple(out_r), tuple(out_z), tuple(levels), t2,
+                          t2_limit, p, zl, n_train, drift, drift_limit)
+
+    def status(self, prefix: str, assessment: Assessment | None) -> dict:
+        """The ``<prefix>: health`` diagnostics status (dict as in ``diagnostics_report``)."""
+        a = assessment
+        state = self.state
+        if a is None:
+            level = "STALE"
+            text = ("TRAINING: waiting for the first measurement window" if state == "TRAINING"
+                    else "waiting for the first measurement window" if self.baseline
+                    else "TRAINING needed: no baseline (start_training service, or "
+                         "`bridge-modal baseline fit`)")
+        else:
+            level, text = a.level, a.message
+        if self.problem:
+            text = f"{self.problem}; {text}"
+            if self.problem_level == "ERROR" or (self.problem_level == "WARN" and level == "OK"):
+                level = self.problem_level
+        b, lim = self.baseline, self.limits
+        values = [("state", state), ("baseline_file", self.settings.baseline_file),
+                  ("baseline_model", b.model if b else ""),
+                  ("training_windows", str(len(self.training) if self.training is not None
+                                           else 0)),
+                  ("false_alarm_days", f"{self.settings.false_alarm_days:g}"),
+                  ("persistence", f"{self.settings.k} of {self.settings.n}"),
+                  ("ewma_lambda", f"{self.settings.ewma_lambda:g}"),
+                  ("false_alarm_rate_per_window", f"{lim.rate_per_window:.6g}" if lim else "")]
+        if a is not None:
+            values += [("window_end_s", f"{a.end_s:.9f}"),
+                       ("temperature_c", _fmt(a.temperature_c)), ("t2", _fmt(a.t2)),
+                       ("t2_limit", _fmt(a.t2_limit)), ("t2_dof", str(a.dof)),
+                       ("z_limit", _fmt(a.z_limit)), ("drift", _fmt(a.drift)),
+                       ("drift_limit", _fmt(a.drift_limit))]
+            for k, (r, z) in enumerate(zip(a.residual_hz, a.z), 1):
+                values += [(f"residual_hz_{k}", _fmt(r)), (f"z_{k}", _fmt(z))]
+        return {"level": LEVELS[level], "name": f"{prefix}: health", "message": text,
+                "hardware_id": prefix, "values": [{"key": k, "value": v} for k, v in values]}
+
+
+    def with_settings(self, settings: HealthSettings) -> "HealthMonitor":
+        """The same monitor under new alarm parameters (baseline and training kept; the
+        limits are recomputed)."""
+        new = HealthMonitor(settings, None, self.store)
+        if self.baseline is not None:
+            new.use(replace(self.baseline))
+        new.training, new.problem, new.problem_level = (self.training, self.problem,
+                                                       self.problem_level)
+        return new
+
+
+def _fmt(v: float) -> str:
+    return "" if not math.isfinite(v) else f"{v:.10g}"
+
+
+def open_health(settings: HealthSettings, store: Store | None
+                ) -> tuple[HealthMonitor, str, str]:
+    """The health monitor at start, with the level ("OK", "WARN", "ERROR") and text of what
+    its start met: the stored baseline loaded (a missing one is WARN; a corrupt one, or one
+    for another bridge or other modes, is ERROR and left untouched), an unfinished training
+    resumed, or training started automatically (``training_windows`` > 0, no baseline)."""
+    health = HealthMonitor(settings, None, store)
+    if store is None:
+        return health, "OK", ""
+    level, notes = "OK", []
+    if store.exists():
+        try:
+            health.use(check_baseline(store.load(), settings, f"baseline_file "
+                                                            f"{settings.baseline_file!r}"))
+        except BridgeModalError as exc:
+            level = "ERROR"
+            notes.append(f"{exc}; the file is left as it is, monitoring goes on without a "
+                         "baseline")
+    else:
+        level = "WARN"
+        notes.append(f"baseline_file {settings.baseline_file!r}: no baseline yet")
+    try:
+        resume = store.training_windows()
+    except OSError as exc:
+        resume = None
+        level = "ERROR"
+        notes.append(f"training log unreadable: {exc.strerror}")
+    if resume is not None:
+        health.start_training(resume)
+        notes.append(f"training resumed with {len(resume)} windows")
+    elif health.baseline is None and settings.training_windows > 0 and level != "ERROR":
+        health.start_training()
+        notes.append(f"training started: the baseline is fitted after "
+                     f"{settings.training_windows} windows")
+        level = "OK"            # a first start that trains itself is how it should be
+    health.problem = "; ".join(notes) if level != "OK" else ""
+    health.problem_level = level
+    return health, level, "; ".join(notes)
+
+
+def assess_series(baseline: Baseline, settings: HealthSettings, t_s: Sequence[float],
+                  frequency_hz: np.ndarray, temperature_c: Sequence[float]) -> list[Assessment]:
+    """Judge a series of windows in time order against ``baseline`` (stamps s; frequencies
+    Hz per window and monitored mode 1…m, as the node would have them; temperatures °C)."""
+    h = HealthMonitor(replace(settings, training_windows=0), baseline)
+    F = np.asarray(frequency_hz, float)
+    out = []
+    for i, t in enumerate(np.asarray(t_s, float)):
+        T = float(temperature_c[i])
+        out.append(h.assess(float(t), F[i], WindowTemperature(T, int(math.isfinite(T)))))
+    return out
+
+
+@dataclass(frozen=True)
+class AlarmSummary:
+    """How a series of assessments went.
+
+    Attributes:
+        windows, assessed: windows given, and judged (not STALE).
+        exceeded: windows whose T² or some mode exceeded its limit (WARN or worse).
+        alarm_windows: windows at ERROR (k of the last n exceeded).
+        episodes: runs of consecutive alarm windows (what a person is called out for).
+        first_alarm_s: stamp of the first alarm window (s; NaN: none).
+        rate_per_window: alarm_windows / assessed.
+        stated_rate_per_window: the baseline's stated rate.
+    """
+
+    windows: int
+    assessed: int
+    exceeded: int
+    alarm_windows: int
+    episodes: int
+    first_alarm_s: float
+    rate_per_window: float
+    stated_rate_per_window: float
+
+
+def summarise(assessments: Sequence[Assessment], stated_rate_per_window: float = math.nan
+              ) -> AlarmSummary:
+    """The :class:`AlarmSummary` of ``assessments`` (a window is in alarm when its novelty or
+    any mode is at ERROR)."""
+    assessed = exceeded = alarms = episodes = 0
+    first = math.nan
+    prev = False
+    for a in assessments:
+        levels = (a.level,) + tuple(a.mode_levels)
+        judged = a.level != "STALE" or any(x != "STALE" for x in a.mode_levels)
+        alarm = "ERROR" in levels
+        assessed += judged
+        exceeded += any(x in ("WARN", "ERROR") for x in levels)
+        alarms += alarm
+        if alarm and not prev:
+            episodes += 1
+            if not math.isfinite(first):
+                first = a.end_s
+        prev = alarm
+    return AlarmSummary(len(assessments), assessed, exceeded, alarms, episodes, first,
+                        alarms / assessed if assessed else math.nan, stated_rate_per_window)

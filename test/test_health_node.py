@@ -1,0 +1,189 @@
+"""The monitor's alarm side over real rclpy and Fast DDS: temperature input, training through
+the std_srvs/Trigger services, the baseline file kept across a restart, alarms with
+persistence, and bad input that degrades the judgement but never stops the node."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from sensor_msgs.msg import Temperature  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from bridge_modal import solve  # noqa: E402
+from bridge_modal.core.model import Bridge, Scenario  # noqa: E402
+from bridge_modal.io.identified import identified_statuses  # noqa: E402
+from bridge_modal.oma import IdentifiedMode  # noqa: E402
+from test_node import SPANS, Harness  # noqa: E402
+
+T0 = 1_780_300_800.0          # stamps of the synthetic deployment (s)
+WINDOW = 600.0
+#: The bare bridge's first three frequencies (the core solver: the oracle of the prediction).
+BARE = solve(Scenario(Bridge(tuple(SPANS), 1e11, 1e4)), modes=3).frequencies_hz
+
+
+def healthy_hz(T: float, rng) -> np.ndarray:
+    """What a healthy deck at T °C shows: −0.1 %/°C about 10 °C, 0.05 % noise."""
+    return BARE * (1.0 - 1e-3 * (T - 10.0)) * (1.0 + rng.normal(0, 5e-4, 3))
+
+
+class HealthHarness(Harness):
+    def __init__(self, **overrides):
+        super().__init__(**overrides)
+        self.pub_ident = self.tester.create_publisher(DiagnosticArray, "modal/identified_modes",
+                                                      10)
+        self.pub_temp = self.tester.create_publisher(Temperature, "environment/temperature", 10)
+        self.start = self.tester.create_client(Trigger, "/bridge_modal_monitor/start_training")
+        self.stop = self.tester.create_client(Trigger, "/bridge_modal_monitor/stop_training")
+        self.windows_sent = 0
+        assert self.spin_until(lambda: self.start.service_is_ready() and
+                               self.stop.service_is_ready() and
+                               self.pub_ident.get_subscription_count() > 0 and
+                               self.pub_temp.get_subscription_count() > 0, 10)
+
+    def call(self, client) -> Trigger.Response:
+        fut = client.call_async(Trigger.Request())
+        assert self.spin_until(fut.done, 10)
+        return fut.result()
+
+    def health(self) -> DiagnosticStatus | None:
+        for arr in reversed(self.diagnostics):
+            for st in arr.status:
+                if st.name.endswith(": health"):
+                    return st
+        return None
+
+    def value(self, st: DiagnosticStatus, key: str) -> str:
+        return {kv.key: kv.value for kv in st.values}[key]
+
+    def send_temperature(self, stamp: float, value: float, sensor: str = "deck_1",
+                         refused: str = "") -> None:
+        """Publish one reading; wait until it is kept or (``refused``) the solver status
+        names the refusal."""
+        msg = Temperature(temperature=float(value), variance=0.0)
+        msg.header.stamp.sec = int(stamp)
+        msg.header.stamp.nanosec = int(round((stamp - int(stamp)) * 1e9))
+        msg.header.frame_id = sensor
+        n = len(self.node._meas.temperatures)
+        self.pub_temp.publish(msg)
+        if refused:
+            assert self.spin_until(lambda: self.solver_status() is not None and refused in
+                                   self.solver_status().message, 5), self.solver_status()
+        else:
+            assert self.spin_until(lambda: len(self.node._meas.temperatures) > n, 5)
+
+    def send_window(self, i: int, f_hz: np.ndarray, T: float | None) -> DiagnosticStatus:
+        """Window i: its temperature (if any), then the identifier's modes; the health status
+        that judged it."""
+        a, b = T0 + i * WINDOW, T0 + (i + 1) * WINDOW
+        if T is not None:
+            self.send_temperature(a + WINDOW / 2, T)
+        modes = [IdentifiedMode(float(f), 1e-3, 0.01, math.nan, 0.99, (1.0,), 10) for f in f_hz]
+        statuses = identified_statuses("/id", int(a * 1e9), int(b * 1e9), modes, ["a"], 50.0)
+        msg = DiagnosticArray(status=[DiagnosticStatus(
+            level=bytes([s["level"]]), name=s["name"], message=s["message"],
+            hardware_id=s["hardware_id"], values=[KeyValue(key=kv["key"], value=kv["value"])
+                                                  for kv in s["values"]]) for s in statuses])
+        msg.header.stamp.sec = int(b)
+        self.pub_ident.publish(msg)
+        end = f"{b:.9f}"
+        assert self.spin_until(lambda: self.health() is not None and
+                               self.value(self.health(), "window_end_s") == end if
+                               "window_end_s" in {kv.key for kv in self.health().values}
+                               else False, 10), self.health()
+        return self.health()
+
+
+def test_train_through_the_services_then_alarm_and_keep_the_baseline_across_a_restart(
+        tmp_path):
+    path = tmp_path / "baseline.json"
+    rng = np.random.default_rng(3)
+    # The drift index off: this test is about one window's novelty and its persistence.
+    h = HealthHarness(**{"baseline_file": str(path), "alarm_persistence": [2, 3],
+                         "ewma_lambda": 0.0})
+    try:
+        h.send_layout([], [], stamp=T0 - 1.0)
+        h.wait_prediction(BARE)
+        assert h.spin_until(lambda: h.health() is not None and
+                            "TRAINING needed" in h.health().message, 5)
+        assert all(m.level == bytes([3]) and "TRAINING" in m.message for m in h.mode_statuses())
+        r = h.call(h.start)
+        assert r.success and "training started" in r.message
+        r = h.call(h.stop)                                    # too early: training goes on
+        assert not r.success and "at least" in r.message
+        temps = 10.0 + 12.0 * np.sin(np.arange(40) / 6.0)
+        for i, T in enumerate(temps):
+            st = h.send_window(i, healthy_hz(T, rng), T)
+            assert h.value(st, "state") == "TRAINING"
+            assert h.value(st, "training_windows") == str(i + 1 + 0)
+        assert not path.exists()
+        r = h.call(h.stop)
+        assert r.success and str(path) in r.message
+        doc = json.loads(path.read_text())
+        assert doc["format"] == "bridge_modal.baseline" and doc["baseline"]["modes"] == [1, 2, 3]
+        # The slope it learnt is the deck's: −0.1 %/°C of each frequency (the synthetic truth).
+        slopes = np.array([c[1] for c in doc["baseline"]["coefficients"]])
+        assert np.allclose(slopes, -1e-3 * BARE, rtol=0.1)
+        # Healthy windows at new temperatures are OK; a 2 % drop of mode 1 alarms after 2 of 3.
+        st = h.send_window(50, healthy_hz(0.5, rng), 0.5)
+        assert st.level == bytes([0]) and h.value(st, "state") == "MONITORING"
+        levels = []
+        for i in range(51, 54):
+            f = healthy_hz(15.0, rng)
+            f[0] *= 0.98
+            levels.append(h.send_window(i, f, 15.0).level)
+        assert levels == [bytes([1]), bytes([2]), bytes([2])]
+        assert "ALARM" in h.health().message and "mode 1" in h.health().message
+        mode1 = h.mode_statuses()[0]
+        assert mode1.level == bytes([2]) and float(h.value(mode1, "z")) < -5
+        # A NaN and an absurd temperature are dropped with a WARN; the node goes on.
+        h.send_temperature(T0 + 60 * WINDOW, math.nan, refused="must be finite, got nan")
+        assert "temperature dropped" in h.solver_status().message
+        assert h.solver_status().level == bytes([1])
+        h.send_temperature(T0 + 60 * WINDOW + 1, -100.0, refused="-100 °C is outside")
+        # A window with no temperature at all is not assessed, and says so.
+        h.node._meas.temperatures = type(h.node._meas.temperatures)(600.0)
+        st = h.send_window(70, healthy_hz(15.0, rng), None)
+        assert st.level == bytes([3]) and "no valid temperature" in st.message
+        saved = path.read_bytes()
+    finally:
+        h.close()
+    # Restart: the baseline is read back, nothing to train, the file untouched.
+    h = HealthHarness(**{"baseline_file": str(path)})
+    try:
+        h.send_layout([], [], stamp=T0 + 100 * WINDOW)
+        h.wait_prediction(BARE)
+        assert h.spin_until(lambda: h.health() is not None, 5)
+        assert h.value(h.health(), "state") == "MONITORING"
+        st = h.send_window(101, healthy_hz(5.0, rng), 5.0)
+        assert st.level == bytes([0])
+        assert path.read_bytes() == saved
+    finally:
+        h.close()
+
+
+def test_a_corrupt_baseline_is_an_error_the_node_runs_and_the_file_is_kept(tmp_path):
+    path = tmp_path / "baseline.json"
+    path.write_bytes(b'{"format": "bridge_modal.baseline", "version": 1, "base')
+    h = HealthHarness(**{"baseline_file": str(path)})
+    try:
+        h.send_layout([], [], stamp=T0)
+        h.wait_prediction(BARE)             # monitoring goes on
+        assert h.spin_until(lambda: h.health() is not None, 5)
+        st = h.health()
+        assert st.level == bytes([2]) and "not valid JSON" in st.message and str(path) in \
+            st.message
+        assert h.value(st, "state") == "NO_BASELINE"
+        # A parameter update cannot point the node at another file behind its back.
+        from rclpy.parameter import Parameter
+        res = h.node.set_parameters([Parameter("baseline_file", value=str(tmp_path / "x"))])
+        assert not res[0].successful and "only be set at start" in res[0].reason
+    finally:
+        h.close()
+    assert path.read_bytes() == b'{"format": "bridge_modal.baseline", "version": 1, "base'

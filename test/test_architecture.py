@@ -80,3 +80,20 @@ def test_twin_and_oma_never_read_the_clock():
         text = path.read_text()
         for call in ("time.time(", "time.monotonic(", "datetime.now(", "perf_counter("):
             assert call not in text, f"{path.name} calls {call}"
+
+
+MONITORING = ROOT / "bridge_modal" / "monitoring"
+
+
+def test_monitoring_imports_neither_ros_nor_mcap_nor_the_layers_above_it():
+    for path in MONITORING.glob("*.py"):
+        for name in imported_modules(path):
+            assert name.split(".")[0] not in FORBIDDEN_MODULES, f"{path.name} imports {name}"
+            assert not name.startswith(("bridge_modal.ros", "bridge_modal.cli",
+                                        "bridge_modal.replay", "bridge_modal.io.bag",
+                                        "bridge_modal.io.baseline_file",
+                                        "bridge_modal.io.windows_table")), \
+                f"{path.name} imports {name}"
+        text = path.read_text()
+        for call in ("time.time(", "time.monotonic(", "datetime.now(", "perf_counter("):
+            assert call not in text, f"{path.name} calls {call}"

@@ -88,6 +88,8 @@ TOPICS = {
     "modal/measured_frequencies": ("std_msgs/msg/Float64MultiArray", QoS()),
     "modal/predicted_frequencies": ("std_msgs/msg/Float64MultiArray", QoS()),
     "modal/identified_modes": ("diagnostic_msgs/msg/DiagnosticArray", QoS()),
+    # Best effort: a recorder hears sensor-data and reliable publishers alike.
+    "environment/temperature": ("sensor_msgs/msg/Temperature", QoS("best_effort")),
     "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", QoS()),
 }
 

@@ -90,7 +90,9 @@ def test_recording_is_read_back_equal_by_three_readers(tmp_path):
         assert ch.metadata["topic_type_hash"] == installed_type_hash(schema.name)
         (qos,) = yaml.safe_load(ch.metadata["offered_qos_profiles"])
         want = "transient_local" if ch.topic.endswith("vehicle_parameters") else "volatile"
-        assert (qos["reliability"], qos["durability"]) == ("reliable", want)
+        # Sensor data (temperature) is recorded best effort: it hears both kinds of publisher.
+        reliability = "best_effort" if ch.topic.endswith("temperature") else "reliable"
+        assert (qos["reliability"], qos["durability"]) == (reliability, want)
 
 
 def test_record_path_cannot_change_at_runtime(tmp_path):

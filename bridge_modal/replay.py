@@ -196,7 +196,8 @@ class OfflineMonitor:
                                              problem_level=ms.problem_level,
                                              solve_time=False, window=ms.window,
                                              matched=ms.matched, health=ms.health,
-                                             assessment=ms.assessment)}, t_ns)
+                                             assessment=ms.assessment,
+                                             defaulted=tuple(self.traffic.defaulted))}, t_ns)
 
 
 def count_messages(path: str | os.PathLike) -> int | None:

@@ -176,6 +176,8 @@ class TrafficState:
         position_tolerance_m: a vehicle moving less than this is not a new layout.
         forget_after_s: a vehicle neither announced nor in a layout for this long (stamp time,
             s) is forgotten, so that years of traffic do not grow the node; classes are kept.
+        defaulted: the vehicles modelled as ``default_class`` because no parameters came for
+            them (until they come); :meth:`take_new_defaults` lists each once, for a log line.
     """
 
     bridge: Bridge
@@ -187,6 +189,8 @@ class TrafficState:
     _solved: dict[str, tuple[float, tuple]] | None = None
     _seen: dict[str, float] = field(default_factory=dict)
     _pruned_at: float = -math.inf
+    defaulted: set[str] = field(default_factory=set)
+    _new_defaults: list[str] = field(default_factory=list)
 
     def update_parameters(self, vid: str, values: Mapping[str, str],
                           stamp_s: float | None = None) -> None:
@@ -196,8 +200,14 @@ class TrafficState:
         if not isinstance(vid, str) or not vid:
             raise BridgeModalError("vehicle parameters: status name (vehicle id) is empty")
         self.params[vid] = parse_parameters(vid, values, self.classes)
+        self.defaulted.discard(vid)
         if stamp_s is not None:
             self._seen[vid] = stamp_s
+
+    def take_new_defaults(self) -> list[str]:
+        """Vehicles that fell back to the default class since the last call (each once)."""
+        out, self._new_defaults = self._new_defaults, []
+        return out
 
     def _forget(self, now_s: float) -> None:
         """Drop vehicles not seen for ``forget_after_s`` (checked once a minute of stamps)."""
@@ -210,6 +220,7 @@ class TrafficState:
         for v in old:
             del self._seen[v]
             self.params.pop(v, None)
+            self.defaulted.discard(v)
 
     def scenario(self, names: Sequence[str], positions: Sequence[float],
                  stamp_s: float | None = None) -> Scenario:
@@ -242,6 +253,9 @@ class TrafficState:
                     raise BridgeModalError(f"vehicle {vid!r}: no parameters received and no "
                                            "default_vehicle_class")
                 params = self.classes[self.default_class]
+                if vid not in self.defaulted:
+                    self.defaulted.add(vid)
+                    self._new_defaults.append(vid)
             vehicles.append(Vehicle(id=vid, x=float(x), **params))
         return Scenario(self.bridge, tuple(vehicles))
 
@@ -836,7 +850,8 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
                        problem: str = "", problem_level: int = 0,
                        solve_time: bool = True, window: WindowStats | None = None,
                        matched: Sequence | None = None, health: HealthMonitor | None = None,
-                       assessment: Assessment | None = None) -> list[dict]:
+                       assessment: Assessment | None = None,
+                       defaulted: Sequence[str] = ()) -> list[dict]:
     """The content of the monitor's ``/diagnostics`` array, free of ROS: one solver status and
     one status per predicted mode (the measurement judged against ``compared_hz``, the
     prediction current when it arrived; see :func:`compare`), each a dict with the fields of
@@ -846,7 +861,8 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
     statistics are reported per mode (``compared_hz`` is then its mean). ``health``: the alarm
     side (a ``<prefix>: health`` status, and each mode's level from the baseline's per-mode
     limit in ``assessment`` instead of the fixed percentages: TRAINING — STALE — until a
-    baseline exists)."""
+    baseline exists). ``defaulted``: vehicles modelled as the default class (no parameters
+    came for them)."""
     r = prediction.result if prediction else None
     level = problem_level if problem else (
         LEVELS["OK"] if r is None or r.count_verified else LEVELS["WARN"])
@@ -857,6 +873,8 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
               ("vehicles_left_out", ",".join(r.vehicles_left_out) if r else ""),
               ("solve_time_ms", solve_ms),
               ("count_verified", str(r.count_verified).lower() if r else ""),
+              ("vehicles_default_class", ",".join(sorted(
+                  v for v in defaulted if r and v in r.vehicles_on_deck))),
               ("last_problem", problem)]
     if window is not None:
         values += [("measurement_window_start_s", f"{window.start_s:.9f}"),

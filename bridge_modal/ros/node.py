@@ -53,6 +53,9 @@ from bridge_modal.monitoring import (DEFAULTS, LEVELS, MeasurementState, Monitor
 from bridge_modal.ros.recorder import Recorder
 
 NODE_NAME = "bridge_modal_monitor"
+#: History kept for vehicle announcements (one message per vehicle is common): a late joiner
+#: gets up to this many from a transient-local publisher that holds them.
+PARAMETERS_DEPTH = 5000
 PARAMETERS = (
     # name, type, description (defaults: bridge_modal.monitoring.DEFAULTS)
     ("bridge.spans", Parameter.Type.DOUBLE_ARRAY, "span lengths, m, left to right"),
@@ -134,11 +137,19 @@ class ModalMonitor(Node):
         self._prediction: Prediction | None = None
         self._solves = 0
 
-        params_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+        # Parameters are latched (transient local): a late joiner gets every announcement the
+        # publisher still holds, up to this depth. A transient-local reader does not match a
+        # volatile writer (what `ros2 topic pub` gives), so a second, volatile subscription
+        # hears those; an announcement heard twice is applied twice, to the same effect.
+        params_qos = QoSProfile(depth=PARAMETERS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        volatile_qos = QoSProfile(depth=PARAMETERS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.VOLATILE)
         self.create_subscription(JointState, "traffic/vehicle_positions", self._on_positions, 10)
         self.create_subscription(DiagnosticArray, "traffic/vehicle_parameters",
                                  self._on_parameters, params_qos)
+        self.create_subscription(DiagnosticArray, "traffic/vehicle_parameters",
+                                 self._on_parameters, volatile_qos)
         # Best effort hears both best-effort (sensor-data) and reliable publishers.
         self.create_subscription(Float64MultiArray, "modal/measured_frequencies",
                                  self._on_measured, qos_profile_sensor_data)
@@ -204,6 +215,12 @@ class ModalMonitor(Node):
         return SetParametersResult(successful=True)
 
     # ---- inputs ------------------------------------------------------------------------
+    def _now_s(self) -> float:
+        """The node's clock (s): simulated time under use_sim_time, so that a bag replayed at
+        any rate ages measurements as it was recorded. (The solve-rate cap alone is on the
+        monotonic clock: it protects the CPU, whatever the time source.)"""
+        return self.get_clock().now().nanoseconds * 1e-9
+
     def _report(self, level: str, text: str) -> None:
         with self._lock:
             self._meas.report(level, text)
@@ -217,11 +234,18 @@ class ModalMonitor(Node):
                 # Kept even if it fails: parameters that arrive later re-try this layout.
                 self._last_names = (list(msg.name), list(msg.position), stamp)
                 scenario = self._traffic.scenario(list(msg.name), list(msg.position), stamp)
+                fallbacks = self._traffic.take_new_defaults()
                 self._pending = (stamp, scenario)
                 self._schedule.arrived(time.monotonic())
                 self._wake.notify()
         except BridgeModalError as exc:
             self._report("WARN", f"vehicle positions dropped: {exc}")
+            return
+        for vid in fallbacks:
+            # One line per vehicle: a truck modelled as a car is a wrong prediction.
+            self.get_logger().warning(
+                f"vehicle {vid!r}: no parameters received; modelled as default_vehicle_class "
+                f"{self._settings.default_class!r} until they come")
 
     def _requeue(self) -> None:
         names, positions, stamp = self._last_names
@@ -257,7 +281,7 @@ class ModalMonitor(Node):
             return
         with self._lock:
             layout_s = self._last_names[2] if self._last_names else None
-            paired = self._meas.plain(f, time.monotonic(), layout_s, self._prediction,
+            paired = self._meas.plain(f, self._now_s(), layout_s, self._prediction,
                                       solve_pending=self._pending is not None)
             self._wake.notify()          # the pending layout may now be urgent
         if paired:
@@ -266,7 +290,7 @@ class ModalMonitor(Node):
     def _on_identified(self, msg: DiagnosticArray) -> None:
         try:
             with self._lock:
-                covered = self._meas.identified(msg.status, time.monotonic(),
+                covered = self._meas.identified(msg.status, self._now_s(),
                                                 self._predictor.bare_shapes_at)
         except BridgeModalError as exc:
             self._report("WARN", f"identified modes dropped: {exc}")
@@ -379,10 +403,11 @@ class ModalMonitor(Node):
         with self._lock:
             pred, s = self._prediction, self._settings
             m = self._meas
-            measured, age = m.measured_hz, m.age_s(time.monotonic())
+            measured, age = m.measured_hz, m.age_s(self._now_s())
             against, window, matched = m.compared_hz, m.window, m.matched
             problem, problem_level = m.problem, m.problem_level
             health, assessment = m.health, m.assessment
+            defaulted = tuple(self._traffic.defaulted)
         if self._recorder is not None and self._recorder.failed:
             # A recording that stopped is an ERROR for as long as the node runs.
             problem = "; ".join(p for p in (self._recorder.failed, problem) if p)
@@ -397,7 +422,7 @@ class ModalMonitor(Node):
         for st in diagnostics_report(prefix, pred, s, measured, age, compared_hz=against,
                                      problem=problem, problem_level=problem_level,
                                      window=window, matched=matched, health=health,
-                                     assessment=assessment):
+                                     assessment=assessment, defaulted=defaulted):
             arr.status.append(DiagnosticStatus(
                 level=bytes([st["level"]]), name=st["name"], message=st["message"],
                 hardware_id=st["hardware_id"],

@@ -1,0 +1,125 @@
+"""ROS conventions a monitoring stack relies on, over real rclpy and Fast DDS: vehicle
+parameters from volatile publishers and for late joiners, the default-class fallback named,
+and the node's clock under use_sim_time."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from builtin_interfaces.msg import Time  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from test_node import CLASS_CAR, TRUCK, Harness, expected_bridge_hz  # noqa: E402
+
+
+def announcement(vid: str, values: dict) -> DiagnosticArray:
+    return DiagnosticArray(status=[DiagnosticStatus(name=vid, values=[
+        KeyValue(key=k, value=repr(v) if not isinstance(v, str) else v)
+        for k, v in values.items()])])
+
+
+def test_parameters_from_a_volatile_publisher_are_received():
+    # `ros2 topic pub` and many drivers publish volatile: a transient-local reader alone would
+    # never match them.
+    h = Harness()
+    try:
+        pub = h.tester.create_publisher(DiagnosticArray, "traffic/vehicle_parameters",
+                                        QoSProfile(depth=10,
+                                                   reliability=ReliabilityPolicy.RELIABLE,
+                                                   durability=DurabilityPolicy.VOLATILE))
+        assert h.spin_until(lambda: pub.get_subscription_count() >= 1, 10)
+        pub.publish(announcement("T", TRUCK))
+        assert h.spin_until(lambda: "T" in h.node._traffic.params, 10)
+        h.send_layout(["T"], [20.0], stamp=3.0)
+        h.wait_prediction(expected_bridge_hz([("T", 20.0, TRUCK)]))
+    finally:
+        h.close()
+
+
+def test_a_late_joiner_gets_every_announcement_the_publisher_holds():
+    # 150 one-vehicle announcements before the node starts; the traffic system's latched
+    # publisher holds 200. The node used to keep the last 100 and model the first 50 as cars.
+    import rclpy as r
+    from test_node import DOMAIN
+    ctx = r.Context()
+    r.init(context=ctx, domain_id=DOMAIN)
+    traffic = r.create_node("traffic_system", context=ctx)
+    pub = traffic.create_publisher(DiagnosticArray, "traffic/vehicle_parameters",
+                                   QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
+                                              durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    for i in range(150):
+        pub.publish(announcement(f"v{i}", TRUCK if i < 50 else {"class": "car"}))
+    h = Harness(default_vehicle_class="car")
+    try:
+        h.ex.add_node(traffic)
+        assert h.spin_until(lambda: len(h.node._traffic.params) == 150, 15), \
+            len(h.node._traffic.params)
+        h.send_layout(["v0", "v120"], [10.0, 60.0], stamp=4.0)
+        h.wait_prediction(expected_bridge_hz([("v0", 10.0, TRUCK), ("v120", 60.0, CLASS_CAR)]))
+        assert h.node._traffic.defaulted == set()
+    finally:
+        h.ex.remove_node(traffic)
+        h.close()
+        traffic.destroy_node()
+        ctx.try_shutdown()
+
+
+def test_a_vehicle_modelled_as_the_default_class_is_named_until_its_parameters_come():
+    h = Harness(default_vehicle_class="car")
+    try:
+        h.send_layout(["X"], [30.0], stamp=5.0)
+        h.wait_prediction(expected_bridge_hz([("X", 30.0, CLASS_CAR)]))
+
+        def default_value():
+            st = h.solver_status()
+            return None if st is None else {kv.key: kv.value for kv in st.values}.get(
+                "vehicles_default_class")
+        assert h.spin_until(lambda: default_value() == "X", 5)
+        h.send_parameters({"X": TRUCK})
+        h.wait_prediction(expected_bridge_hz([("X", 30.0, TRUCK)]))
+        assert h.spin_until(lambda: default_value() == "", 5)
+    finally:
+        h.close()
+
+
+def test_measurements_age_on_the_node_clock_under_sim_time():
+    # A bag replayed slowly: simulated time stands still while the wall clock runs. With a 1 s
+    # timeout, two wall seconds must not make the modes STALE; two simulated seconds must.
+    h = Harness(use_sim_time=True, measurement_timeout_s=1.0)
+    try:
+        clock = h.tester.create_publisher(Clock, "/clock", 10)
+        assert h.spin_until(lambda: clock.get_subscription_count() >= 1, 10)
+
+        def tick(sec: int) -> None:
+            clock.publish(Clock(clock=Time(sec=sec)))
+            assert h.spin_until(lambda: h.node.get_clock().now().nanoseconds == sec * 10**9, 5)
+        tick(100)
+        h.send_layout([], [], stamp=100.0)
+        bare = expected_bridge_hz([])
+        h.wait_prediction(bare)
+        h.pub_meas.publish(Float64MultiArray(data=list(bare)))
+        assert h.spin_until(lambda: h.mode_statuses() and all(
+            m.level == DiagnosticStatus.OK for m in h.mode_statuses()), 5)
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 2.0:            # wall time passes, sim time does not
+            h.ex.spin_once(timeout_sec=0.05)
+        def fresh_levels():
+            n = len(h.diagnostics)
+            h.node._publish_diagnostics()
+            assert h.spin_until(lambda: len(h.diagnostics) > n, 5)
+            return [m.level for m in h.mode_statuses()]
+        assert fresh_levels() == [DiagnosticStatus.OK] * 3
+        tick(103)                                     # three simulated seconds later
+        assert fresh_levels() == [DiagnosticStatus.STALE] * 3
+        assert np.isfinite(float({kv.key: kv.value for kv in h.mode_statuses()[0].values}[
+            "predicted_hz"]))
+    finally:
+        h.close()

@@ -6,11 +6,11 @@ pipeline.
     .venv/bin/python bench/node_bench.py [--duration 60] [--rate 50] [--vehicles 30]
                                          [--measured-rate 0] [--max-solve-rate HZ]
 
-Latency is measured from the layout's header stamp (wall clock of this process at publish) to the
-arrival of the node's /diagnostics message stamped with that layout (published right after the
-prediction); layouts that the node coalesced away have no prediction and no latency. CPU is the
-node process's user + system time over the run, as a share of one core; memory is its resident
-set size after the warm-up, once a minute and at the end.
+Latency is measured from the layout's header stamp (wall clock of this process at publish) to
+the arrival of the node's /diagnostics message naming that layout (`layout_stamp_s`, published
+right after the prediction); layouts that the node coalesced away have no prediction and no
+latency. CPU is the node process's user + system time over the run, as a share of one core;
+memory is its resident set size after the warm-up, once a minute and at the end.
 """
 
 from __future__ import annotations
@@ -82,8 +82,12 @@ def main() -> int:
     arrivals: dict[float, float] = {}
 
     def on_diag(msg: DiagnosticArray) -> None:
-        st = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        arrivals.setdefault(round(st, 6), time.time())
+        # The solver status names the layout it answers (the header is the publish time).
+        for status in msg.status:
+            if status.name.endswith(": solver"):
+                v = {kv.key: kv.value for kv in status.values}.get("layout_stamp_s", "")
+                if v:
+                    arrivals.setdefault(round(float(v), 6), time.time())
 
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,

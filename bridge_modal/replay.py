@@ -186,10 +186,10 @@ class OfflineMonitor:
         self.result.rows.append(Row((t_ns - self.t0_ns) * 1e-9, event,
                                     len(p.result.vehicles_on_deck), tuple(statuses)))
         if self._writer is not None:
-            sec = math.floor(p.stamp_s)
+            # Stamped with the moment (the bag's log time), as the node stamps with its clock;
+            # the layout's stamp is the solver status's layout_stamp_s.
             self._writer.write("/diagnostics", {
-                "header": {"stamp": {"sec": int(sec),
-                                     "nanosec": int(round((p.stamp_s - sec) * 1e9)) % 10**9},
+                "header": {"stamp": {"sec": t_ns // 10**9, "nanosec": t_ns % 10**9},
                            "frame_id": ""},
                 "status": diagnostics_report(PREFIX, p, s, ms.measured_hz, age,
                                              compared_hz=ms.compared_hz, problem=ms.problem,

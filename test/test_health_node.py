@@ -183,7 +183,7 @@ def test_a_corrupt_baseline_is_an_error_the_node_runs_and_the_file_is_kept(tmp_p
         # A parameter update cannot point the node at another file behind its back.
         from rclpy.parameter import Parameter
         res = h.node.set_parameters([Parameter("baseline_file", value=str(tmp_path / "x"))])
-        assert not res[0].successful and "only be set at start" in res[0].reason
+        assert not res[0].successful and "read-only" in res[0].reason
     finally:
         h.close()
     assert path.read_bytes() == b'{"format": "bridge_modal.baseline", "version": 1, "base'

@@ -139,8 +139,10 @@ def test_prediction_equals_the_core_solver(h):
     h.send_layout(["A", "B"], [12.5, 47.5], stamp=12.25)
     got = h.wait_prediction(expected_bridge_hz([("A", 12.5, TRUCK), ("B", 47.5, CLASS_CAR)]))
     assert len(got) == 3
-    # Diagnostics are stamped with the layout's stamp.
-    assert h.spin_until(lambda: h.diagnostics and h.diagnostics[-1].header.stamp.sec == 12)
+    # Diagnostics are stamped now (the node's clock), the layout's stamp is a value.
+    assert h.spin_until(lambda: h.solver_status() is not None and {
+        kv.key: kv.value for kv in h.solver_status().values}["layout_stamp_s"] == "12.250000000")
+    assert abs(h.diagnostics[-1].header.stamp.sec - time.time()) < 60
     assert h.solver_status().level == DiagnosticStatus.OK
 
 

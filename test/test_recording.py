@@ -100,7 +100,7 @@ def test_record_path_cannot_change_at_runtime(tmp_path):
     h = Harness(record_path=str(tmp_path / "a.mcap"))
     try:
         (res,) = h.node.set_parameters([Parameter("record_path", value=str(tmp_path / "b"))])
-        assert not res.successful and "record_path: can only be set at start" in res.reason
+        assert not res.successful and "read-only" in res.reason and "record_path" in res.reason
     finally:
         h.close()
 

@@ -127,7 +127,8 @@ def test_live_node_on_a_bag_predicts_what_the_offline_replay_does(bag, rate, tmp
         if m.topic == "/diagnostics":
             modes = [st for st in m.message.status if ": mode " in st.name]
             if modes:
-                s = m.message.header.stamp.sec + m.message.header.stamp.nanosec * 1e-9
+                solver = next(st for st in m.message.status if st.name.endswith(": solver"))
+                s = float({kv.key: kv.value for kv in solver.values}["layout_stamp_s"])
                 live[round(s, 6)] = [float({kv.key: kv.value for kv in st.values}
                                            ["predicted_hz"]) for st in modes]
     offline = {round(s, 6): p for s, p in offline_replays[bag].predictions}

@@ -123,3 +123,56 @@ def test_measurements_age_on_the_node_clock_under_sim_time():
             "predicted_hz"]))
     finally:
         h.close()
+
+
+def test_recording_log_time_follows_the_node_clock_under_sim_time(tmp_path):
+    # Recorded from a replay with use_sim_time: 180 simulated seconds are 180 s in the bag,
+    # however fast the replay ran.
+    from bridge_modal.io.bag import read_bag
+    path = tmp_path / "rec.mcap"
+    h = Harness(use_sim_time=True, record_path=str(path), default_vehicle_class="car")
+    try:
+        clock = h.tester.create_publisher(Clock, "/clock", 10)
+        assert h.spin_until(lambda: clock.get_subscription_count() >= 1, 10)
+        for sec, x in ((1000, 10.0), (1180, 20.0)):
+            clock.publish(Clock(clock=Time(sec=sec)))
+            assert h.spin_until(lambda: h.node.get_clock().now().nanoseconds == sec * 10**9, 5)
+            h.send_layout(["c"], [x], stamp=float(sec))
+            assert h.spin_until(lambda: h.node.latest_prediction() is not None and
+                                h.node.latest_prediction().stamp_s == float(sec), 5)
+            h.spin_until(lambda: False, 0.3)
+    finally:
+        h.close()
+    t = [m.log_time_ns for m in read_bag(path) if m.topic.endswith("vehicle_positions")]
+    assert [round(x * 1e-9) for x in t] == [1000, 1180]
+
+
+def test_parameters_given_at_start_only_are_read_only_in_their_descriptors():
+    h = Harness()
+    try:
+        for name in ("record_path", "baseline_file"):
+            (d,) = h.node.describe_parameters([name])
+            assert d.read_only
+        (d,) = h.node.describe_parameters(["modes"])
+        assert not d.read_only
+    finally:
+        h.close()
+
+
+def test_a_second_node_with_the_same_name_is_warned_about():
+    from rclpy.parameter import Parameter
+    from bridge_modal.ros.node import ModalMonitor
+    h = Harness()
+    twin = ModalMonitor(context=h.ctx, parameter_overrides=[
+        Parameter(k, value=v) for k, v in {"bridge.spans": [20.0], "bridge.flexural_rigidity":
+                                           [1e9], "bridge.mass_per_length": [1e3]}.items()])
+    try:
+        h.ex.add_node(twin)
+        assert h.spin_until(lambda: h.solver_status() is not None and
+                            "2 nodes named /bridge_modal_monitor" in h.solver_status().message,
+                            10), h.solver_status()
+        assert h.solver_status().level == DiagnosticStatus.WARN
+    finally:
+        h.ex.remove_node(twin)
+        twin.destroy_node()
+        h.close()

@@ -869,7 +869,8 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
     message = problem or ("waiting for traffic" if r is None else
                           "solved" if r.count_verified else "not proved complete")
     solve_ms = f"{prediction.solve_time_s * 1e3:.3f}" if prediction and solve_time else ""
-    values = [("vehicles_on_deck", str(len(r.vehicles_on_deck)) if r else "0"),
+    values = [("layout_stamp_s", f"{prediction.stamp_s:.9f}" if prediction else ""),
+              ("vehicles_on_deck", str(len(r.vehicles_on_deck)) if r else "0"),
               ("vehicles_left_out", ",".join(r.vehicles_left_out) if r else ""),
               ("solve_time_ms", solve_ms),
               ("count_verified", str(r.count_verified).lower() if r else ""),

@@ -37,6 +37,7 @@ from typing import Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock as SteadyClock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -53,6 +54,8 @@ from bridge_modal.monitoring import (DEFAULTS, LEVELS, MeasurementState, Monitor
 from bridge_modal.ros.recorder import Recorder
 
 NODE_NAME = "bridge_modal_monitor"
+#: Parameters that can only be given at start (files the node opens once).
+READ_ONLY = ("record_path", "baseline_file")
 #: History kept for vehicle announcements (one message per vehicle is common): a late joiner
 #: gets up to this many from a transient-local publisher that holds them.
 PARAMETERS_DEPTH = 5000
@@ -110,7 +113,8 @@ class ModalMonitor(Node):
         super().__init__(NODE_NAME, **kwargs)
         for name, ptype, text in PARAMETERS:
             default = DEFAULTS.get(name)
-            desc = ParameterDescriptor(description=text, type=ptype.value)
+            desc = ParameterDescriptor(description=text, type=ptype.value,
+                                       read_only=name in READ_ONLY)
             self.declare_parameter(name, ptype if default is None else default, desc)
         self._lock = threading.Lock()
         self._wake = threading.Condition(self._lock)
@@ -162,7 +166,12 @@ class ModalMonitor(Node):
         self._pub_pred = self.create_publisher(Float64MultiArray, "modal/predicted_frequencies",
                                                10)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_timer(1.0, self._publish_diagnostics)
+        # The heartbeat and the graph check run on wall time: aggregators mark a status stale
+        # after 5 s without an update, whatever the time source.
+        steady = SteadyClock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self._duplicate = ""
+        self._name_timer = self.create_timer(2.0, self._check_name_is_unique, clock=steady)
         # Last, so that a bad record_path fails the start before anything else is running.
         self._recorder = Recorder(self, self._settings.record_path) \
             if self._settings.record_path else None
@@ -213,6 +222,18 @@ class ModalMonitor(Node):
             if self._last_names is not None:
                 self._requeue()
         return SetParametersResult(successful=True)
+
+    def _check_name_is_unique(self) -> None:
+        """Warn once if another node on the graph has this node's name and namespace: their
+        parameters, services and statuses would collide."""
+        self._name_timer.cancel()
+        mine = (self.get_name(), self.get_namespace())
+        twins = sum(1 for n in self.get_node_names_and_namespaces() if tuple(n) == mine)
+        if twins > 1:
+            self._duplicate = (f"{twins} nodes named {self.get_fully_qualified_name()} on the "
+                               "graph: parameters, services and /diagnostics collide (remap "
+                               "__node or __ns)")
+            self.get_logger().warning(self._duplicate)
 
     # ---- inputs ------------------------------------------------------------------------
     def _now_s(self) -> float:
@@ -412,12 +433,13 @@ class ModalMonitor(Node):
             # A recording that stopped is an ERROR for as long as the node runs.
             problem = "; ".join(p for p in (self._recorder.failed, problem) if p)
             problem_level = LEVELS["ERROR"]
+        if self._duplicate:
+            problem = "; ".join(p for p in (self._duplicate, problem) if p)
+            problem_level = max(problem_level, LEVELS["WARN"])
+        # Stamped now (node clock): a status that keeps the last layout's stamp looks frozen
+        # while traffic stands still. The layout's own stamp is a value of the solver status.
         arr = DiagnosticArray()
-        if pred is not None:
-            arr.header.stamp.sec = int(math.floor(pred.stamp_s))
-            arr.header.stamp.nanosec = int((pred.stamp_s - math.floor(pred.stamp_s)) * 1e9)
-        else:
-            arr.header.stamp = self.get_clock().now().to_msg()
+        arr.header.stamp = self.get_clock().now().to_msg()
         prefix = f"{self.get_namespace().rstrip('/')}/{self.get_name()}"
         for st in diagnostics_report(prefix, pred, s, measured, age, compared_hz=against,
                                      problem=problem, problem_level=problem_level,

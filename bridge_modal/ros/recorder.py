@@ -10,13 +10,13 @@ summary and index.
 
 from __future__ import annotations
 
-import time
 from functools import partial
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from rclpy.clock import Clock as SteadyClock, ClockType
 from sensor_msgs.msg import Imu, JointState, Temperature
 from std_msgs.msg import Float64MultiArray
 
@@ -56,6 +56,7 @@ class Recorder:
     def __init__(self, node: Node, path: str, flush_interval_s: float = FLUSH_INTERVAL_S):
         self.failed = ""
         self._logger = node.get_logger()
+        self._clock = node.get_clock()
         self._writer = BagWriter(path, metadata={"bridge_modal": {
             "recorded_by": node.get_fully_qualified_name()}}, overwrite=False)
         self.path = self._writer.path
@@ -65,7 +66,9 @@ class Recorder:
             node.create_subscription(MESSAGE_CLASSES[type_name], topic,
                                      partial(self._on_message, topic), qos_profile(qos),
                                      raw=True)
-        self._timer = node.create_timer(flush_interval_s, self.flush)
+        # Flushing protects against a crash: wall time, also when simulated time stands still.
+        self._timer = node.create_timer(flush_interval_s, self.flush,
+                                        clock=SteadyClock(clock_type=ClockType.STEADY_TIME))
 
     def _fail(self, exc: OSError) -> None:
         self.failed = (f"recording to {str(self.path)!r} stopped: {exc.strerror or exc}; "
@@ -76,7 +79,9 @@ class Recorder:
         if self.failed:
             return
         try:
-            self._writer.write_cdr(topic, data, time.time_ns())
+            # Log time on the node's clock: simulated time under use_sim_time, so a bag
+            # recorded from a replay has the replay's timeline, not the wall clock's.
+            self._writer.write_cdr(topic, data, self._clock.now().nanoseconds)
         except OSError as exc:
             self._fail(exc)
 

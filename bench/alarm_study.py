@@ -3,13 +3,13 @@ simulated year of the twin — checked on data the baseline was not fitted on.
 
     .venv/bin/python bench/alarm_study.py [--year docs/data/twin_year.csv] [--png-dir docs/images]
 
-**Mast** (``../shared/data/mast``: SSI frequencies of 2-hour windows in untracked slots, and
-temperatures): modes tracked across windows (``oma.tracking``), baselines fitted on the windows
-before 2026-06-12 and checked on the rest, for the temperature model, the factor model (no
-temperature) and no compensation.
+**Mast** (``docs/data/mast``, a copy of ``../shared/data/mast``: SSI frequencies of 2-hour
+windows in untracked slots, and temperatures): modes tracked across windows (``oma.tracking``),
+baselines fitted on the windows before 2026-06-12 and checked on the rest, for the temperature
+model, the factor model (no temperature) and no compensation.
 
 **Twin year** (``bench/twin_year.py`` writes the CSV: one 10-minute window a day, temperature
-−7…27 °C with frost, random traffic; a damaged run with the middle span's EI 2 % low from day
+−8…32 °C with frost, random traffic; a damaged run with the middle span's EI 2 % low from day
 250). Three monitors side by side, each fitted on days 0–149 of the healthy year:
 
 * no compensation — the identified frequencies, mean model;
@@ -43,7 +43,7 @@ from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline  # noqa: 
 from bridge_modal.monitoring.health import HealthSettings, assess_series, summarise  # noqa
 from bridge_modal.report import plot_control_chart  # noqa: E402
 
-MAST = ROOT.parent / "shared" / "data" / "mast"
+MAST = ROOT / "docs" / "data" / "mast"
 DAY = 86400.0
 FALSE_ALARM_DAYS, K, N = 30.0, 2, 3
 

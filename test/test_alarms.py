@@ -22,7 +22,7 @@ from bridge_modal.monitoring.health import (HealthMonitor, HealthSettings, asses
 from bridge_modal.monitoring.temperature import TemperatureHistory, WindowTemperature
 from conftest import ROOT
 
-MAST = ROOT.parent / "shared" / "data" / "mast"
+MAST = ROOT / "docs" / "data" / "mast"
 HOUR = 3600.0
 
 

@@ -4,7 +4,7 @@ slots) and bags replayed through the monitor.
 * **tracked CSV** — one row per window: ``t_s`` (s) or ``window_start_utc`` / ``time_utc``
   (ISO 8601), optionally ``temperature_c`` (°C), and ``frequency_hz_1``, ``frequency_hz_2``, …
   (Hz, empty where a mode was not found). ``bridge-modal baseline check --csv`` writes it.
-* **slot CSV** — the layout of continuous-monitoring databases (``../shared/data/mast``):
+* **slot CSV** — the layout of continuous-monitoring databases (``docs/data/mast``):
   ``slotK_frequency_hz`` and optionally ``slotK_mpc`` per window, where slot K is *not* the
   same physical mode from row to row. The modes are tracked across windows
   (:func:`bridge_modal.oma.tracking.track_slots`) to reference frequencies, given or found as

@@ -87,8 +87,8 @@ class OfflineMonitor:
         self.t0_ns: int | None = None
         self._writer = writer
 
-    def _problem_found(self, level: str, text: str) -> None:
-        self.meas.report(level, text)
+    def _problem_found(self, level: str, text: str, source: str) -> None:
+        self.meas.report(level, text, source)
         self.result.problems.append(text)
 
     def feed(self, m: BagMessage) -> None:
@@ -108,7 +108,10 @@ class OfflineMonitor:
                 except BridgeModalError as exc:
                     problems.append(str(exc))
             if problems:
-                self._problem_found("WARN", "vehicle parameters dropped: " + "; ".join(problems))
+                self._problem_found("WARN", "vehicle parameters dropped: " + "; ".join(problems),
+                                    "parameters")
+            else:
+                self.meas.good("parameters")
             if self.last_layout is not None:
                 self._solve(*self.last_layout, m.log_time_ns, retry=True)
         elif kind == "positions":
@@ -120,25 +123,28 @@ class OfflineMonitor:
                 covered = self.meas.identified(msg.status, m.log_time_ns * 1e-9,
                                                self.predictor.bare_shapes_at)
             except BridgeModalError as exc:
-                self._problem_found("WARN", f"identified modes dropped: {exc}")
+                self._problem_found("WARN", f"identified modes dropped: {exc}", "identified")
                 return
             if covered:
+                self.meas.good("identified")
                 self._emit("measurement", m.log_time_ns)
             else:
                 self._problem_found("WARN", "identified modes: no prediction covers their "
-                                            "window")
+                                            "window", "identified")
         elif kind == "temperature":
             try:
                 self.meas.temperature(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
                                       float(msg.temperature), msg.header.frame_id)
+                self.meas.good("temperature")
             except BridgeModalError as exc:
-                self._problem_found("WARN", f"temperature dropped: {exc}")
+                self._problem_found("WARN", f"temperature dropped: {exc}", "temperature")
         elif kind == "measured":
             try:
                 f = validate_measured(list(msg.data))
             except BridgeModalError as exc:
-                self._problem_found("WARN", f"measured frequencies dropped: {exc}")
+                self._problem_found("WARN", f"measured frequencies dropped: {exc}", "measured")
                 return
+            self.meas.good("measured")
             # Every layout is solved as it comes, so nothing is pending: the current
             # prediction is the one of this moment (before the first, the measurement waits).
             layout_s = self.last_layout[2] if self.last_layout else None
@@ -152,14 +158,15 @@ class OfflineMonitor:
             scenario = self.traffic.scenario(names, positions, stamp_s)
         except BridgeModalError as exc:
             if not retry:
-                self._problem_found("WARN", f"vehicle positions dropped: {exc}")
+                self._problem_found("WARN", f"vehicle positions dropped: {exc}", "positions")
             return
+        self.meas.good("positions")
         if not self.traffic.changed(scenario):
             return
         try:
             predicted, result = self.predictor.predict(scenario)
         except BridgeModalError as exc:
-            self._problem_found("ERROR", f"solve failed: {exc}")
+            self._problem_found("ERROR", f"solve failed: {exc}", "solve")
             return
         self.traffic.mark_solved(scenario)
         # Solve time is wall clock: kept out so that replays repeat exactly.

@@ -54,9 +54,9 @@ def test_duplicate_ids():
     ({"bridge": {"spans": [10], "flexural_rigidity": 1, "mass_per_length": 1, "EI": 2}},
      "bridge: unknown key 'EI'"),
     ({"bridge": {"spans": [10], "flexural_rigidity": 1}}, "bridge: missing key 'mass_per_length'"),
-    ({"bridge": {"spans": [10], "flexural_rigidity": 1, "mass_per_length": 1},
+    ({"bridge": {"spans": [10], "flexural_rigidity": 1e10, "mass_per_length": 1e4},
       "vehicles": [{"id": "a"}]}, "vehicles[0]: missing key 'x'"),
-    ({"bridge": {"spans": [10], "flexural_rigidity": 1, "mass_per_length": 1},
+    ({"bridge": {"spans": [10], "flexural_rigidity": 1e10, "mass_per_length": 1e4},
       "vehicles": {"id": "a"}}, "vehicles: expected a list, got dict"),
     ({"bridges": {}}, "scenario: unknown key 'bridges'"),
     ([1, 2], "scenario: expected a mapping, got list"),
@@ -78,3 +78,39 @@ def test_solve_request_errors(kwargs, needle):
     with pytest.raises(BridgeModalError) as err:
         solve(Scenario(Bridge((10.0,), 1.0, 1.0)), **kwargs)
     assert needle in str(err.value)
+
+
+# --- extreme but finite values: refused where input enters, with the range -----------------
+@pytest.mark.parametrize("bridge, needle", [
+    ({"flexural_rigidity": 1e300}, "bridge.flexural_rigidity[0]: 1e+300 is outside"),
+    ({"mass_per_length": 1e-300}, "bridge.mass_per_length[0]: 1e-300 is outside"),
+    ({"spans": [1e-3]}, "bridge.spans[0]: 0.001 is outside")])
+def test_absurd_bridge_values_in_files_are_refused_with_the_range(bridge, needle):
+    data = {"bridge": {"spans": [20.0], "flexural_rigidity": 1e10, "mass_per_length": 1e4,
+                       **bridge}}
+    with pytest.raises(BridgeModalError, match=needle.replace("[", r"\[").replace("]", r"\]")
+                       .replace("+", r"\+")):
+        scenario_from_mapping(data)
+
+
+@pytest.mark.parametrize("key, value", [("wheelbase", 1e-9), ("body_mass", 1e-300),
+                                        ("tyre_stiffness_1", 1e300)])
+def test_absurd_vehicle_values_are_refused_in_files_and_in_announcements(key, value):
+    from bridge_modal.monitoring import parse_parameters
+    v = dict(id="T", x=3.0, **ANCHOR_VEHICLE)
+    v[key] = value
+    data = {"bridge": {"spans": [20.0], "flexural_rigidity": 1e10, "mass_per_length": 1e4},
+            "vehicles": [v]}
+    with pytest.raises(BridgeModalError, match=f"vehicle 'T': {key}: .* is outside the range"):
+        scenario_from_mapping(data)
+    values = {k: repr(x) for k, x in ANCHOR_VEHICLE.items()}
+    values[key] = repr(value)
+    with pytest.raises(BridgeModalError, match=f"{key}: .* is outside the range"):
+        parse_parameters("T", values, {})
+
+
+def test_absurd_node_bridge_is_refused_by_name():
+    from bridge_modal.monitoring import MonitorSettings
+    with pytest.raises(BridgeModalError, match=r"bridge.flexural_rigidity\[0\]: 1e\+300"):
+        MonitorSettings({"bridge.spans": [20.0], "bridge.flexural_rigidity": [1e300],
+                         "bridge.mass_per_length": [1e4]})

@@ -176,3 +176,20 @@ def test_a_second_node_with_the_same_name_is_warned_about():
         h.ex.remove_node(twin)
         twin.destroy_node()
         h.close()
+
+
+def test_a_warning_from_a_bad_message_is_cleared_by_good_data_of_its_kind():
+    # A NaN measurement warns; the next good measurement clears it, without a new layout.
+    h = Harness()
+    try:
+        h.send_layout([], [], stamp=7.0)
+        bare = expected_bridge_hz([])
+        h.wait_prediction(bare)
+        h.pub_meas.publish(Float64MultiArray(data=[float("nan")]))
+        assert h.spin_until(lambda: h.solver_status() is not None and
+                            "measured frequencies dropped" in h.solver_status().message, 5)
+        h.pub_meas.publish(Float64MultiArray(data=list(bare)))
+        assert h.spin_until(lambda: h.solver_status().level == DiagnosticStatus.OK and
+                            h.solver_status().message == "solved", 5), h.solver_status()
+    finally:
+        h.close()

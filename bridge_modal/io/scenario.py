@@ -27,6 +27,7 @@ import yaml
 
 from bridge_modal.core.model import VEHICLE_PARAMETER_KEYS, Bridge, Scenario, Vehicle
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.io.plausible import check_bridge, check_vehicle
 
 class _Loader(yaml.SafeLoader):
     """SafeLoader that reads ``1.0e11`` as a float, as YAML 1.2 and every engineer do
@@ -77,8 +78,8 @@ def bridge_from_mapping(data: Any, where: str = "bridge") -> Bridge:
     ``mass_per_length``."""
     data = as_mapping(data, where)
     check_keys(data, BRIDGE_KEYS, BRIDGE_KEYS, where)
-    return Bridge(spans=data["spans"], flexural_rigidity=data["flexural_rigidity"],
-                  mass_per_length=data["mass_per_length"])
+    return check_bridge(Bridge(spans=data["spans"], flexural_rigidity=data["flexural_rigidity"],
+                               mass_per_length=data["mass_per_length"]), where)
 
 
 def vehicle_from_mapping(data: Any, where: str = "vehicle") -> Vehicle:
@@ -89,7 +90,8 @@ def vehicle_from_mapping(data: Any, where: str = "vehicle") -> Vehicle:
     vid = data["id"]
     if isinstance(vid, (int, float)) and not isinstance(vid, bool):
         vid = str(vid)
-    return Vehicle(id=vid, x=data["x"], **{k: data[k] for k in VEHICLE_PARAMETER_KEYS})
+    return check_vehicle(Vehicle(id=vid, x=data["x"],
+                                 **{k: data[k] for k in VEHICLE_PARAMETER_KEYS}))
 
 
 def scenario_from_mapping(data: Any, where: str = "scenario") -> Scenario:
@@ -155,7 +157,8 @@ def vehicle_classes_from_mapping(data: Any, where: str = "vehicle classes") -> d
         here = f"{where}: class {name!r}"
         params = as_mapping(params, here)
         check_keys(params, VEHICLE_PARAMETER_KEYS, VEHICLE_PARAMETER_KEYS, here)
-        v = Vehicle(id=str(name), x=0.0, **{k: params[k] for k in VEHICLE_PARAMETER_KEYS})
+        v = check_vehicle(Vehicle(id=str(name), x=0.0,
+                                  **{k: params[k] for k in VEHICLE_PARAMETER_KEYS}))
         out[str(name)] = v.parameters()
     return out
 

@@ -33,6 +33,7 @@ from bridge_modal.core.results import ModalResult
 from bridge_modal.core.tracking import track
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.identified import parse_identified
+from bridge_modal.io.plausible import check_bridge, check_vehicle
 from bridge_modal.io.scenario import load_vehicle_classes
 from bridge_modal.monitoring.levels import LEVELS
 from bridge_modal.monitoring.health import Assessment, HealthMonitor, HealthSettings
@@ -89,9 +90,10 @@ class MonitorSettings:
         for key in ("bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length"):
             if values.get(key) is None:
                 raise BridgeModalError(f"{key}: parameter not set")
-        self.bridge = Bridge(spans=tuple(values["bridge.spans"]),
-                             flexural_rigidity=tuple(values["bridge.flexural_rigidity"]),
-                             mass_per_length=tuple(values["bridge.mass_per_length"]))
+        self.bridge = check_bridge(Bridge(
+            spans=tuple(values["bridge.spans"]),
+            flexural_rigidity=tuple(values["bridge.flexural_rigidity"]),
+            mass_per_length=tuple(values["bridge.mass_per_length"])))
         modes = values["modes"]
         if not isinstance(modes, int) or isinstance(modes, bool) or not 1 <= modes <= 100:
             raise BridgeModalError(f"modes: must be an integer in 1…100, got {modes!r}")
@@ -161,7 +163,7 @@ def parse_parameters(vid: str, values: Mapping[str, str], classes: Mapping[str, 
     if missing:
         raise BridgeModalError(f"vehicle {vid!r}: missing parameter {missing[0]!r} "
                                "(give it, or a class)")
-    Vehicle(id=vid, x=0.0, **params)          # validates every value, naming the field
+    check_vehicle(Vehicle(id=vid, x=0.0, **params))   # validates every value, naming it
     return params
 
 
@@ -605,7 +607,8 @@ class MeasurementState:
       ``measurement_window_s`` > 0, or while stamped windows arrive, it is judged over its
       window instead (:class:`WindowedMeasurements`);
     * an identified-modes message is judged over its own window at once;
-    * the last input problem (text, level) stands until the next good solve.
+    * the last input problem (text, level) stands until good data of its kind arrives (or,
+      for traffic input and the solver, the next good solve).
 
     Attributes:
         measured_hz, measured_at_s: the last paired measurement and when it arrived.
@@ -629,6 +632,7 @@ class MeasurementState:
         self.matched: list | None = None
         self.waiting: tuple[np.ndarray, float, float] | None = None
         self.problem, self.problem_level = "", LEVELS["OK"]
+        self.problem_source = ""
 
     def age_s(self, now_s: float) -> float:
         """Age of the last paired measurement (s; inf before the first)."""
@@ -691,7 +695,8 @@ class MeasurementState:
         """A new prediction: into the window history; pairs a waiting measurement it covers."""
         self.windows.predicted(prediction.stamp_s, prediction.predicted_hz)
         self.bare_hz = tuple(prediction.bare_hz)
-        self.problem, self.problem_level = "", LEVELS["OK"]
+        if self.problem_source in ("", "positions", "parameters", "solve"):
+            self.problem, self.problem_level, self.problem_source = "", LEVELS["OK"], ""
         return self.solved_covers(prediction)
 
     def stamped(self, f: np.ndarray, start_s: float, end_s: float, now_s: float,
@@ -718,9 +723,17 @@ class MeasurementState:
         return self.stamped(f, win.start_ns * 1e-9, win.end_ns * 1e-9, now_s, win.modes,
                             win.positions_m, shapes_at, win.weights)
 
-    def report(self, level: str, text: str) -> None:
-        """An input problem (WARN or ERROR) that stands until the next good solve."""
-        self.problem, self.problem_level = text, LEVELS[level]
+    def report(self, level: str, text: str, source: str = "") -> None:
+        """An input problem (WARN or ERROR) from ``source`` ("positions", "parameters",
+        "measured", "identified", "temperature", "solve"). It stands until good data of the
+        same source arrives (:meth:`good`), or — for the traffic inputs and the solver — the
+        next good solve."""
+        self.problem, self.problem_level, self.problem_source = text, LEVELS[level], source
+
+    def good(self, source: str) -> None:
+        """Good data from ``source`` arrived: its standing problem, if any, is cleared."""
+        if self.problem and self.problem_source == source:
+            self.problem, self.problem_level, self.problem_source = "", LEVELS["OK"], ""
 
     def with_settings(self, settings: MonitorSettings) -> "MeasurementState":
         """The same state under new parameters (history and last measurement kept)."""
@@ -735,6 +748,7 @@ class MeasurementState:
         new.compared_hz, new.window, new.waiting = self.compared_hz, self.window, self.waiting
         new.matched = self.matched
         new.problem, new.problem_level = self.problem, self.problem_level
+        new.problem_source = self.problem_source
         return new
 
 

@@ -242,9 +242,9 @@ class ModalMonitor(Node):
         monotonic clock: it protects the CPU, whatever the time source.)"""
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _report(self, level: str, text: str) -> None:
+    def _report(self, level: str, text: str, source: str = "") -> None:
         with self._lock:
-            self._meas.report(level, text)
+            self._meas.report(level, text, source)
         self.get_logger().warning(text, throttle_duration_sec=5.0)
         self._publish_diagnostics()
 
@@ -256,11 +256,12 @@ class ModalMonitor(Node):
                 self._last_names = (list(msg.name), list(msg.position), stamp)
                 scenario = self._traffic.scenario(list(msg.name), list(msg.position), stamp)
                 fallbacks = self._traffic.take_new_defaults()
+                self._meas.good("positions")
                 self._pending = (stamp, scenario)
                 self._schedule.arrived(time.monotonic())
                 self._wake.notify()
         except BridgeModalError as exc:
-            self._report("WARN", f"vehicle positions dropped: {exc}")
+            self._report("WARN", f"vehicle positions dropped: {exc}", "positions")
             return
         for vid in fallbacks:
             # One line per vehicle: a truck modelled as a car is a wrong prediction.
@@ -290,17 +291,22 @@ class ModalMonitor(Node):
                     problems.append(str(exc))
             if self._last_names is not None:
                 self._requeue()
+        if not problems:
+            with self._lock:
+                self._meas.good("parameters")
         if problems:
             self._report("WARN", "vehicle parameters dropped: " + "; ".join(
-                problems[:3]) + (f" (+{len(problems) - 3} more)" if len(problems) > 3 else ""))
+                problems[:3]) + (f" (+{len(problems) - 3} more)" if len(problems) > 3 else ""),
+                "parameters")
 
     def _on_measured(self, msg: Float64MultiArray) -> None:
         try:
             f = validate_measured(msg.data)
         except BridgeModalError as exc:
-            self._report("WARN", f"measured frequencies dropped: {exc}")
+            self._report("WARN", f"measured frequencies dropped: {exc}", "measured")
             return
         with self._lock:
+            self._meas.good("measured")
             layout_s = self._last_names[2] if self._last_names else None
             paired = self._meas.plain(f, self._now_s(), layout_s, self._prediction,
                                       solve_pending=self._pending is not None)
@@ -314,11 +320,14 @@ class ModalMonitor(Node):
                 covered = self._meas.identified(msg.status, self._now_s(),
                                                 self._predictor.bare_shapes_at)
         except BridgeModalError as exc:
-            self._report("WARN", f"identified modes dropped: {exc}")
+            self._report("WARN", f"identified modes dropped: {exc}", "identified")
             return
         if not covered:
-            self._report("WARN", "identified modes: no prediction covers their window")
+            self._report("WARN", "identified modes: no prediction covers their window",
+                         "identified")
         else:
+            with self._lock:
+                self._meas.good("identified")
             self._publish_diagnostics()
 
     def _on_temperature(self, msg: Temperature) -> None:
@@ -326,8 +335,9 @@ class ModalMonitor(Node):
             with self._lock:
                 self._meas.temperature(_stamp_s(msg.header.stamp), msg.temperature,
                                        msg.header.frame_id)
+                self._meas.good("temperature")
         except BridgeModalError as exc:
-            self._report("WARN", f"temperature dropped: {exc}")
+            self._report("WARN", f"temperature dropped: {exc}", "temperature")
 
     def _on_start_training(self, request, response):
         with self._lock:
@@ -401,13 +411,13 @@ class ModalMonitor(Node):
                 predicted, result = predictor.predict(scenario)
                 dt = time.perf_counter() - t0
             except BridgeModalError as exc:
-                self._report("ERROR", f"solve failed: {exc}")
+                self._report("ERROR", f"solve failed: {exc}", "solve")
                 continue
             except Exception as exc:  # noqa: BLE001 - a numerical failure must not stop the node
                 # Reported as ERROR on /diagnostics and logged; the last good prediction stays
                 # and the next layout is tried.
                 self._report("ERROR",
-                             f"solve failed ({type(exc).__name__}): {exc}")
+                             f"solve failed ({type(exc).__name__}): {exc}", "solve")
                 continue
             with self._lock:
                 if traffic is not self._traffic:     # parameters changed meanwhile

@@ -44,6 +44,7 @@ import numpy as np
 from bridge_modal.core.model import VEHICLE_PARAMETER_KEYS, Bridge, Vehicle
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.traffic import mirrored
+from bridge_modal.io.plausible import check_vehicle
 from bridge_modal.twin.checks import as_mapping, check_keys, number
 from bridge_modal.twin.environment import DamageZone, TemperatureModel
 
@@ -173,7 +174,7 @@ def _vehicle(where: str, data: Any, classes: Mapping[str, Mapping[str, float]]) 
             raise BridgeModalError(f"{where}: missing key {missing[0]!r} (or give a class)")
         params = {k: data[k] for k in VEHICLE_PARAMETER_KEYS}
     try:
-        v = Vehicle(id=vid, x=data["x"], **params)
+        v = check_vehicle(Vehicle(id=vid, x=data["x"], **params))
     except BridgeModalError as exc:
         raise BridgeModalError(f"{where}: {exc}") from None
     speed = number(f"{where}: speed_m_s", data["speed_m_s"])

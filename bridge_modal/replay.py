@@ -13,7 +13,6 @@ what the node would have published (``/modal/predicted_frequencies``, ``/diagnos
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, field, replace
 from typing import Callable, Iterable

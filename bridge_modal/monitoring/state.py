@@ -291,7 +291,8 @@ class SolveSchedule:
     layout instead would publish, at the same CPU cost, a prediction for a moment that is
     already a period old. A layout a measurement waits for is solved without waiting (the
     measurement is judged against its own moment). A layout without successor (the end of a
-    burst) waits at most 1 + SLACK periods; with no period known yet (fewer than two arrivals) nothing waits.
+    burst) waits at most 1 + SLACK periods; with no period known yet (fewer than two arrivals)
+    nothing waits.
     The input period is the median of the last :attr:`HISTORY` arrival intervals.
 
     Times are seconds on any monotonic clock, passed in (this class never reads a clock).

@@ -30,7 +30,6 @@ Topics (relative names, so namespaces and remaps work; one node per bridge):
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 from typing import Sequence

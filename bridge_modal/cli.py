@@ -91,6 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="table and plot of a recorded node run (/diagnostics)")
     p.add_argument("bag", help="MCAP file recorded by the node (record_path)")
     p.add_argument("--config", help="node config file, for the warn/error levels in the plot")
+    p.add_argument("--node", help="whose statuses, e.g. /bridge_a/bridge_modal_monitor "
+                                  "(default: the only monitor in the bag)")
     p.add_argument("--png", help="write the plot here")
     p.add_argument("--csv", help="write the rows here")
 
@@ -312,7 +314,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         from bridge_modal.io.node_config import load_monitor_settings
         settings = load_monitor_settings(args.config)
         warn, error = settings.warn, settings.error
-    rows = rows_from_bag(args.bag)
+    rows = rows_from_bag(args.bag, args.node)
     print(summary_table(rows))
     if args.csv:
         write_csv(rows, args.csv)

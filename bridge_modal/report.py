@@ -61,17 +61,34 @@ def write_csv(rows: Sequence[Row], path: str | os.PathLike) -> None:
             w.writerow(line)
 
 
-def rows_from_bag(path: str | os.PathLike) -> list[Row]:
-    """Rows from the ``/diagnostics`` a monitor node published, read from a recorded bag."""
+def rows_from_bag(path: str | os.PathLike, node: str | None = None) -> list[Row]:
+    """Rows from the ``/diagnostics`` a monitor node published, read from a recorded bag.
+    ``node``: whose statuses (the monitor's fully qualified name, its statuses' hardware_id);
+    by default the only monitor in the bag — a bag holding several (two bridges on one graph,
+    recorded by another tool) raises BridgeModalError naming them."""
     from bridge_modal.io.bag import read_bag
 
     rows, t0 = [], None
+    messages = []
+    monitors: set[str] = set()
     for m in read_bag(path):
         t0 = m.log_time_ns if t0 is None else t0
         if not m.topic.endswith("diagnostics") or "DiagnosticArray" not in m.type_name:
             continue
+        messages.append(m)
+        monitors.update(st.hardware_id for st in m.message.status
+                        if st.name.endswith(": solver"))
+    if node is None and len(monitors) > 1:
+        raise BridgeModalError(f"report: {str(path)!r} holds the statuses of several monitors "
+                               f"({', '.join(sorted(monitors))}): give --node")
+    if node is not None and node not in monitors:
+        raise BridgeModalError(f"report: --node {node!r}: no statuses of it in {str(path)!r} "
+                               f"(monitors: {', '.join(sorted(monitors)) or 'none'})")
+    for m in messages:
         modes, vehicles = [], 0
         for st in m.message.status:
+            if node is not None and st.hardware_id != node:
+                continue
             values = {kv.key: kv.value for kv in st.values}
             if st.name.endswith(": solver"):
                 vehicles = int(values.get("vehicles_on_deck") or 0)

@@ -193,3 +193,58 @@ def test_a_warning_from_a_bad_message_is_cleared_by_good_data_of_its_kind():
                             h.solver_status().message == "solved", 5), h.solver_status()
     finally:
         h.close()
+
+
+def test_two_bridges_on_one_graph_record_and_report_only_their_own_statuses(tmp_path):
+    from rclpy.parameter import Parameter
+    from bridge_modal.cli import main
+    from bridge_modal.io.bag import read_bag
+    from bridge_modal.ros.node import ModalMonitor
+    path = tmp_path / "a.mcap"
+    h = Harness(record_path=str(path))
+    other = ModalMonitor(context=h.ctx, namespace="bridge_b", parameter_overrides=[
+        Parameter(k, value=v) for k, v in {"bridge.spans": [20.0], "bridge.flexural_rigidity":
+                                           [1e10], "bridge.mass_per_length": [1e4]}.items()])
+    try:
+        h.ex.add_node(other)
+        h.send_layout([], [], stamp=8.0)
+        h.wait_prediction(expected_bridge_hz([]))
+        assert h.spin_until(lambda: any(st.hardware_id == "/bridge_b/bridge_modal_monitor"
+                                        for d in h.diagnostics for st in d.status), 10)
+        h.spin_until(lambda: False, 1.5)
+    finally:
+        h.ex.remove_node(other)
+        other.destroy_node()
+        h.close()
+    ids = {st.hardware_id for m in read_bag(path) if m.topic == "/diagnostics"
+           for st in m.message.status}
+    assert ids == {"/bridge_modal_monitor"}
+    assert main(["report", str(path), "--csv", str(tmp_path / "r.csv")]) == 0
+
+
+def test_report_of_a_bag_with_two_monitors_asks_which_and_gives_each_its_own(tmp_path):
+    from bridge_modal.cli import main
+    from bridge_modal.io.bag import QoS, BagWriter
+    path = tmp_path / "both.mcap"
+
+    def statuses(prefix, f):
+        return [{"level": 0, "name": f"{prefix}: solver", "message": "solved",
+                 "hardware_id": prefix, "values": [{"key": "vehicles_on_deck", "value": "0"}]},
+                {"level": 0, "name": f"{prefix}: mode 1", "message": "", "hardware_id": prefix,
+                 "values": [{"key": "predicted_hz", "value": repr(f)},
+                            {"key": "bare_hz", "value": repr(f)}]}]
+    with BagWriter(path) as w:
+        w.add_topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", QoS())
+        for i in range(6):
+            prefix, f = ("/a/bridge_modal_monitor", 4.0) if i % 3 else ("/b/bridge_modal_monitor",
+                                                                        9.0)
+            w.write("/diagnostics", {"header": {"stamp": {"sec": i, "nanosec": 0},
+                                                "frame_id": ""},
+                                     "status": statuses(prefix, f)}, (i + 1) * 10**9)
+    assert main(["report", str(path)]) == 2
+    for node, rows in (("/a/bridge_modal_monitor", 4), ("/b/bridge_modal_monitor", 2)):
+        csv_path = tmp_path / f"{rows}.csv"
+        assert main(["report", str(path), "--node", node, "--csv", str(csv_path)]) == 0
+        lines = csv_path.read_text().splitlines()[1:]
+        assert len(lines) == rows
+        assert all(line.split(",")[3] == ("4" if rows == 4 else "9") for line in lines)

@@ -17,6 +17,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from rclpy.clock import Clock as SteadyClock, ClockType
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Imu, JointState, Temperature
 from std_msgs.msg import Float64MultiArray
 
@@ -57,6 +58,10 @@ class Recorder:
         self.failed = ""
         self._logger = node.get_logger()
         self._clock = node.get_clock()
+        # /diagnostics is global: on a graph with two bridges it carries both monitors'
+        # statuses. Only this node's own (its hardware_id) are recorded.
+        self._diagnostics = node.resolve_topic_name("/diagnostics")
+        self._own = f"{node.get_namespace().rstrip('/')}/{node.get_name()}"
         self._writer = BagWriter(path, metadata={"bridge_modal": {
             "recorded_by": node.get_fully_qualified_name()}}, overwrite=False)
         self.path = self._writer.path
@@ -78,12 +83,27 @@ class Recorder:
     def _on_message(self, topic: str, data: bytes) -> None:
         if self.failed:
             return
+        if topic == self._diagnostics:
+            data = self._own_statuses(data)
+            if data is None:
+                return
         try:
             # Log time on the node's clock: simulated time under use_sim_time, so a bag
             # recorded from a replay has the replay's timeline, not the wall clock's.
             self._writer.write_cdr(topic, data, self._clock.now().nanoseconds)
         except OSError as exc:
             self._fail(exc)
+
+    def _own_statuses(self, data: bytes) -> bytes | None:
+        """The /diagnostics message with only this node's statuses (None: none of them)."""
+        msg = deserialize_message(data, DiagnosticArray)
+        mine = [st for st in msg.status if st.hardware_id == self._own]
+        if len(mine) == len(msg.status):
+            return data
+        if not mine:
+            return None
+        msg.status = mine
+        return serialize_message(msg)
 
     def flush(self) -> None:
         """Push the open chunk to the file (a failure stops the recording, see above)."""

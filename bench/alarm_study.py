@@ -38,9 +38,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bridge_modal.io.windows_table import load_csv, parse_time  # noqa: E402
-from bridge_modal.monitoring.alarms import Limits  # noqa: E402
 from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline  # noqa: E402
-from bridge_modal.monitoring.health import HealthSettings, assess_series, summarise  # noqa
+from bridge_modal.monitoring.health import (HealthSettings, assess_series, limits_for,  # noqa
+                                            summarise)
 from bridge_modal.report import plot_control_chart  # noqa: E402
 
 MAST = ROOT / "docs" / "data" / "mast"
@@ -53,8 +53,7 @@ def monitor(train_t, train_F, train_T, t, F, T, model: str, factors: int = 1):
     b = fit_baseline(TrainingSet.of(train_t, train_F, train_T), model, factors=factors)
     s = HealthSettings(model=model, factors=factors, false_alarm_days=FALSE_ALARM_DAYS, k=K,
                        n=N, modes=F.shape[1])
-    lim = Limits.of(b.window_period_s, FALSE_ALARM_DAYS, K, N, len(b.modes), min(b.windows))
-    return b, assess_series(b, s, t, F, T), lim
+    return b, assess_series(b, s, t, F, T), limits_for(b, s)
 
 
 def mast_study(png_dir: Path) -> None:

@@ -39,9 +39,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bridge_modal import oma, solve, twin  # noqa: E402
-import bridge_modal.oma.excitation  # noqa: E402,F401
 from bridge_modal.core.model import Bridge, Scenario  # noqa: E402
 from bridge_modal.monitoring import PredictionHistory, Predictor  # noqa: E402
+from bridge_modal.oma.excitation import BLOCK_S  # noqa: E402
 from bridge_modal.oma.tracking import match_modes  # noqa: E402
 
 SENSORS = [12.5, 33.0, 47.0, 67.5]
@@ -113,7 +113,7 @@ def one_window(job: tuple) -> list:
     w = hist.window(0.0, WINDOW_S)
     # What the identifier sends with each window: the response energy second by second.
     profile = oma.excitation_profile(resp.acceleration_m_s2, FS, f_min_hz=2.0, f_max_hz=20.0)
-    we = hist.window(0.0, WINDOW_S, (oma.excitation.BLOCK_S, profile))
+    we = hist.window(0.0, WINDOW_S, (BLOCK_S, profile))
     modes = oma.identify(resp.acceleration_m_s2, FS, f_min_hz=2.0, f_max_hz=20.0)
     # Temperature moves the modes by up to ~8 %: a wide band, the shape decides.
     matches = match_modes(modes, we.mean_hz[:MODES], shapes, max_relative=0.12)

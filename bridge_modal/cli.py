@@ -478,9 +478,9 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
     from pathlib import Path
     import numpy as np
     from bridge_modal.io.baseline_file import load_baseline, write_baseline
-    from bridge_modal.monitoring.alarms import Limits
     from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline
-    from bridge_modal.monitoring.health import assess_series, check_baseline, summarise
+    from bridge_modal.monitoring.health import (assess_series, check_baseline, limits_for,
+                                                summarise)
     table, settings = _baseline_inputs(args)
     if table.t_s.size == 0:
         raise BridgeModalError("inputs: no window in the chosen time range")
@@ -495,8 +495,7 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
         b = fit_baseline(TrainingSet.of(table.t_s, table.frequency_hz, table.temperature_c,
                                         table.modes), args.model, factors=args.factors,
                          bridge=hs.bridge if settings is not None else None)
-        lim = Limits.of(b.window_period_s, hs.false_alarm_days, hs.k, hs.n, len(b.modes),
-                        min(b.windows))
+        lim = limits_for(b, hs)
         write_baseline(out, b)
         knot = f", freezing knot at {b.knot_c:g} °C" if math.isfinite(b.knot_c) else ""
         print(f"{table.source}: {table.t_s.size} windows, one every "
@@ -531,8 +530,7 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
     for j, k in enumerate(cols):
         F[:, k - 1] = table.frequency_hz[:, j]
     results = assess_series(b, hs, table.t_s, F, table.temperature_c)
-    lim = Limits.of(b.window_period_s, hs.false_alarm_days, hs.k, hs.n, len(b.modes),
-                    min(b.windows))
+    lim = limits_for(b, hs)
     summ = summarise(results, lim.rate_per_window)
     days = (table.t_s[-1] - table.t_s[0]) / 86400.0 if table.t_s.size > 1 else 0.0
     if args.csv:

@@ -24,7 +24,7 @@ from bridge_modal.io.baseline_file import ReadOnlyStore
 from bridge_modal.monitoring import (MeasurementState, MonitorSettings, Prediction, Predictor,
                                      TrafficState, compare, diagnostics_report,
                                      validate_measured)
-from bridge_modal.monitoring.health import open_health
+from bridge_modal.monitoring.health import HealthMonitor, open_health
 from bridge_modal.report import Row
 
 PREFIX = "/bridge_modal_monitor"
@@ -66,7 +66,10 @@ class ReplayResult:
 class OfflineMonitor:
     """The node's logic driven serially by bag messages; time is each message's log time."""
 
-    def __init__(self, settings: MonitorSettings, writer: BagWriter | None = None):
+    def __init__(self, settings: MonitorSettings, writer: BagWriter | None = None,
+                 health: HealthMonitor | None = None):
+        """``health``: the alarm side to drive (e.g. one collecting training windows); by
+        default the one ``settings.health`` describes, its baseline read, never written."""
         self.settings = settings
         self.traffic = TrafficState(settings.bridge, settings.classes, settings.default_class,
                                     settings.tolerance)
@@ -75,8 +78,7 @@ class OfflineMonitor:
         # The node's measurement state machine, on the bag's log time (s). A baseline is
         # read, never written: training offline is `bridge-modal baseline fit`.
         self.result = ReplayResult()
-        health = None
-        if settings.health.baseline_file:
+        if health is None and settings.health.baseline_file:
             health, level, text = open_health(replace(settings.health, training_windows=0),
                                               ReadOnlyStore(settings.health.baseline_file))
             if level != "OK":

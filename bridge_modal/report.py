@@ -68,46 +68,43 @@ def rows_from_bag(path: str | os.PathLike, node: str | None = None) -> list[Row]
     recorded by another tool) raises BridgeModalError naming them."""
     from bridge_modal.io.bag import read_bag
 
-    rows, t0 = [], None
-    messages = []
-    monitors: set[str] = set()
+    # One pass: rows per monitor (statuses grouped by hardware_id), the choice at the end.
+    rows: dict[str, list[Row]] = {}
+    t0 = None
     for m in read_bag(path):
         t0 = m.log_time_ns if t0 is None else t0
         if not m.topic.endswith("diagnostics") or "DiagnosticArray" not in m.type_name:
             continue
-        messages.append(m)
-        monitors.update(st.hardware_id for st in m.message.status
-                        if st.name.endswith(": solver"))
-    if node is None and len(monitors) > 1:
-        raise BridgeModalError(f"report: {str(path)!r} holds the statuses of several monitors "
-                               f"({', '.join(sorted(monitors))}): give --node")
-    if node is not None and node not in monitors:
-        raise BridgeModalError(f"report: --node {node!r}: no statuses of it in {str(path)!r} "
-                               f"(monitors: {', '.join(sorted(monitors)) or 'none'})")
-    for m in messages:
-        modes, vehicles = [], 0
+        modes: dict[str, list[ModeStatus]] = {}
+        vehicles: dict[str, int] = {}
         for st in m.message.status:
-            if node is not None and st.hardware_id != node:
-                continue
             values = {kv.key: kv.value for kv in st.values}
             if st.name.endswith(": solver"):
-                vehicles = int(values.get("vehicles_on_deck") or 0)
+                vehicles[st.hardware_id] = int(values.get("vehicles_on_deck") or 0)
             elif ": mode " in st.name:
                 def num(key: str) -> float:
                     v = values.get(key, "")
                     return float(v) if v else math.nan
                 level = st.level if isinstance(st.level, int) else st.level[0]
-                modes.append(ModeStatus(int(st.name.rsplit(" ", 1)[1]), num("predicted_hz"),
-                                        num("bare_hz"), num("traffic_shift_percent"),
-                                        num("measured_hz"), num("deviation_percent"),
-                                        num("compensated_hz"), _LEVEL_NAMES.get(level, "?"),
-                                        num("compared_hz")))
-        if modes:
-            rows.append(Row((m.log_time_ns - t0) * 1e-9, "diagnostics", vehicles,
-                            tuple(sorted(modes, key=lambda s: s.index))))
+                modes.setdefault(st.hardware_id, []).append(ModeStatus(
+                    int(st.name.rsplit(" ", 1)[1]), num("predicted_hz"), num("bare_hz"),
+                    num("traffic_shift_percent"), num("measured_hz"), num("deviation_percent"),
+                    num("compensated_hz"), _LEVEL_NAMES.get(level, "?"), num("compared_hz")))
+        for who, ms in modes.items():
+            rows.setdefault(who, []).append(Row(
+                (m.log_time_ns - t0) * 1e-9, "diagnostics", vehicles.get(who, 0),
+                tuple(sorted(ms, key=lambda s: s.index))))
     if not rows:
         raise BridgeModalError(f"report: {str(path)!r} holds no mode statuses on /diagnostics")
-    return rows
+    if node is None:
+        if len(rows) > 1:
+            raise BridgeModalError(f"report: {str(path)!r} holds the statuses of several "
+                                   f"monitors ({', '.join(sorted(rows))}): give --node")
+        (node,) = rows
+    if node not in rows:
+        raise BridgeModalError(f"report: --node {node!r}: no statuses of it in {str(path)!r} "
+                               f"(monitors: {', '.join(sorted(rows))})")
+    return rows[node]
 
 
 def summary_table(rows: Sequence[Row], instants: int = 6) -> str:

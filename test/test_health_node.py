@@ -12,7 +12,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from sensor_msgs.msg import Temperature  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
@@ -20,6 +20,7 @@ from bridge_modal import solve  # noqa: E402
 from bridge_modal.core.model import Bridge, Scenario  # noqa: E402
 from bridge_modal.io.identified import identified_statuses  # noqa: E402
 from bridge_modal.oma import IdentifiedMode  # noqa: E402
+from bridge_modal.ros.messages import status_message  # noqa: E402
 from test_node import SPANS, Harness  # noqa: E402
 
 T0 = 1_780_300_800.0          # stamps of the synthetic deployment (s)
@@ -86,10 +87,7 @@ class HealthHarness(Harness):
             self.send_temperature(a + WINDOW / 2, T)
         modes = [IdentifiedMode(float(f), 1e-3, 0.01, math.nan, 0.99, (1.0,), 10) for f in f_hz]
         statuses = identified_statuses("/id", int(a * 1e9), int(b * 1e9), modes, ["a"], 50.0)
-        msg = DiagnosticArray(status=[DiagnosticStatus(
-            level=bytes([s["level"]]), name=s["name"], message=s["message"],
-            hardware_id=s["hardware_id"], values=[KeyValue(key=kv["key"], value=kv["value"])
-                                                  for kv in s["values"]]) for s in statuses])
+        msg = DiagnosticArray(status=[status_message(s) for s in statuses])
         msg.header.stamp.sec = int(b)
         self.pub_ident.publish(msg)
         end = f"{b:.9f}"

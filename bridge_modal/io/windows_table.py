@@ -194,10 +194,9 @@ def load_bag(path: str | os.PathLike, settings) -> WindowTable:
     from bridge_modal.monitoring.health import HealthMonitor
     from bridge_modal.replay import OfflineMonitor
 
-    monitor = OfflineMonitor(settings)
     health = HealthMonitor(replace(settings.health, baseline_file=str(path), training_windows=0))
     health.start_training()
-    monitor.meas.health = health
+    monitor = OfflineMonitor(settings, health=health)
     for m in read_bag(path):
         monitor.feed(m)
     ts = health.training_set()
@@ -244,9 +243,13 @@ def write_table(path: str | os.PathLike, table: WindowTable, extra: dict[str, Se
         w.writerow(["t_s", "temperature_c"] + [f"frequency_hz_{k}" for k in table.modes]
                    + list(extra))
         for i in range(table.t_s.size):
-            def fmt(v):
-                return "" if not (isinstance(v, float) and math.isfinite(v)) and \
-                    not isinstance(v, str) else (v if isinstance(v, str) else f"{v:.10g}")
-            w.writerow([f"{table.t_s[i]:.6f}", fmt(float(table.temperature_c[i]))]
-                       + [fmt(float(v)) for v in table.frequency_hz[i]]
-                       + [fmt(col[i]) for col in extra.values()])
+            w.writerow([f"{table.t_s[i]:.6f}", _cell(table.temperature_c[i])]
+                       + [_cell(v) for v in table.frequency_hz[i]]
+                       + [_cell(col[i]) for col in extra.values()])
+
+
+def _cell(v) -> str:
+    """A CSV cell: text as it is, a number to 10 digits, NaN empty."""
+    if isinstance(v, str):
+        return v
+    return f"{float(v):.10g}" if math.isfinite(v) else ""

@@ -222,7 +222,7 @@ def baseline_from_dict(d: object, where: str = "baseline") -> Baseline:
     if not isinstance(d, dict):
         raise BridgeModalError(f"{where}: expected a mapping, got {type(d).__name__}")
 
-    def arr(key, shape_len=None):
+    def arr(key):
         if key not in d:
             raise BridgeModalError(f"{where}: missing {key!r}")
         try:

@@ -160,6 +160,12 @@ def check_baseline(baseline: Baseline, settings: HealthSettings, where: str) -> 
     return baseline
 
 
+def limits_for(baseline: Baseline, settings: HealthSettings) -> Limits:
+    """The alarm limits of ``baseline`` at the settings' stated rate and persistence."""
+    return Limits.of(baseline.window_period_s, settings.false_alarm_days, settings.k,
+                     settings.n, len(baseline.modes), min(baseline.windows))
+
+
 class HealthMonitor:
     """Training and assessment (see the module doc)."""
 
@@ -191,8 +197,7 @@ class HealthMonitor:
         """Assess against ``baseline`` from now on (persistence restarts)."""
         check_baseline(baseline, self.settings, "baseline")
         s = self.settings
-        self.limits = Limits.of(baseline.window_period_s, s.false_alarm_days, s.k, s.n,
-                                len(baseline.modes), min(baseline.windows))
+        self.limits = limits_for(baseline, s)
         self.baseline = baseline
         self._t2 = Persistence(s.k, s.n)
         self._modes = [Persistence(s.k, s.n) for _ in baseline.modes]
@@ -270,20 +275,20 @@ class HealthMonitor:
         n_train = len(self.training) if self.training is not None else 0
         m = len(f_all)
         nan = (math.nan,) * m
-        if b is None:
-            msg = (f"TRAINING: {n_train} windows collected, no baseline yet" if n_train or
-                   self.training is not None else "TRAINING needed: no baseline (start it with "
-                   "the start_training service or `bridge-modal baseline fit`)")
+
+        def not_assessed(msg: str) -> Assessment:
             return Assessment(end_s, self.state, "STALE", "; ".join([msg] + notes), T,
                               tuple(f_all), nan, nan, nan, ("STALE",) * m,
                               training_windows=n_train)
+        if b is None:
+            return not_assessed(
+                f"TRAINING: {n_train} windows collected, no baseline yet" if n_train or
+                self.training is not None else "TRAINING needed: no baseline (start it with "
+                "the start_training service or `bridge-modal baseline fit`)")
         cols = [k - 1 for k in b.modes]
         f = f_all[cols]
         if b.needs_temperature and not math.isfinite(T):
-            msg = "not assessed: no valid temperature for the window"
-            return Assessment(end_s, self.state, "STALE", "; ".join([msg] + notes), T,
-                              tuple(f_all), nan, nan, nan, ("STALE",) * m,
-                              training_windows=n_train)
+            return not_assessed("not assessed: no valid temperature for the window")
         lo, hi = b.temperature_range_c
         if math.isfinite(T) and math.isfinite(lo) and not (lo - EXTRAPOLATION_C <= T <= hi +
                                                            EXTRAPOLATION_C):
@@ -321,8 +326,7 @@ class HealthMonitor:
         else:
             level, msg = "STALE", "not assessed: too few modes identified"
         if drifting:
-            zz = self._ewma.z / np.sqrt(np.diag(b.residual_cov) * self._ewma.scale)
-            j = int(np.argmax(np.abs(zz)))
+            j = int(np.argmax(np.abs(self._ewma.z / sd)))      # the mode furthest off, in σ
             msg = (f"ALARM: drift — the residuals' running mean is beyond its limit (largest: "
                    f"mode {b.modes[j]}, {self._ewma.z[j] / expected[j] * 100:+.2f} %)"
                    + ("" if level != "ERROR" else "; " + msg))
@@ -374,7 +378,7 @@ class HealthMonitor:
         limits are recomputed)."""
         new = HealthMonitor(settings, None, self.store)
         if self.baseline is not None:
-            new.use(replace(self.baseline))
+            new.use(self.baseline)
         new.training, new.problem, new.problem_level = (self.training, self.problem,
                                                        self.problem_level)
         return new

@@ -36,8 +36,5 @@ def excitation_profile(acc: np.ndarray, sample_rate_hz: float, *, f_min_hz: floa
     band = signal.sosfiltfilt(sos, a - a.mean(axis=0), axis=0, padlen=max(0, pad))
     e = np.sum(band ** 2, axis=1)
     n = max(1, int(round(block_s * fs)))
-    blocks = -(-e.size // n)
-    out = np.empty(blocks)
-    for k in range(blocks):
-        out[k] = float(np.mean(e[k * n:(k + 1) * n]))
-    return out
+    starts = np.arange(0, e.size, n)
+    return np.add.reduceat(e, starts) / np.diff(np.append(starts, e.size))

@@ -24,7 +24,7 @@ import struct
 import threading
 from typing import Sequence
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -38,6 +38,7 @@ from bridge_modal.io.identified import identified_statuses
 from bridge_modal.oma import excitation_profile, identify
 from bridge_modal.oma.excitation import BLOCK_S as EXCITATION_BLOCK_S
 from bridge_modal.oma.windowing import NS, Window, WindowAssembler
+from bridge_modal.ros.messages import status_message
 
 NODE_NAME = "bridge_modal_identifier"
 PARAMETERS = (
@@ -200,14 +201,14 @@ class ModalIdentifier(Node):
                     self._status = (2, f"window ending {w.end_ns} not identified: {exc}")
                 self._publish_status()
                 continue
-            prefix = f"{self.get_namespace().rstrip('/')}/{self.get_name()}"
+            prefix = self.get_fully_qualified_name()
             arr = DiagnosticArray()
             arr.header.stamp.sec, arr.header.stamp.nanosec = divmod(w.end_ns, NS)
             pos = dict(zip(s.sensors, s.positions))
             for st in identified_statuses(prefix, w.start_ns, w.end_ns, modes, w.sensors, s.fs,
                                           w.problems, [pos[n] for n in w.sensors],
                                           profile, EXCITATION_BLOCK_S):
-                arr.status.append(_status_msg(st))
+                arr.status.append(status_message(st))
             with self._lock:
                 self._windows += 1
                 self._status = ((1, "; ".join(w.problems)) if w.problems else
@@ -222,13 +223,13 @@ class ModalIdentifier(Node):
             level, text = self._status
             skipped = list(self._assembler.skipped[-3:])
             nxt = self._assembler.next_end_ns
-        prefix = f"{self.get_namespace().rstrip('/')}/{self.get_name()}"
+        prefix = self.get_fully_qualified_name()
         st = {"level": max(level, 1 if skipped else 0), "name": f"{prefix}: identifier",
               "message": text, "hardware_id": prefix,
               "values": [{"key": "windows", "value": str(self._windows)},
                          {"key": "next_window_end_ns", "value": "" if nxt is None else str(nxt)},
                          {"key": "skipped_windows", "value": " | ".join(skipped)}]}
-        arr = DiagnosticArray(status=[_status_msg(st)])
+        arr = DiagnosticArray(status=[status_message(st)])
         arr.header.stamp = self.get_clock().now().to_msg()
         if self._running and self.context.ok():
             try:
@@ -243,13 +244,6 @@ class ModalIdentifier(Node):
             self._wake.notify_all()
         self._thread.join(timeout=10.0)
         super().destroy_node()
-
-
-def _status_msg(st: dict) -> DiagnosticStatus:
-    return DiagnosticStatus(level=bytes([st["level"]]), name=st["name"], message=st["message"],
-                            hardware_id=st["hardware_id"],
-                            values=[KeyValue(key=kv["key"], value=kv["value"])
-                                    for kv in st["values"]])
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -30,11 +30,12 @@ Topics (relative names, so namespaces and remaps work; one node per bridge):
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from typing import Sequence
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock as SteadyClock, ClockType
 from rclpy.node import Node
@@ -50,6 +51,7 @@ from bridge_modal.monitoring.health import open_health
 from bridge_modal.monitoring import (DEFAULTS, LEVELS, MeasurementState, MonitorSettings,
                                      Prediction, Predictor, SolveSchedule, TrafficState,
                                      diagnostics_report, validate_measured)
+from bridge_modal.ros.messages import status_message
 from bridge_modal.ros.recorder import Recorder
 
 NODE_NAME = "bridge_modal_monitor"
@@ -339,39 +341,33 @@ class ModalMonitor(Node):
             self._report("WARN", f"temperature dropped: {exc}", "temperature")
 
     def _on_start_training(self, request, response):
-        with self._lock:
-            health = self._meas.health
-            try:
-                if health is None:
-                    raise BridgeModalError("baseline_file: not set, so there is nothing to train")
-                response.message = health.start_training()
-                response.success = True
-            except BridgeModalError as exc:
-                response.success, response.message = False, str(exc)
-        self.get_logger().info(f"start_training: {response.message}")
-        self._publish_diagnostics()
-        return response
+        return self._training_service("start_training", lambda h: h.start_training(),
+                                      response)
 
     def _on_stop_training(self, request, response):
+        def stop(health) -> str:
+            b = health.stop_training()
+            knot = f", freezing knot {b.knot_c:g} °C" if math.isfinite(b.knot_c) else ""
+            return (f"baseline fitted ({b.model} model{knot}, {min(b.windows)} windows) and "
+                    f"saved to {health.settings.baseline_file}")
+        return self._training_service("stop_training", stop, response)
+
+    def _training_service(self, name: str, action, response):
+        """Run ``action(health)`` for a std_srvs/Trigger call: its text is the answer; a
+        BridgeModalError is a failed answer with the reason (a fitted baseline that could not
+        be saved is in use all the same, but the answer is a failure: it is not on disk)."""
         with self._lock:
             health = self._meas.health
             try:
                 if health is None:
                     raise BridgeModalError("baseline_file: not set, so there is nothing to train")
-                b = health.stop_training()
-                knot = f", freezing knot {b.knot_c:g} °C" if b.knot_c == b.knot_c else ""
-                response.success = True
-                response.message = (f"baseline fitted ({b.model} model{knot}, "
-                                    f"{min(b.windows)} windows) and saved to "
-                                    f"{health.settings.baseline_file}")
+                response.message, response.success = action(health), True
             except BridgeModalError as exc:
-                # A fitted baseline that could not be saved is in use all the same; the
-                # message says so, and success is false: it is not on disk.
                 response.success, response.message = False, str(exc)
         if response.success:
-            self.get_logger().info(f"stop_training: {response.message}")
+            self.get_logger().info(f"{name}: {response.message}")
         else:
-            self.get_logger().error(f"stop_training: {response.message}")
+            self.get_logger().error(f"{name}: {response.message}")
         self._publish_diagnostics()
         return response
 
@@ -449,15 +445,10 @@ class ModalMonitor(Node):
         # while traffic stands still. The layout's own stamp is a value of the solver status.
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
-        prefix = f"{self.get_namespace().rstrip('/')}/{self.get_name()}"
-        for st in diagnostics_report(prefix, pred, s, measured, age, compared_hz=against,
-                                     problem=problem, problem_level=problem_level,
-                                     window=window, matched=matched, health=health,
-                                     assessment=assessment, defaulted=defaulted):
-            arr.status.append(DiagnosticStatus(
-                level=bytes([st["level"]]), name=st["name"], message=st["message"],
-                hardware_id=st["hardware_id"],
-                values=[KeyValue(key=kv["key"], value=kv["value"]) for kv in st["values"]]))
+        arr.status = [status_message(st) for st in diagnostics_report(
+            self.get_fully_qualified_name(), pred, s, measured, age, compared_hz=against,
+            problem=problem, problem_level=problem_level, window=window, matched=matched,
+            health=health, assessment=assessment, defaulted=defaulted)]
         self._publish(self._pub_diag, arr)
 
     def _publish(self, publisher, msg) -> None:

@@ -61,7 +61,7 @@ class Recorder:
         # /diagnostics is global: on a graph with two bridges it carries both monitors'
         # statuses. Only this node's own (its hardware_id) are recorded.
         self._diagnostics = node.resolve_topic_name("/diagnostics")
-        self._own = f"{node.get_namespace().rstrip('/')}/{node.get_name()}"
+        self._own = node.get_fully_qualified_name()
         self._writer = BagWriter(path, metadata={"bridge_modal": {
             "recorded_by": node.get_fully_qualified_name()}}, overwrite=False)
         self.path = self._writer.path

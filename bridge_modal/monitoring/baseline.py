@@ -395,8 +395,9 @@ def fit_baseline(data: TrainingSet, model: str = "temperature", *, factors: int 
             ok = np.isfinite(res).any(axis=0)
             return float(np.sum(np.nanmean(res[:, ok] ** 2, axis=0)
                                 / np.maximum(raw_std[ok] ** 2, 1e-30)))
-        best_res = _cv_temperature(T, F, math.nan)
-        best = score(best_res)
+        linear_res = _cv_temperature(T, F, math.nan)
+        linear = score(linear_res)
+        best, best_res = math.inf, linear_res
         Ts = np.sort(T[T_ok])
         if Ts.size > 2 * MIN_BELOW_KNOT:
             lo = max(KNOT_RANGE_C[0], float(Ts[MIN_BELOW_KNOT]))
@@ -405,11 +406,14 @@ def fit_baseline(data: TrainingSet, model: str = "temperature", *, factors: int 
                 if np.sum(Ts < k) < MIN_BELOW_KNOT or np.sum(Ts > k) < MIN_BELOW_KNOT:
                     continue
                 res = _cv_temperature(T, F, float(k))
-                if np.any(np.isfinite(best_res).any(axis=0) & ~np.isfinite(res).any(axis=0)):
+                if np.any(np.isfinite(linear_res).any(axis=0) & ~np.isfinite(res).any(axis=0)):
                     continue        # some mode has too few windows below this knot
                 s = score(res)
-                if s < best * (1.0 - HINGE_GAIN) and s < best:
+                if s < best:
                     best, best_res, knot = s, res, float(k)
+        # The best knot, if it beats the plain linear model by HINGE_GAIN; else no hinge.
+        if not best < linear * (1.0 - HINGE_GAIN):
+            best_res, knot = linear_res, math.nan
         coef = np.zeros((m, 3))
         kept = np.zeros(m, int)
         for j in range(m):

@@ -43,6 +43,7 @@ setup(
         "console_scripts": [
             "bridge-modal = bridge_modal.cli:main",
             "modal_monitor = bridge_modal.ros.node:main",
+            "managed_monitor = bridge_modal.ros.managed:main",
             "modal_identifier = bridge_modal.ros.identifier:main",
         ],
     },

@@ -259,6 +259,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
                 yield m
         result = replay(args.bag, settings, outputs=out / "outputs.mcap", progress=stream)
     elapsed = time.perf_counter() - t0
+    _warn_damaged(args.bag, result.damaged, "replayed")
     if not result.rows:
         raise BridgeModalError(f"replay: {args.bag!r}: no layout could be solved"
                                + (f" ({result.problems[0]})" if result.problems else ""))
@@ -278,6 +279,12 @@ def _cmd_replay(args: argparse.Namespace) -> int:
               f"{summ.alarm_windows} in alarm ({summ.episodes} episode(s))")
     print(f"wrote {out / 'predictions.csv'}, {out / 'outputs.mcap'}, {out / 'plot.png'}")
     return 0
+
+
+def _warn_damaged(bag: str, damaged: Sequence[str], done: str) -> None:
+    """One warning line per corrupted part of ``bag`` that was skipped."""
+    for text in damaged:
+        sys.stderr.write(f"bridge-modal: warning: bag {bag!r}: {text}; {done} the rest\n")
 
 
 def _replay_publish(args: argparse.Namespace) -> int:
@@ -314,7 +321,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
         from bridge_modal.io.node_config import load_monitor_settings
         settings = load_monitor_settings(args.config)
         warn, error = settings.warn, settings.error
-    rows = rows_from_bag(args.bag, args.node)
+    damaged: list[str] = []
+    rows = rows_from_bag(args.bag, args.node, damaged=damaged)
+    _warn_damaged(args.bag, damaged, "reported")
     print(summary_table(rows))
     if args.csv:
         write_csv(rows, args.csv)

@@ -25,6 +25,7 @@ from bridge_modal.monitoring import (MeasurementState, MonitorSettings, Predicti
                                      TrafficState, compare, diagnostics_report,
                                      validate_measured)
 from bridge_modal.monitoring.health import HealthMonitor, open_health
+from bridge_modal.monitoring.state import stamp_ns
 from bridge_modal.report import Row
 
 PREFIX = "/bridge_modal_monitor"
@@ -54,6 +55,8 @@ class ReplayResult:
         messages: bag messages read.
         assessments: the health judgement of each measurement window (with a
             ``baseline_file``), in order.
+        damaged: the corrupted parts of the bag that were skipped (one line each); the rest
+            was replayed.
     """
 
     rows: list[Row] = field(default_factory=list)
@@ -61,6 +64,7 @@ class ReplayResult:
     problems: list[str] = field(default_factory=list)
     messages: int = 0
     assessments: list = field(default_factory=list)
+    damaged: list[str] = field(default_factory=list)
 
 
 class OfflineMonitor:
@@ -104,8 +108,8 @@ class OfflineMonitor:
                 try:
                     self.traffic.update_parameters(st.name, {kv.key: kv.value
                                                              for kv in st.values},
-                                                   self.last_layout[2] if self.last_layout
-                                                   else None)
+                                                   self.last_layout[2] * 1e-9
+                                                   if self.last_layout else None)
                 except BridgeModalError as exc:
                     problems.append(str(exc))
             if problems:
@@ -116,7 +120,7 @@ class OfflineMonitor:
             if self.last_layout is not None:
                 self._solve(*self.last_layout, m.log_time_ns, retry=True)
         elif kind == "positions":
-            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            stamp = stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
             self.last_layout = (list(msg.name), list(msg.position), stamp)
             self._solve(*self.last_layout, m.log_time_ns)
         elif kind == "identified":
@@ -134,7 +138,8 @@ class OfflineMonitor:
                                             "window", "identified")
         elif kind == "temperature":
             try:
-                self.meas.temperature(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
+                self.meas.temperature(stamp_ns(msg.header.stamp.sec,
+                                               msg.header.stamp.nanosec) * 1e-9,
                                       float(msg.temperature), msg.header.frame_id)
                 self.meas.good("temperature")
             except BridgeModalError as exc:
@@ -148,13 +153,14 @@ class OfflineMonitor:
             self.meas.good("measured")
             # Every layout is solved as it comes, so nothing is pending: the current
             # prediction is the one of this moment (before the first, the measurement waits).
-            layout_s = self.last_layout[2] if self.last_layout else None
+            layout_s = self.last_layout[2] * 1e-9 if self.last_layout else None
             if self.meas.plain(f, m.log_time_ns * 1e-9, layout_s, self.prediction,
                                solve_pending=False):
                 self._emit("measurement", m.log_time_ns)
 
-    def _solve(self, names: list, positions: list, stamp_s: float, t_ns: int,
+    def _solve(self, names: list, positions: list, layout_ns: int, t_ns: int,
                retry: bool = False) -> None:
+        stamp_s = layout_ns * 1e-9
         try:
             scenario = self.traffic.scenario(names, positions, stamp_s)
         except BridgeModalError as exc:
@@ -171,7 +177,7 @@ class OfflineMonitor:
             return
         self.traffic.mark_solved(scenario)
         # Solve time is wall clock: kept out so that replays repeat exactly.
-        self.prediction = Prediction(stamp_s, predicted, self.predictor.bare_hz, result, 0.0)
+        self.prediction = Prediction(layout_ns, predicted, self.predictor.bare_hz, result, 0.0)
         self.result.predictions.append((stamp_s, predicted))
         self.meas.solved(self.prediction)
         if self._writer is not None:
@@ -234,12 +240,15 @@ def replay(path: str | os.PathLike, settings: MonitorSettings, *,
             writer.add_topic(topic if topic.startswith("/") else "/" + topic, type_name, qos)
     monitor = OfflineMonitor(settings, writer)
     try:
-        stream: Iterable[BagMessage] = read_bag(path)
+        stream: Iterable[BagMessage] = read_bag(path, damaged=monitor.result.damaged)
         for m in (progress(stream) if progress else stream):
             monitor.feed(m)
     finally:
         if writer is not None:
             writer.close()
+    if monitor.result.messages == 0 and monitor.result.damaged:
+        raise BridgeModalError(f"bag: {str(path)!r} has no readable chunk "
+                               f"({monitor.result.damaged[0]})")
     if monitor.result.messages == 0:
         raise BridgeModalError(f"replay: {str(path)!r} holds no messages")
     return monitor.result

@@ -61,17 +61,19 @@ def write_csv(rows: Sequence[Row], path: str | os.PathLike) -> None:
             w.writerow(line)
 
 
-def rows_from_bag(path: str | os.PathLike, node: str | None = None) -> list[Row]:
+def rows_from_bag(path: str | os.PathLike, node: str | None = None,
+                  damaged: list[str] | None = None) -> list[Row]:
     """Rows from the ``/diagnostics`` a monitor node published, read from a recorded bag.
     ``node``: whose statuses (the monitor's fully qualified name, its statuses' hardware_id);
     by default the only monitor in the bag — a bag holding several (two bridges on one graph,
-    recorded by another tool) raises BridgeModalError naming them."""
+    recorded by another tool) raises BridgeModalError naming them. ``damaged``: skip the
+    corrupted chunks of the bag, each described in this list (see ``io.bag.read_bag``)."""
     from bridge_modal.io.bag import read_bag
 
     # One pass: rows per monitor (statuses grouped by hardware_id), the choice at the end.
     rows: dict[str, list[Row]] = {}
     t0 = None
-    for m in read_bag(path):
+    for m in read_bag(path, damaged=damaged):
         t0 = m.log_time_ns if t0 is None else t0
         if not m.topic.endswith("diagnostics") or "DiagnosticArray" not in m.type_name:
             continue
@@ -95,7 +97,8 @@ def rows_from_bag(path: str | os.PathLike, node: str | None = None) -> list[Row]
                 (m.log_time_ns - t0) * 1e-9, "diagnostics", vehicles.get(who, 0),
                 tuple(sorted(ms, key=lambda s: s.index))))
     if not rows:
-        raise BridgeModalError(f"report: {str(path)!r} holds no mode statuses on /diagnostics")
+        raise BridgeModalError(f"report: {str(path)!r} holds no mode statuses on /diagnostics"
+                               + (f" that can be read ({damaged[0]})" if damaged else ""))
     if node is None:
         if len(rows) > 1:
             raise BridgeModalError(f"report: {str(path)!r} holds the statuses of several "

@@ -226,6 +226,20 @@ def test_temperature_readings_are_validated_and_go_stale():
         th.add(10.0, 11.0, "deck_1")
 
 
+def test_temperature_history_keeps_a_day_not_months():
+    # One reading every 5 minutes for 30 days: a day and the timeout are kept (plus the
+    # reading before them), and the last hour's window is still the hour's mean.
+    th = TemperatureHistory(timeout_s=3600.0)
+    step, days = 300.0, 30
+    for k in range(int(days * 86400 / step) + 1):
+        th.add(k * step, 10.0 + (k % 12))
+    assert len(th) == int((86400 + 3600) / step) + 1
+    end = days * 86400.0
+    inside = [10.0 + (k % 12) for k in range(int(days * 86400 / step) + 1)
+              if end - 3600.0 <= k * step <= end]
+    assert th.window(end - 3600.0, end).mean_c == pytest.approx(sum(inside) / len(inside))
+
+
 # --- the file ------------------------------------------------------------------------------
 def test_baseline_file_round_trips_and_is_never_overwritten(tmp_path):
     t, F, T, *_ = thermal_data()

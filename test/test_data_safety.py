@@ -96,6 +96,71 @@ def test_a_corrupted_bag_is_one_line_for_replay_and_report(tmp_path):
     one_line_error(cli("report", str(bad)), "bad.mcap")
 
 
+def chunked_copy(src, dst, per_chunk: int) -> int:
+    """``src`` rewritten with a chunk closed after every ``per_chunk`` messages (as the
+    recorder's flushes do); returns the message count."""
+    from bridge_modal.io.bag import read_bag
+    n = 0
+    with BagWriter(dst) as w:
+        for m in read_bag(src, decode=False):
+            if n and n % per_chunk == 0:
+                w.flush()
+            if m.topic not in w._channels:
+                w.add_topic(m.topic, m.type_name, m.qos)
+            w.write_cdr(m.topic, m.data, m.log_time_ns)
+            n += 1
+    return n
+
+
+def test_replay_and_report_go_on_past_a_corrupted_chunk(tmp_path):
+    # Chunk 3 (messages 450…599) garbled: those 150 messages are lost, one warning names the
+    # chunk, and every layout before it is predicted exactly as from the intact file.
+    from mcap.reader import make_reader
+    from bridge_modal.io.node_config import load_monitor_settings
+    from bridge_modal.replay import replay
+    good, bad = tmp_path / "good.mcap", tmp_path / "bad.mcap"
+    total = chunked_copy(ROOT / "bags" / "2_mixed_three_span.mcap", good, 150)
+    with open(good, "rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert len(chunks) == -(-total // 150)
+    hit = chunks[3]
+    data = bytearray(good.read_bytes())
+    middle = hit.chunk_start_offset + hit.chunk_length // 2
+    for k in range(middle, middle + 64):
+        data[k] ^= 0x5A
+    bad.write_bytes(bytes(data))
+
+    settings = load_monitor_settings(ROOT / "config" / "three_span_paper.yaml")
+    whole, hurt = replay(good, settings), replay(bad, settings)
+    assert hurt.messages == whole.messages - 150
+    assert len(hurt.damaged) == 1 and f"chunk at byte {hit.chunk_start_offset}" in hurt.damaged[0]
+    before = [p for p in whole.predictions if p[0] * 1e9 < hit.message_start_time]
+    assert before and hurt.predictions[:len(before)] == before
+    assert len(hurt.predictions) > len(before)         # and it went on after the damage
+
+    r = cli("replay", str(bad), "--config", str(ROOT / "config" / "three_span_paper.yaml"),
+            "--out", str(tmp_path / "o"))
+    assert r.returncode == 0, r.stderr
+    warnings = [line for line in r.stderr.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and "replayed the rest" in warnings[0], r.stderr
+    assert "Traceback" not in r.stderr
+
+    # The node's outputs (what `report` reads), chunked and garbled the same way.
+    outputs, bad_out = tmp_path / "outputs.mcap", tmp_path / "bad_outputs.mcap"
+    chunked_copy(tmp_path / "o" / "outputs.mcap", outputs, 40)
+    with open(outputs, "rb") as f:
+        hit = make_reader(f).get_summary().chunk_indexes[1]
+    data = bytearray(outputs.read_bytes())
+    middle = hit.chunk_start_offset + hit.chunk_length // 2
+    for k in range(middle, middle + 64):
+        data[k] ^= 0x5A
+    bad_out.write_bytes(bytes(data))
+    r = cli("report", str(bad_out))
+    assert r.returncode == 0, r.stderr
+    warnings = [line for line in r.stderr.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and "reported the rest" in warnings[0], r.stderr
+
+
 def test_a_missing_params_file_is_one_line():
     r = subprocess.run([os.path.dirname(sys.executable) + "/modal_monitor", "--ros-args",
                         "--params-file", "/no/such/params.yaml"], capture_output=True,

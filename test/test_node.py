@@ -300,11 +300,52 @@ def test_invalid_parameters_at_start_and_rejected_updates():
         res = node.set_parameters([Parameter("warn_deviation_percent", value=5.0)])
         assert not res[0].successful
         assert "error_deviation_percent: must be ≥ warn_deviation_percent" in res[0].reason
+        # Outside the descriptor's range: rclpy refuses it, naming the parameter and value.
         res = node.set_parameters([Parameter("modes", value=0)])
-        assert not res[0].successful and "modes: must be an integer" in res[0].reason
+        assert not res[0].successful and "modes out of range" in res[0].reason \
+            and "value: 0" in res[0].reason
         res = node.set_parameters([Parameter("bridge.spans", value=[30.0, 30.0])])
         assert res[0].successful
         assert list(node.get_parameter("bridge.spans").value) == [30.0, 30.0]
         node.destroy_node()
     finally:
         ctx.try_shutdown()
+
+
+def test_a_bad_file_in_a_parameter_update_is_rejected_and_the_node_goes_on(h, tmp_path):
+    # A Latin-1 or a 5000-deep YAML used to escape the callback and kill the node.
+    latin = tmp_path / "latin.yaml"
+    latin.write_bytes("car: {body_mass: 1200.0}  # Zürich\n".encode("latin-1"))
+    deep = tmp_path / "deep.yaml"
+    deep.write_text("car: " + "[" * 5000 + "]" * 5000 + "\n")
+    for path, needle in ((latin, "not UTF-8"), (deep, "deep")):
+        (res,) = h.node.set_parameters([Parameter("vehicle_classes_file", value=str(path))])
+        assert not res.successful and needle in res.reason, res.reason
+        assert h.node.get_parameter("vehicle_classes_file").value == str(CLASSES)
+    h.send_layout(["c"], [10.0], stamp=2.0)
+    h.send_parameters({"c": {"class": "car"}})
+    classes = load_vehicle_classes(CLASSES)
+    h.wait_prediction(expected_bridge_hz([("c", 10.0, classes["car"])]))
+
+
+def test_a_failing_solve_is_an_error_the_last_prediction_stays_and_the_next_is_solved(h):
+    # Fault injection into the core (not into ROS): the solve of one layout raises.
+    bare = expected_bridge_hz([])
+    h.send_layout([], [], stamp=1.0)
+    h.wait_prediction(bare)
+    real = h.node._predictor.predict
+
+    def broken(scenario):
+        raise FloatingPointError("overflow in the count")
+    h.node._predictor.predict = broken
+    truck = load_vehicle_classes(CLASSES)["anchor_truck"]
+    h.send_parameters({"t": {"class": "anchor_truck"}})
+    h.send_layout(["t"], [12.0], stamp=2.0)
+    assert h.spin_until(lambda: h.solver_status() is not None and
+                        "solve failed (FloatingPointError)" in h.solver_status().message, 10)
+    assert h.solver_status().level == DiagnosticStatus.ERROR
+    assert np.allclose(h.node.latest_prediction().predicted_hz, bare, rtol=1e-12)
+    h.node._predictor.predict = real
+    h.send_layout(["t"], [13.0], stamp=3.0)
+    h.wait_prediction(expected_bridge_hz([("t", 13.0, truck)]))
+    assert h.spin_until(lambda: h.solver_status().level == DiagnosticStatus.OK, 5)

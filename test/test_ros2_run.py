@@ -124,7 +124,7 @@ def _node_env():
 
 
 def test_help_prints_usage_and_starts_nothing():
-    for exe in ("modal_monitor", "modal_identifier"):
+    for exe in ("modal_monitor", "managed_monitor", "modal_identifier"):
         r = subprocess.run([str(Path(sys.executable).parent / exe), "--help"],
                            capture_output=True, text=True, timeout=60, env=_node_env())
         assert r.returncode == 0 and "usage:" in r.stdout and "parameters:" in r.stdout

@@ -139,7 +139,7 @@ def test_recording_log_time_follows_the_node_clock_under_sim_time(tmp_path):
             assert h.spin_until(lambda: h.node.get_clock().now().nanoseconds == sec * 10**9, 5)
             h.send_layout(["c"], [x], stamp=float(sec))
             assert h.spin_until(lambda: h.node.latest_prediction() is not None and
-                                h.node.latest_prediction().stamp_s == float(sec), 5)
+                                h.node.latest_prediction().stamp_ns == sec * 10**9, 5)
             h.spin_until(lambda: False, 0.3)
     finally:
         h.close()
@@ -248,3 +248,77 @@ def test_report_of_a_bag_with_two_monitors_asks_which_and_gives_each_its_own(tmp
         lines = csv_path.read_text().splitlines()[1:]
         assert len(lines) == rows
         assert all(line.split(",")[3] == ("4" if rows == 4 else "9") for line in lines)
+
+
+# A stamp at today's epoch whose nanoseconds a float second cannot hold (1765000000.123456789 s
+# as a double is ...123456716).
+EPOCH_SEC, EPOCH_NSEC = 1_765_000_000, 123_456_789
+
+
+def test_a_layout_stamp_comes_back_exactly_in_the_nanosecond():
+    from sensor_msgs.msg import JointState
+    assert f"{EPOCH_SEC + EPOCH_NSEC * 1e-9:.9f}" != f"{EPOCH_SEC}.{EPOCH_NSEC:09d}"
+    h = Harness()
+    try:
+        msg = JointState(name=[], position=[])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = EPOCH_SEC, EPOCH_NSEC
+        h.pub_pos.publish(msg)
+        h.wait_prediction(expected_bridge_hz([]))
+        assert h.node.latest_prediction().stamp_ns == EPOCH_SEC * 10**9 + EPOCH_NSEC
+        assert h.spin_until(lambda: h.solver_status() is not None and {
+            kv.key: kv.value for kv in h.solver_status().values}.get("layout_stamp_s") ==
+            f"{EPOCH_SEC}.{EPOCH_NSEC:09d}", 5), h.solver_status()
+    finally:
+        h.close()
+
+
+def test_the_offline_replay_keeps_layout_stamps_exact(tmp_path):
+    from bridge_modal.io.bag import TOPICS, BagWriter, read_bag
+    from bridge_modal.monitoring import MonitorSettings
+    from bridge_modal.replay import replay
+    bag = tmp_path / "in.mcap"
+    with BagWriter(bag) as w:
+        w.add_topic("/traffic/vehicle_positions", *TOPICS["traffic/vehicle_positions"])
+        w.write("/traffic/vehicle_positions", {
+            "header": {"stamp": {"sec": EPOCH_SEC, "nanosec": EPOCH_NSEC}, "frame_id": ""},
+            "name": [], "position": [], "velocity": [], "effort": []}, 10**9)
+    replay(bag, MonitorSettings({"bridge.spans": [20.0], "bridge.flexural_rigidity": [1e9],
+                                 "bridge.mass_per_length": [1e3]}), outputs=tmp_path / "o.mcap")
+    (solver,) = [st for m in read_bag(tmp_path / "o.mcap") if m.topic == "/diagnostics"
+                 for st in m.message.status if st.name.endswith(": solver")]
+    assert {kv.key: kv.value for kv in solver.values}["layout_stamp_s"] == \
+        f"{EPOCH_SEC}.{EPOCH_NSEC:09d}"
+
+
+def test_descriptors_carry_the_ranges_the_settings_enforce():
+    # The range is visible to `ros2 param describe`, and a value outside it is refused with a
+    # reason while the node keeps its value; the settings refuse the same value by name.
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    from bridge_modal.errors import BridgeModalError
+    from bridge_modal.monitoring import MonitorSettings
+    h = Harness()
+    try:
+        (d,) = h.node.describe_parameters(["modes"])
+        assert (d.integer_range[0].from_value, d.integer_range[0].to_value) == (1, 100)
+        (d,) = h.node.describe_parameters(["ewma_lambda"])
+        assert (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) == \
+            (0.0, 0.99)
+        (d,) = h.node.describe_parameters(["max_solve_rate_hz"])
+        assert d.additional_constraints == "> 0"
+        client = h.tester.create_client(SetParameters, "/bridge_modal_monitor/set_parameters")
+        assert client.wait_for_service(timeout_sec=10)
+        future = client.call_async(SetParameters.Request(parameters=[
+            Parameter("modes", value=101).to_parameter_msg()]))
+        assert h.spin_until(future.done, 10)
+        (result,) = future.result().results
+        assert not result.successful and result.reason
+        assert h.node.get_parameter("modes").value == 3
+        base = {"bridge.spans": [20.0], "bridge.flexural_rigidity": [1e9],
+                "bridge.mass_per_length": [1e3]}
+        for name, bad in (("modes", 101), ("ewma_lambda", 1.0), ("position_tolerance_m", 11.0),
+                          ("max_solve_rate_hz", 0.0)):
+            with pytest.raises(BridgeModalError, match=f"^{name}: must be"):
+                MonitorSettings({**base, name: bad})
+    finally:
+        h.close()

@@ -14,15 +14,17 @@ an empty trailing sequence, which rosbags rejects) and it needs no ROS install.
 
 from __future__ import annotations
 
+import heapq
 import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO, Iterator
 
 from mcap.exceptions import McapError
+from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
-from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.records import Channel, Chunk, Message, Schema
 from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
@@ -215,15 +217,66 @@ class BagMessage:
     qos: QoS
 
 
-def read_bag(path: str | os.PathLike, *, decode: bool = True) -> Iterator[BagMessage]:
+def _salvaged(f: BinaryIO, damaged: list[str]):
+    """(schema, channel, message) of every chunk of an indexed MCAP file that can be read, in
+    log-time order; each chunk that cannot (bad CRC, failed decompression, bad length) is
+    skipped and described in ``damaged``. None if the file has no chunk index to go by."""
+    try:
+        summary = make_reader(f).get_summary()
+    except Exception:  # noqa: BLE001 - no usable summary: the caller reads the stream instead
+        return None
+    if summary is None or not summary.chunk_indexes:
+        return None
+    chunks = sorted(summary.chunk_indexes, key=lambda c: (c.message_start_time,
+                                                          c.chunk_start_offset))
+
+    def messages():
+        # Chunks may overlap in time: a chunk is opened once the next message due is not
+        # earlier than its start, and messages come out of one heap (as mcap's reader does).
+        pending: list = []
+        k = 0
+        while k < len(chunks) or pending:
+            while k < len(chunks) and (not pending or chunks[k].message_start_time <=
+                                       pending[0][0]):
+                ci = chunks[k]
+                k += 1
+                try:
+                    f.seek(ci.chunk_start_offset + 1 + 8)
+                    records = list(breakup_chunk(Chunk.read(ReadDataStream(f)),
+                                                 validate_crc=True))
+                except Exception as exc:  # noqa: BLE001 - whatever the damage raises
+                    damaged.append(f"chunk at byte {ci.chunk_start_offset} (log time "
+                                   f"{ci.message_start_time * 1e-9:.3f}–"
+                                   f"{ci.message_end_time * 1e-9:.3f} s) skipped: "
+                                   f"{type(exc).__name__}: {exc}")
+                    continue
+                for i, r in enumerate(records):
+                    if isinstance(r, Message) and r.channel_id in summary.channels:
+                        heapq.heappush(pending, (r.log_time, ci.chunk_start_offset, i, r))
+            if pending:
+                r = heapq.heappop(pending)[3]
+                channel = summary.channels[r.channel_id]
+                yield summary.schemas.get(channel.schema_id), channel, r
+    return messages()
+
+
+def read_bag(path: str | os.PathLike, *, decode: bool = True,
+             damaged: list[str] | None = None) -> Iterator[BagMessage]:
     """Every message of an MCAP file in log-time order (raises BridgeModalError if the file is
-    not a readable MCAP; use :func:`recover` on a truncated one)."""
+    not a readable MCAP; use :func:`recover` on a truncated one).
+
+    ``damaged``: read what can be read. A chunk of an indexed file that is corrupted is
+    skipped, and a line describing it is appended to this list; the messages of every other
+    chunk come as usual. (Without it, the first damaged chunk is an error.)"""
     decoders: dict[int, Any] = {}
     qos: dict[int, QoS] = {}
     try:
         with open(path, "rb") as f:
-            reader = make_reader(f)
-            for schema, channel, msg in reader.iter_messages(log_time_order=True):
+            stream = _salvaged(f, damaged) if damaged is not None else None
+            if stream is None:
+                f.seek(0)
+                stream = make_reader(f).iter_messages(log_time_order=True)
+            for schema, channel, msg in stream:
                 if schema is None or schema.encoding != "ros2msg":
                     continue
                 if channel.id not in decoders:

@@ -36,7 +36,8 @@ from bridge_modal.io.identified import parse_identified
 from bridge_modal.io.plausible import check_bridge, check_vehicle
 from bridge_modal.io.scenario import load_vehicle_classes
 from bridge_modal.monitoring.levels import LEVELS
-from bridge_modal.monitoring.health import Assessment, HealthMonitor, HealthSettings
+from bridge_modal.monitoring.health import (MAX_TRAINING, Assessment, HealthMonitor,
+                                           HealthSettings)
 from bridge_modal.monitoring.temperature import TemperatureHistory
 from bridge_modal.oma.tracking import match_modes
 from bridge_modal.solver import solve
@@ -60,6 +61,24 @@ DEFAULTS: dict[str, object] = {
 
 #: The longest measurement window the monitor keeps predictions for (s): two hours.
 MAX_WINDOW_S = 7200.0
+
+#: Allowed range of each numeric parameter: (low, high, low excluded). One table for the
+#: validation here and the node's parameter descriptors (``ros param describe`` shows it and
+#: rclpy refuses a value outside it before the node sees it).
+RANGES: dict[str, tuple[float, float, bool]] = {
+    "modes": (1, 100, False),
+    "max_solve_rate_hz": (0.0, 1000.0, True),
+    "position_tolerance_m": (0.0, 10.0, False),
+    "warn_deviation_percent": (0.0, 100.0, True),
+    "error_deviation_percent": (0.0, 100.0, True),
+    "measurement_timeout_s": (0.0, 86400.0, True),
+    "measurement_window_s": (0.0, MAX_WINDOW_S, False),
+    "temperature_timeout_s": (0.0, 7 * 86400.0, True),
+    "false_alarm_days": (0.0, 36500.0, True),
+    "ewma_lambda": (0.0, 0.99, False),
+    "baseline_factors": (1, 99, False),
+    "baseline_training_windows": (0, MAX_TRAINING, False),
+}
 #: At most this many predictions are kept (a bound on memory whatever the solve rate).
 MAX_HISTORY = 200_000
 
@@ -79,12 +98,13 @@ class MonitorSettings:
 
     def __init__(self, values: Mapping[str, object]):
         values = {**DEFAULTS, **values}
-        def num(name: str, lo: float = 0.0, strict: bool = True) -> float:
+        def num(name: str) -> float:
             v = values[name]
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or \
-                    (v <= lo if strict else v < lo):
-                raise BridgeModalError(f"{name}: must be {'>' if strict else '≥'} {lo:g}, "
-                                       f"got {v!r}")
+            lo, hi, strict = RANGES[name]
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) \
+                    or (v <= lo if strict else v < lo) or v > hi:
+                raise BridgeModalError(f"{name}: must be in {'(' if strict else '['}{lo:g}, "
+                                       f"{hi:g}], got {v!r}")
             return float(v)
 
         for key in ("bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length"):
@@ -95,7 +115,8 @@ class MonitorSettings:
             flexural_rigidity=tuple(values["bridge.flexural_rigidity"]),
             mass_per_length=tuple(values["bridge.mass_per_length"])))
         modes = values["modes"]
-        if not isinstance(modes, int) or isinstance(modes, bool) or not 1 <= modes <= 100:
+        if not isinstance(modes, int) or isinstance(modes, bool) or \
+                not RANGES["modes"][0] <= modes <= RANGES["modes"][1]:
             raise BridgeModalError(f"modes: must be an integer in 1…100, got {modes!r}")
         self.modes = modes
         path = values["vehicle_classes_file"]
@@ -105,17 +126,14 @@ class MonitorSettings:
             raise BridgeModalError(f"default_vehicle_class: {self.default_class!r} is not in "
                                    f"vehicle_classes_file {path!r}")
         self.max_rate = num("max_solve_rate_hz")
-        self.tolerance = num("position_tolerance_m", strict=False)
+        self.tolerance = num("position_tolerance_m")
         self.warn = num("warn_deviation_percent")
         self.error = num("error_deviation_percent")
         if self.error < self.warn:
             raise BridgeModalError(f"error_deviation_percent: must be ≥ warn_deviation_percent "
                                    f"({self.warn:g}), got {self.error:g}")
         self.timeout = num("measurement_timeout_s")
-        self.window = num("measurement_window_s", strict=False)
-        if self.window > MAX_WINDOW_S:
-            raise BridgeModalError(f"measurement_window_s: at most {MAX_WINDOW_S:g} s, got "
-                                   f"{self.window:g}")
+        self.window = num("measurement_window_s")
         self.record_path = values["record_path"]
         self.temperature_timeout = num("temperature_timeout_s")
         persistence = values["alarm_persistence"]
@@ -132,7 +150,7 @@ class MonitorSettings:
             baseline_file=values["baseline_file"], model=values["baseline_model"],
             factors=values["baseline_factors"], false_alarm_days=num("false_alarm_days"),
             k=int(persistence[0]), n=int(persistence[1]),
-            ewma_lambda=num("ewma_lambda", strict=False),
+            ewma_lambda=num("ewma_lambda"),
             training_windows=values["baseline_training_windows"],
             bridge=bridge_fingerprint(self.bridge), modes=self.modes).check()
 
@@ -346,18 +364,24 @@ class Prediction:
     """The loaded bridge now.
 
     Attributes:
-        stamp_s: time of the layout (s, from the message header).
+        stamp_ns: time of the layout (integer ns, from the message header: kept exact, since
+            float seconds are ~0.1 µs coarse at today's epoch).
         predicted_hz: loaded counterparts of the lowest bare bridge modes, ascending (Hz).
         bare_hz: the same modes of the bare bridge (Hz).
         result: the full modal result.
         solve_time_s: how long the solve took (s).
     """
 
-    stamp_s: float
+    stamp_ns: int
     predicted_hz: tuple[float, ...]
     bare_hz: tuple[float, ...]
     result: ModalResult
     solve_time_s: float
+
+    @property
+    def stamp_s(self) -> float:
+        """The layout's time in seconds (for window arithmetic; :attr:`stamp_ns` is exact)."""
+        return self.stamp_ns * 1e-9
 
 
 class Predictor:
@@ -855,6 +879,21 @@ _MODE_MESSAGES = {"OK": "measured matches prediction", "WARN": "deviation above 
                   "ERROR": "deviation above error level", "STALE": "no recent measurement"}
 
 
+NS = 1_000_000_000
+
+
+def stamp_ns(sec: int, nanosec: int) -> int:
+    """A ROS time (``sec``, ``nanosec``) as integer nanoseconds, exactly."""
+    return int(sec) * NS + int(nanosec)
+
+
+def stamp_text(ns: int) -> str:
+    """Integer nanoseconds as exact decimal seconds (``"1765000000.123456789"``): what a
+    status reports, so that a stamp read back is the stamp sent."""
+    sign, ns = ("-", -ns) if ns < 0 else ("", ns)
+    return f"{sign}{ns // NS}.{ns % NS:09d}"
+
+
 def _fmt(v: float) -> str:
     return "" if math.isnan(v) else f"{v:.10g}"
 
@@ -884,7 +923,7 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
     message = problem or ("waiting for traffic" if r is None else
                           "solved" if r.count_verified else "not proved complete")
     solve_ms = f"{prediction.solve_time_s * 1e3:.3f}" if prediction and solve_time else ""
-    values = [("layout_stamp_s", f"{prediction.stamp_s:.9f}" if prediction else ""),
+    values = [("layout_stamp_s", stamp_text(prediction.stamp_ns) if prediction else ""),
               ("vehicles_on_deck", str(len(r.vehicles_on_deck)) if r else "0"),
               ("vehicles_left_out", ",".join(r.vehicles_left_out) if r else ""),
               ("solve_time_ms", solve_ms),

@@ -21,6 +21,10 @@ from bridge_modal.errors import BridgeModalError
 PLAUSIBLE_C = (-60.0, 80.0)
 #: Readings kept per sensor (a bound on memory: 1 Hz for 12 hours).
 MAX_READINGS = 43_200
+#: Readings older than this before a sensor's newest (plus the staleness timeout) are dropped,
+#: keeping the last one before that horizon (s): windows are at most two hours long and judged
+#: as they end, so a day is ample, and a slow sensor does not fill MAX_READINGS over months.
+KEEP_S = 86400.0
 #: At most this many distinct sensors are kept (a bound against a flood of frame ids).
 MAX_SENSORS = 64
 
@@ -41,7 +45,7 @@ class WindowTemperature:
 
 
 class TemperatureHistory:
-    """Readings per sensor (stamp s, °C), bounded in count and sensors."""
+    """Readings per sensor (stamp s, °C), bounded in time, count and sensors."""
 
     def __init__(self, timeout_s: float = 3600.0):
         self.timeout_s = float(timeout_s)
@@ -67,6 +71,9 @@ class TemperatureHistory:
             raise BridgeModalError(f"temperature {name!r}: stamp {stamp_s:.9f} s is older than "
                                    f"the last reading's ({q[-1][0]:.9f} s)")
         q.append((float(stamp_s), float(value_c)))
+        horizon = float(stamp_s) - KEEP_S - self.timeout_s
+        while len(q) >= 2 and q[1][0] <= horizon:
+            q.popleft()
 
     def with_timeout(self, timeout_s: float) -> "TemperatureHistory":
         """The same readings under another staleness timeout (s)."""

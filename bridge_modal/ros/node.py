@@ -36,7 +36,8 @@ import time
 from typing import Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 from rclpy.clock import Clock as SteadyClock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -51,6 +52,7 @@ from bridge_modal.monitoring.health import open_health
 from bridge_modal.monitoring import (DEFAULTS, LEVELS, MeasurementState, MonitorSettings,
                                      Prediction, Predictor, SolveSchedule, TrafficState,
                                      diagnostics_report, validate_measured)
+from bridge_modal.monitoring.state import RANGES, stamp_ns
 from bridge_modal.ros.messages import status_message
 from bridge_modal.ros.recorder import Recorder
 
@@ -102,30 +104,65 @@ PARAMETERS = (
 )
 
 
-def _stamp_s(stamp) -> float:
-    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+def _stamp_ns(stamp) -> int:
+    return stamp_ns(stamp.sec, stamp.nanosec)
 
 
-class ModalMonitor(Node):
-    """The ``bridge_modal_monitor`` node. Raises BridgeModalError if its parameters are
-    invalid at start."""
+def descriptor(name: str, ptype: Parameter.Type, text: str) -> ParameterDescriptor:
+    """The descriptor of parameter ``name``: its text, type, whether it is read-only, and the
+    range the settings allow (``monitoring.state.RANGES``; a low bound that is itself
+    excluded is named in ``additional_constraints``, since ROS ranges are closed)."""
+    desc = ParameterDescriptor(description=text, type=ptype.value, read_only=name in READ_ONLY)
+    if name in RANGES:
+        lo, hi, strict = RANGES[name]
+        if ptype == Parameter.Type.INTEGER:
+            desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+        else:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                            to_value=float(hi), step=0.0)]
+        if strict:
+            desc.additional_constraints = f"> {lo:g}"
+    return desc
 
-    def __init__(self, **kwargs):
-        super().__init__(NODE_NAME, **kwargs)
+
+class MonitorWork:
+    """The monitor's work, in the phases a managed node goes through; mixed into an rclpy
+    node (:class:`ModalMonitor` runs them all at once, ``ros.managed.ManagedModalMonitor``
+    one lifecycle transition each).
+
+    * :meth:`_declare` — parameters with their descriptors, and the update callback;
+    * :meth:`_configure` — validate the parameters, open the baseline, build the state
+      (BridgeModalError, nothing changed, if they are invalid);
+    * :meth:`_activate` — subscriptions, services, publishers, timers, the recorder and the
+      solver thread (BridgeModalError, nothing left running, if the recording cannot start);
+    * :meth:`_deactivate` — all of that stopped and released, the recording closed with its
+      footer; the state (traffic, history, health) stays for the next activation;
+    * :meth:`_release` — the state dropped.
+    """
+
+    _settings: MonitorSettings | None = None
+    _running = False
+    _recorder: Recorder | None = None
+
+    def _declare(self) -> None:
         for name, ptype, text in PARAMETERS:
             default = DEFAULTS.get(name)
-            desc = ParameterDescriptor(description=text, type=ptype.value,
-                                       read_only=name in READ_ONLY)
-            self.declare_parameter(name, ptype if default is None else default, desc)
+            self.declare_parameter(name, ptype if default is None else default,
+                                   descriptor(name, ptype, text))
         self._lock = threading.Lock()
         self._wake = threading.Condition(self._lock)
-        self._settings = MonitorSettings(self._values())
+        self._entities: list[tuple[object, object]] = []
+        self._recordings: list[str] = []
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def _configure(self) -> None:
+        settings = MonitorSettings(self._values())
         # The measurement side: pairing, windows, the last problem (one state machine with the
-        # offline replay; times from the monotonic clock here).
+        # offline replay; times from the node's clock here).
         health = None
-        if self._settings.health.baseline_file:
-            health, level, text = open_health(
-                self._settings.health, BaselineStore(self._settings.health.baseline_file))
+        if settings.health.baseline_file:
+            health, level, text = open_health(settings.health,
+                                              BaselineStore(settings.health.baseline_file))
             # (rclpy ties a log call site to one severity: one call per level.)
             if level == "ERROR":
                 self.get_logger().error(text)
@@ -133,15 +170,28 @@ class ModalMonitor(Node):
                 self.get_logger().warning(text)
             elif text:
                 self.get_logger().info(text)
-        self._meas = MeasurementState(self._settings, health)
-        self._reset_state(self._settings)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        with self._lock:
+            self._settings = settings
+            self._meas = MeasurementState(settings, health)
+            self._reset_state(settings)
+            # Layout stamps in integer ns (exact).
+            self._pending: tuple[int, object] | None = None
+            self._last_names: tuple[Sequence[str], Sequence[float], int] | None = None
+            self._prediction: Prediction | None = None
+            self._solves = 0
+            self._duplicate = ""
 
-        self._pending: tuple[float, object] | None = None
-        self._last_names: tuple[Sequence[str], Sequence[float], float] | None = None
-        self._prediction: Prediction | None = None
-        self._solves = 0
-
+    def _activate(self) -> None:
+        # The recording first, so that a bad record_path fails before anything is running.
+        # A managed node activated again records beside its earlier file (never over it).
+        path = self._settings.record_path
+        if path:
+            if self._recordings:
+                stem, dot, ext = path.rpartition(".")
+                path = (f"{stem}.{len(self._recordings) + 1}.{ext}" if dot and "/" not in ext
+                        else f"{path}.{len(self._recordings) + 1}")
+            self._recorder = Recorder(self, path)
+            self._recordings.append(str(self._recorder.path))
         # Parameters are latched (transient local): a late joiner gets every announcement the
         # publisher still holds, up to this depth. A transient-local reader does not match a
         # volatile writer (what `ros2 topic pub` gives), so a second, volatile subscription
@@ -150,36 +200,58 @@ class ModalMonitor(Node):
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
         volatile_qos = QoSProfile(depth=PARAMETERS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                   durability=DurabilityPolicy.VOLATILE)
-        self.create_subscription(JointState, "traffic/vehicle_positions", self._on_positions, 10)
-        self.create_subscription(DiagnosticArray, "traffic/vehicle_parameters",
-                                 self._on_parameters, params_qos)
-        self.create_subscription(DiagnosticArray, "traffic/vehicle_parameters",
-                                 self._on_parameters, volatile_qos)
-        # Best effort hears both best-effort (sensor-data) and reliable publishers.
-        self.create_subscription(Float64MultiArray, "modal/measured_frequencies",
-                                 self._on_measured, qos_profile_sensor_data)
-        self.create_subscription(DiagnosticArray, "modal/identified_modes",
-                                 self._on_identified, qos_profile_sensor_data)
-        self.create_subscription(Temperature, "environment/temperature", self._on_temperature,
-                                 qos_profile_sensor_data)
-        self.create_service(Trigger, "~/start_training", self._on_start_training)
-        self.create_service(Trigger, "~/stop_training", self._on_stop_training)
-        self._pub_pred = self.create_publisher(Float64MultiArray, "modal/predicted_frequencies",
-                                               10)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        sub, srv, pub = self.create_subscription, self.create_service, self.create_publisher
+        ents = [
+            sub(JointState, "traffic/vehicle_positions", self._on_positions, 10),
+            sub(DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
+                params_qos),
+            sub(DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
+                volatile_qos),
+            # Best effort hears both best-effort (sensor-data) and reliable publishers.
+            sub(Float64MultiArray, "modal/measured_frequencies", self._on_measured,
+                qos_profile_sensor_data),
+            sub(DiagnosticArray, "modal/identified_modes", self._on_identified,
+                qos_profile_sensor_data),
+            sub(Temperature, "environment/temperature", self._on_temperature,
+                qos_profile_sensor_data),
+            srv(Trigger, "~/start_training", self._on_start_training),
+            srv(Trigger, "~/stop_training", self._on_stop_training)]
+        self._pub_pred = pub(Float64MultiArray, "modal/predicted_frequencies", 10)
+        self._pub_diag = pub(DiagnosticArray, "/diagnostics", 10)
         # The heartbeat and the graph check run on wall time: aggregators mark a status stale
         # after 5 s without an update, whatever the time source.
         steady = SteadyClock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-        self._duplicate = ""
         self._name_timer = self.create_timer(2.0, self._check_name_is_unique, clock=steady)
-        # Last, so that a bad record_path fails the start before anything else is running.
-        self._recorder = Recorder(self, self._settings.record_path) \
-            if self._settings.record_path else None
+        ents += [self._pub_pred, self._pub_diag, self.create_timer(
+            1.0, self._publish_diagnostics, clock=steady), self._name_timer]
+        self._entities = ents
         self._running = True
         self._thread = threading.Thread(target=self._solve_loop, name="bridge_modal_solver",
                                         daemon=True)
         self._thread.start()
+
+    def _deactivate(self) -> None:
+        with self._wake:
+            was_running, self._running = self._running, False
+            self._wake.notify_all()
+        if was_running:
+            self._thread.join(timeout=5.0)
+        for entity in self._entities:
+            kind = type(entity).__name__
+            getattr(self, {"Subscription": "destroy_subscription", "Service": "destroy_service",
+                           "Publisher": "destroy_publisher", "Timer": "destroy_timer"}[kind])(
+                entity)
+        self._entities = []
+        if self._recorder is not None:
+            self._recorder.close()
+            self._recorder = None
+
+    def _release(self) -> None:
+        with self._lock:
+            self._settings = None
+            self._meas = None
+            self._prediction = None
+            self._pending = self._last_names = None
 
     # ---- parameters --------------------------------------------------------------------
     def _values(self, override: dict | None = None) -> dict:
@@ -203,6 +275,9 @@ class ModalMonitor(Node):
         self._meas = self._meas.with_settings(settings)
 
     def _on_set_parameters(self, params) -> SetParametersResult:
+        if self._settings is None:
+            # Not configured (a managed node): configure validates them all together.
+            return SetParametersResult(successful=True)
         try:
             new = MonitorSettings(self._values({p.name: p.value for p in params}))
             if new.record_path != self._settings.record_path:
@@ -250,12 +325,14 @@ class ModalMonitor(Node):
         self._publish_diagnostics()
 
     def _on_positions(self, msg: JointState) -> None:
-        stamp = _stamp_s(msg.header.stamp)
+        # Integer ns, kept exact for the prediction's stamp; seconds for the state machine.
+        stamp = _stamp_ns(msg.header.stamp)
         try:
             with self._lock:
                 # Kept even if it fails: parameters that arrive later re-try this layout.
                 self._last_names = (list(msg.name), list(msg.position), stamp)
-                scenario = self._traffic.scenario(list(msg.name), list(msg.position), stamp)
+                scenario = self._traffic.scenario(list(msg.name), list(msg.position),
+                                                  stamp * 1e-9)
                 fallbacks = self._traffic.take_new_defaults()
                 self._meas.good("positions")
                 self._pending = (stamp, scenario)
@@ -286,8 +363,8 @@ class ModalMonitor(Node):
                 try:
                     self._traffic.update_parameters(status.name,
                                                     {kv.key: kv.value for kv in status.values},
-                                                    self._last_names[2] if self._last_names
-                                                    else None)
+                                                    self._last_names[2] * 1e-9
+                                                    if self._last_names else None)
                 except BridgeModalError as exc:
                     problems.append(str(exc))
             if self._last_names is not None:
@@ -308,7 +385,7 @@ class ModalMonitor(Node):
             return
         with self._lock:
             self._meas.good("measured")
-            layout_s = self._last_names[2] if self._last_names else None
+            layout_s = self._last_names[2] * 1e-9 if self._last_names else None
             paired = self._meas.plain(f, self._now_s(), layout_s, self._prediction,
                                       solve_pending=self._pending is not None)
             self._wake.notify()          # the pending layout may now be urgent
@@ -334,7 +411,7 @@ class ModalMonitor(Node):
     def _on_temperature(self, msg: Temperature) -> None:
         try:
             with self._lock:
-                self._meas.temperature(_stamp_s(msg.header.stamp), msg.temperature,
+                self._meas.temperature(_stamp_ns(msg.header.stamp) * 1e-9, msg.temperature,
                                        msg.header.frame_id)
                 self._meas.good("temperature")
         except BridgeModalError as exc:
@@ -375,7 +452,7 @@ class ModalMonitor(Node):
         """A measurement waits for the pending layout, its own moment (called with the lock
         held). Once that layout is superseded, the measurement takes the next solve, like any
         coalesced layout."""
-        return self._pending is not None and self._meas.waits_for(self._pending[0])
+        return self._pending is not None and self._meas.waits_for(self._pending[0] * 1e-9)
 
     # ---- solving -----------------------------------------------------------------------
     def _solve_loop(self) -> None:
@@ -397,7 +474,7 @@ class ModalMonitor(Node):
                 traffic, predictor = self._traffic, self._predictor
                 if not traffic.changed(scenario):
                     # The current prediction still holds for this layout.
-                    self._meas.solved_covers(self._prediction, stamp)
+                    self._meas.solved_covers(self._prediction, stamp * 1e-9)
                     continue
             with self._lock:
                 self._schedule.started(time.monotonic())
@@ -466,13 +543,20 @@ class ModalMonitor(Node):
         with self._lock:
             return self._prediction
 
+
+
+class ModalMonitor(MonitorWork, Node):
+    """The ``bridge_modal_monitor`` node, working from the start. Raises BridgeModalError if
+    its parameters are invalid or its recording cannot start."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._declare()
+        self._configure()
+        self._activate()
+
     def destroy_node(self) -> None:
-        with self._wake:
-            self._running = False
-            self._wake.notify_all()
-        self._thread.join(timeout=5.0)
-        if self._recorder is not None:
-            self._recorder.close()
+        self._deactivate()
         super().destroy_node()
 
 

@@ -65,12 +65,14 @@ class Recorder:
         self._writer = BagWriter(path, metadata={"bridge_modal": {
             "recorded_by": node.get_fully_qualified_name()}}, overwrite=False)
         self.path = self._writer.path
+        self._node = node
+        self._subscriptions = []
         for relative, (type_name, qos) in TOPICS.items():
             topic = node.resolve_topic_name(relative)
             self._writer.add_topic(topic, type_name, qos)
-            node.create_subscription(MESSAGE_CLASSES[type_name], topic,
-                                     partial(self._on_message, topic), qos_profile(qos),
-                                     raw=True)
+            self._subscriptions.append(node.create_subscription(
+                MESSAGE_CLASSES[type_name], topic, partial(self._on_message, topic),
+                qos_profile(qos), raw=True))
         # Flushing protects against a crash: wall time, also when simulated time stands still.
         self._timer = node.create_timer(flush_interval_s, self.flush,
                                         clock=SteadyClock(clock_type=ClockType.STEADY_TIME))
@@ -120,8 +122,13 @@ class Recorder:
         return self._writer.message_count
 
     def close(self) -> None:
-        """Write the summary and close the file (idempotent; after a failed write the file is
-        left as it was flushed)."""
+        """Stop listening, write the summary and close the file (idempotent; after a failed
+        write the file is left as it was flushed). The node goes on without the recorder."""
+        for sub in self._subscriptions:
+            self._node.destroy_subscription(sub)
+        if self._subscriptions:
+            self._node.destroy_timer(self._timer)
+        self._subscriptions = []
         try:
             self._writer.close()
         except OSError as exc:

@@ -19,11 +19,13 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-RCLError = _rclpy.RCLError
-
 from bridge_modal.errors import BridgeModalError
 
+RCLError = _rclpy.RCLError
+
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: The longest a stop signal waits to be seen (s).
+SIGNAL_LATENCY_S = 0.25
 
 
 def usage(name: str, doc: str, parameters: Sequence[tuple]) -> str:
@@ -91,7 +93,11 @@ def run_node(name: str, make_node: Callable[[], object], argv: Sequence[str] | N
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
-            executor.spin()
+            # Python runs a signal handler only between bytecodes, never while rcl_wait blocks
+            # in C: a node with nothing to wake it (an unconfigured managed node has no timer)
+            # would never see SIGTERM. Waiting in slices lets the handler run.
+            while not stopped and executor.context.ok():
+                executor.spin_once(timeout_sec=SIGNAL_LATENCY_S)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except RuntimeError:

@@ -10,6 +10,7 @@ from bridge_modal.core.exact import solve_exact
 from bridge_modal.core.fe import solve_fe
 from bridge_modal.core.model import Scenario
 from bridge_modal.core.results import ModalResult
+from bridge_modal.core.spectrum import MAX_ROOTS as MAX_MODES
 from bridge_modal.errors import BridgeModalError
 
 METHODS = ("exact", "fe")
@@ -27,6 +28,8 @@ def _check_request(modes: object, max_frequency_hz: object, method: object
     if modes is not None:
         if isinstance(modes, bool) or not isinstance(modes, numbers.Integral) or modes < 1:
             raise BridgeModalError(f"modes: expected a positive integer, got {modes!r}")
+        if modes > MAX_MODES:
+            raise BridgeModalError(f"modes: at most {MAX_MODES} in one solve, got {modes}")
         return int(modes), None
     try:
         f = float(max_frequency_hz)  # type: ignore[arg-type]

@@ -73,6 +73,11 @@ def test_scenario_mapping_errors(data, needle):
     (dict(modes=3, max_frequency_hz=10.0), "give one of them, not both"),
     (dict(max_frequency_hz=-1.0), "max_frequency_hz: expected a positive number, got -1.0"),
     (dict(modes=3, method="magic"), "method: expected one of exact, fe, got 'magic'"),
+    # Beyond the stated limit: one clear error, not an allocation failure (100 000 modes used
+    # to try for 74 GiB).
+    (dict(modes=100_000), "modes: at most 10000 in one solve, got 100000"),
+    (dict(max_frequency_hz=1e7), "max_frequency_hz: 1e+07 Hz holds"),
+    (dict(windows_hz=[(1.0, 1e7)]), "windows_hz: they hold"),
 ])
 def test_solve_request_errors(kwargs, needle):
     with pytest.raises(BridgeModalError) as err:

@@ -95,12 +95,28 @@ def test_count_next_to_vehicle_poles():
     np.testing.assert_array_equal(cs.evaluate(w).count, dense_count(lay, ds, w))
 
 
-def test_kernel_handles_groups_larger_than_64_unknowns():
-    """Dense overlapping traffic makes one elimination group of many nodes (32 long vehicles on
-    one 40 m span chain their wheel nodes together); the kernel must not fall back to numpy,
-    and its count must equal the dense inertia count."""
+def test_interleaved_vehicles_keep_groups_about_a_wheelbase_long():
+    """32 vehicles of 7 m wheelbase, one every metre: each wheel span holds 7 nodes, and the
+    groups stay within two such spans (14 unknowns) instead of chaining into one group of the
+    whole queue (it was 78 unknowns); the count still equals the dense inertia count."""
     sc = Scenario(Bridge((40.0,), 1e11, 1e4),
                   tuple(half_car(f"v{i}", 0.3 + 1.0 * i, wheelbase=7.0) for i in range(32)))
+    lay = build_layout(sc)
+    cs, ds = CountingSystem(lay), DynamicStiffness(lay)
+    assert cs.max_group_size <= 2 * 7 * 2
+    w = np.linspace(1.0, 120.0, 40)
+    got = cs.evaluate(w)
+    np.testing.assert_array_equal(got.count, dense_count(lay, ds, w))
+    np.testing.assert_array_equal(got.count, cs.evaluate_numpy(w).count)
+
+
+def test_kernel_handles_groups_larger_than_64_unknowns():
+    """One 38 m vehicle whose wheels span 33 short ones: its wheel nodes must share a group or
+    neighbouring ones, so a group of many nodes is unavoidable; the kernel must not fall back
+    to numpy, and its count must equal the dense inertia count."""
+    sc = Scenario(Bridge((40.0,), 1e11, 1e4),
+                  (half_car("long", 1.0, wheelbase=38.0),) +
+                  tuple(half_car(f"v{i}", 2.0 + 1.1 * i, wheelbase=0.9) for i in range(33)))
     lay = build_layout(sc)
     cs, ds = CountingSystem(lay), DynamicStiffness(lay)
     assert cs.max_group_size > 64
@@ -108,3 +124,41 @@ def test_kernel_handles_groups_larger_than_64_unknowns():
     got = cs.evaluate(w)
     np.testing.assert_array_equal(got.count, dense_count(lay, ds, w))
     np.testing.assert_array_equal(got.count, cs.evaluate_numpy(w).count)
+
+
+def test_a_long_run_of_short_sections_is_split_and_stays_exact(monkeypatch):
+    """12 short vehicles bunched into 1.4 m of a 30 m span: 23 consecutive sections of 4–8 cm,
+    all under 2 % of the span. One rigid-link tree over all of them made term lists ~23 long (dense traffic
+    ran out of memory building them). Split into runs of at most MAX_SHORT_RUN, the count
+    still equals the dense inertia count of the uncondensed matrix, and the spectrum equals
+    the one-tree solve's to the round-off of the 8 cm section now carried plainly,
+    ~(30 m / 8 cm)³·eps = 5e-9."""
+    from bridge_modal import solve
+    sc = Scenario(Bridge((30.0,), 1e11, 1e4),
+                  tuple(half_car(f"v{i}", 10.0 + 0.08 * i, wheelbase=0.5,
+                                 body_mass=2000.0 + 700.0 * i) for i in range(12)))
+    lay = build_layout(sc)
+    cs, ds = CountingSystem(lay), DynamicStiffness(lay)
+    short = lay.section_length_m < counting.SHORT_SECTION * 30.0
+    assert short.sum() > counting.MAX_SHORT_RUN and cs.short_sections < short.sum()
+    w = np.linspace(1.5, 150.0, 30)
+    np.testing.assert_array_equal(cs.evaluate(w).count, dense_count(lay, ds, w))
+    split = solve(sc, modes=40)
+    monkeypatch.setattr(counting, "MAX_SHORT_RUN", 10_000)
+    assert CountingSystem(lay).short_sections == short.sum()
+    one_tree = solve(sc, modes=40)
+    assert split.count_verified and one_tree.count_verified
+    np.testing.assert_allclose(split.omegas_rad_s, one_tree.omegas_rad_s, rtol=3e-8)
+
+
+def test_aberth_sums_in_blocks_equal_the_direct_sum(monkeypatch):
+    # The blocks only bound memory; the sums are the direct formula's.
+    from bridge_modal.core import spectrum
+    rng = np.random.default_rng(5)
+    x = np.sort(rng.uniform(1.0, 100.0, 700))
+    act = np.sort(rng.choice(x.size, 300, replace=False))
+    xa = x[act] * (1 + 1e-6)
+    direct = np.array([sum(1.0 / (xa[i] - x[j]) for j in range(x.size) if j != act[i])
+                       for i in range(act.size)])
+    monkeypatch.setattr(spectrum, "ABERTH_ROWS", 64)
+    np.testing.assert_allclose(spectrum._aberth_sums(xa, act, x), direct, rtol=1e-9)

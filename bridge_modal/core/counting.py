@@ -88,11 +88,72 @@ def _small_ldl_inverse(D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 #: A section shorter than this fraction of its span is carried in rigid-link unknowns.
-SHORT_SECTION = 0.02
+SHORT_SECTION = 0.005
+#: At most this many consecutive sections are carried in one tree of rigid-link unknowns.
+MAX_SHORT_RUN = 16
 #: The kernel keeps a vehicle mode as an explicit unknown instead of condensing it when the
 #: trial ω² is within this fraction of the mode's ω_k² (its condensed stiffness would be
 #: ~1/fraction times the tyre stiffness, and the elimination would lose that many digits).
 POLE_NEAR = 1e-2
+
+
+def _bound_short_runs(short: np.ndarray, length_m: np.ndarray) -> None:
+    """Cut runs of consecutive short sections to at most MAX_SHORT_RUN, in place.
+
+    A child's physical w and θ are its ancestors' unknowns carried rigidly plus its own, so a
+    run of r short sections gives term lists of length ~r and ~r² entries per section: dense
+    traffic (wheels every few decimetres, each section under 2 % of its span) makes the whole
+    deck one run and the index maps alone run out of memory. Each overlong run is split at
+    its longest section among the next MAX_SHORT_RUN, which is carried as a plain section:
+    in such traffic the sections are all of one size, and a plain section that short is
+    still exact (the series branch of section.py), only without the rigid-body cancellation
+    that a section a thousand times shorter needs. (Its round-off is ~(span/L)³·eps: 5e-9 of
+    the frequency for 8 cm on a 30 m span, 1e-11 for the 40 cm of two-lane traffic.)"""
+    ns = short.size
+    i = 0
+    while i < ns:
+        if not short[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < ns and short[j + 1]:
+            j += 1
+        while j - i + 1 > MAX_SHORT_RUN:
+            window = np.arange(i + 1, i + MAX_SHORT_RUN + 1)
+            k = int(window[np.argmax(length_m[window])])
+            short[k] = False
+            i = k + 1
+        i = j + 1
+
+
+def _node_groups(wheel_node: np.ndarray, no_cut: np.ndarray) -> np.ndarray:
+    """The group of each node: runs of consecutive nodes, as many and as small as allowed.
+
+    A cut before node k starts a new group there. The system is block tridiagonal if every
+    vehicle's two wheel nodes a < b lie in one group or in neighbouring ones, i.e. if at most
+    one cut falls in (a, b]; ``no_cut[k]`` forbids a cut before node k (inside a run of short
+    sections). Scanning along the deck, a cut is made wherever it is allowed: after a cut at
+    p, the next may come at k only beyond every wheel b of a vehicle with a < p. In dense or
+    interleaved traffic (two lanes, a jam) the groups stay about one wheelbase long, where
+    merging every node between a vehicle's wheels into one group chained overlapping vehicles
+    into a single group the length of the queue (a dense block: O(n³) per trial frequency).
+    """
+    nn = no_cut.size
+    # reach[k] = the furthest wheel b of the vehicles with a < k (the prefix maximum).
+    reach = np.full(nn + 1, -1, dtype=np.int64)
+    if wheel_node.size:
+        a = wheel_node.min(axis=1)
+        b = wheel_node.max(axis=1)
+        both = (a >= 0) & (a != b)
+        np.maximum.at(reach, a[both] + 1, b[both])
+        reach = np.maximum.accumulate(reach)
+    cut = np.zeros(nn, dtype=bool)
+    last = 0
+    for k in range(1, nn):
+        if not no_cut[k] and k > reach[last]:
+            cut[k] = True
+            last = k
+    return np.cumsum(cut)
 
 
 class CountingSystem:
@@ -125,6 +186,7 @@ class CountingSystem:
         # parent, the neighbour towards the root.
         span_len = np.array(layout.bridge.spans)[layout.section_span]
         short = L < SHORT_SECTION * span_len
+        _bound_short_runs(short, L)
         parent = np.full(nn, -1, dtype=np.int64)
         kind = np.zeros(ns, dtype=np.int64)               # 0 plain, 1 child right, 2 child left
         merge_into_prev = np.zeros(nn, dtype=bool)
@@ -148,11 +210,7 @@ class CountingSystem:
             i = j + 1
         self.short_sections = int(np.count_nonzero(kind))
 
-        # Group nodes so that a vehicle's wheel nodes lie in one group or in neighbouring ones.
-        for a_, b_ in layout.wheel_node:
-            if a_ >= 0 and b_ >= 0 and b_ - a_ >= 2:
-                merge_into_prev[a_ + 2:b_ + 1] = True
-        group = np.cumsum(~merge_into_prev) - 1
+        group = _node_groups(layout.wheel_node, merge_into_prev)
         n_groups = int(group[-1]) + 1
         # Local numbering of the free unknowns inside each group: w (if free), θ for each node
         # (for a child node: its deformation w and θ).

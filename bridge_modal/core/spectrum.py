@@ -30,6 +30,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from bridge_modal.core.counting import Evaluation
+from bridge_modal.errors import BridgeModalError
 
 Evaluator = Callable[[np.ndarray], Evaluation]
 
@@ -44,6 +45,12 @@ SECANT_READY = 1e-7
 EARLY_MARGIN = 1e-3
 #: Bracketing points keep at least this relative distance from vehicle poles.
 POLE_CLEARANCE = 1e-6
+#: At most this many roots in one search. Work and memory grow linearly with the roots (the
+#: Aberth sums below run in row blocks), and the limit turns an absurd request into a clear
+#: error rather than minutes of work; 10 000 modes is far beyond any monitoring use.
+MAX_ROOTS = 10_000
+#: Rows of the Ehrlich–Aberth sums formed at once (bounds their memory to ROWS × roots).
+ABERTH_ROWS = 256
 
 
 @dataclass
@@ -121,6 +128,18 @@ def _grid(top: float, n: int) -> np.ndarray:
     return top * (np.arange(1, n + 1) / n) ** 2
 
 
+def _aberth_sums(xa: np.ndarray, act: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Σ_{j ≠ act[i]} 1 / (xa[i] − x[j]) for each active root i, in blocks of ABERTH_ROWS
+    rows so that memory stays linear in the number of roots."""
+    out = np.empty(xa.size)
+    for lo in range(0, xa.size, ABERTH_ROWS):
+        hi = min(lo + ABERTH_ROWS, xa.size)
+        diff = xa[lo:hi, None] - x[None, :]
+        diff[np.arange(hi - lo), act[lo:hi]] = np.inf
+        out[lo:hi] = (1.0 / diff).sum(axis=1)
+    return out
+
+
 def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
                omega_max: float | None = None, omega_scale: float = 1.0,
                guesses: Sequence[float] | None = None, rel_tol: float = 1e-13,
@@ -162,9 +181,17 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
             if g.size > 1:
                 between = np.sqrt(g[:-1] * g[1:])
         pts.add(between, exact=win.ravel())       # the proof needs J exactly at the ends
+        inside = sum(int(pts.j[pts.w == b][0] - pts.j[pts.w == a][0]) for a, b in win)
+        if inside > MAX_ROOTS:
+            raise BridgeModalError(f"windows_hz: they hold {inside} modes; at most "
+                                   f"{MAX_ROOTS} in one solve")
         top_w = float(win[-1, 1])
     elif omega_max is not None:
         pts.add(np.array([omega_max]))
+        if pts.j[-1] > MAX_ROOTS:
+            raise BridgeModalError(f"max_frequency_hz: {omega_max / (2 * np.pi):.6g} Hz "
+                                   f"holds {int(pts.j[-1])} modes; at most {MAX_ROOTS} in one "
+                                   "solve")
         if guess_arr is not None:
             g = guess_arr[guess_arr < omega_max]
             if g.size:
@@ -342,9 +369,7 @@ def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
             newton = -h / (ratio - 1.0)                  # Newton: −F/F'
             # Ehrlich–Aberth: divide out the other roots being polished, so a cluster of
             # close roots (identical vehicles) converges as fast as an isolated one.
-            diff = xa[:, None] - x[None, :]
-            diff[np.arange(n), act] = np.inf
-            others = (1.0 / diff).sum(axis=1)
+            others = _aberth_sums(xa, act, x)
             step = newton / (1.0 + newton * others)
         xn = xa + step
         aa, bb = a[act], b[act]

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +22,7 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from bridge_modal.ros.managed import ManagedModalMonitor  # noqa: E402
 from readers import with_rosbags  # noqa: E402
-from test_node import CLASSES, DOMAIN, SPANS, expected_bridge_hz  # noqa: E402
+from test_node import CLASSES, DOMAIN, SPANS, Harness, expected_bridge_hz  # noqa: E402
 
 NAME = "/bridge_modal_monitor"
 
@@ -50,13 +49,7 @@ class Manager:
         assert self.spin_until(lambda: self.change.service_is_ready() and
                                self.get.service_is_ready(), 10)
 
-    def spin_until(self, cond, timeout: float = 10.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if cond():
-                return True
-            self.ex.spin_once(timeout_sec=0.02)
-        return cond()
+    spin_until = Harness.spin_until        # spins self.ex until cond() or the timeout
 
     def call(self, client, request):
         future = client.call_async(request)

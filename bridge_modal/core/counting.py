@@ -109,21 +109,19 @@ def _bound_short_runs(short: np.ndarray, length_m: np.ndarray) -> None:
     still exact (the series branch of section.py), only without the rigid-body cancellation
     that a section a thousand times shorter needs. (Its round-off is ~(span/L)³·eps: 5e-9 of
     the frequency for 8 cm on a 30 m span, 1e-11 for the 40 cm of two-lane traffic.)"""
-    ns = short.size
-    i = 0
-    while i < ns:
-        if not short[i]:
-            i += 1
-            continue
-        j = i
-        while j + 1 < ns and short[j + 1]:
-            j += 1
+    for i, j in _runs(short):
         while j - i + 1 > MAX_SHORT_RUN:
             window = np.arange(i + 1, i + MAX_SHORT_RUN + 1)
             k = int(window[np.argmax(length_m[window])])
             short[k] = False
             i = k + 1
-        i = j + 1
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) index of each run of consecutive True entries of ``mask``."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1).tolist(),
+                    (np.flatnonzero(edges == -1) - 1).tolist()))
 
 
 def _node_groups(wheel_node: np.ndarray, no_cut: np.ndarray) -> np.ndarray:
@@ -190,14 +188,7 @@ class CountingSystem:
         parent = np.full(nn, -1, dtype=np.int64)
         kind = np.zeros(ns, dtype=np.int64)               # 0 plain, 1 child right, 2 child left
         merge_into_prev = np.zeros(nn, dtype=bool)
-        i = 0
-        while i < ns:
-            if not short[i]:
-                i += 1
-                continue
-            j = i
-            while j + 1 < ns and short[j + 1]:
-                j += 1
+        for i, j in _runs(short):
             lo, hi = i, j + 1                              # nodes lo..hi
             sup = [k for k in range(lo, hi + 1) if layout.node_is_support[k]]
             root = sup[0] if sup else lo
@@ -207,7 +198,6 @@ class CountingSystem:
             for k in range(lo, root):
                 parent[k], kind[k] = k + 1, 2
             merge_into_prev[lo + 1:hi + 1] = True
-            i = j + 1
         self.short_sections = int(np.count_nonzero(kind))
 
         group = _node_groups(layout.wheel_node, merge_into_prev)

@@ -128,3 +128,34 @@ def test_vehicle_touching_only_an_abutment_is_decoupled_with_its_own_modes():
     assert r.modes[2].omega_rad_s == pytest.approx(
         solve(Scenario(bridge), modes=1).omegas_rad_s[0], rel=1e-12)
     assert r.modes[2].bridge_energy_fraction == 1.0
+
+
+def _car_jam(n: int) -> Scenario:
+    from bridge_modal.core.model import Bridge, Vehicle
+    from bridge_modal.io.scenario import load_vehicle_classes
+    from conftest import ROOT
+    car = load_vehicle_classes(ROOT / "config" / "vehicle_classes.yaml")["car"]
+    b = Bridge((25.0, 30.0, 25.0), 7.9586e10, 2.0e4)
+    xs = np.linspace(0.3, b.length_m - car["wheelbase"] - 0.3, n)
+    return Scenario(b, tuple(Vehicle(id=f"c{i}", x=float(x), **car) for i, x in enumerate(xs)))
+
+
+def test_a_jam_of_100_cars_is_solved_by_the_node_like_any_layout():
+    # Every car's wheels straddle two or three others': these once chained into one dense
+    # elimination group (1 GiB, MemoryError in the node). The node's predictor solves it, and
+    # its tracked bridge frequencies equal the independent FE's, tracked the same way.
+    from bridge_modal.core.counting import CountingSystem
+    from bridge_modal.core.layout import build_layout
+    from bridge_modal.core.tracking import track
+    from bridge_modal.monitoring import Predictor
+    sc = _car_jam(100)
+    assert CountingSystem(build_layout(sc)).max_group_size <= 16
+    predictor = Predictor(sc.bridge, 3)
+    predicted, result = predictor.predict(sc)
+    assert result.count_verified and len(result.vehicles_on_deck) == 100
+    bare = solve(Scenario(sc.bridge), modes=3, n_samples=Predictor.SAMPLES)
+    fe = solve(sc, max_frequency_hz=bare.frequencies_hz[-1] * 1.3, method="fe",
+               max_element_length_m=H, n_samples=Predictor.SAMPLES)
+    assert fe.count_verified
+    np.testing.assert_allclose(predicted, np.sort(track(sc.bridge, bare.modes,
+                                                        fe.modes).frequencies_hz), rtol=1e-7)

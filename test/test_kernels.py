@@ -162,3 +162,21 @@ def test_aberth_sums_in_blocks_equal_the_direct_sum(monkeypatch):
                        for i in range(act.size)])
     monkeypatch.setattr(spectrum, "ABERTH_ROWS", 64)
     np.testing.assert_allclose(spectrum._aberth_sums(xa, act, x), direct, rtol=1e-9)
+
+
+def test_a_kernel_built_for_another_calling_convention_is_not_used(tmp_path):
+    # A stale library (built before a change of _wwkernel.c) must not be called with the new
+    # arguments: it is refused and the numpy path is used.
+    import shutil
+    import subprocess
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    src = tmp_path / "old.c"
+    src.write_text("int ww_abi_version(void) { return 1; }\n"
+                   "int ww_evaluate_layout(void) { return 0; }\n")
+    lib = tmp_path / "old.so"
+    subprocess.run([cc, "-shared", "-fPIC", str(src), "-o", str(lib)], check=True)
+    assert counting._load_kernel(lib) is None
+    assert counting._load_kernel(tmp_path / "missing.so") is None
+    assert counting._load_kernel() is not None           # the one make install built

@@ -351,3 +351,33 @@ done:
     free(T); free(tmp); free(cols);
     return rc;
 }
+
+/* The layout's static arguments in one struct, built once per layout on the Python side
+ * (counting.CountingSystem._c_layout), so that a call passes three pointers instead of ~50
+ * arguments: the fields are ww_evaluate's, in its order, each 8 bytes (no padding). */
+typedef struct {
+    int64_t ns; const double *L, *EI, *mu4; const int64_t *sec_kind;
+    const double *short_series, *series;
+    int64_t n_se; const int64_t *se_sec, *se_comp, *se_g, *se_a, *se_b, *se_same;
+    const double *se_scale;
+    int64_t nv; const double *om2, *phiphi, *ka;
+    int64_t n_ve; const int64_t *ve_veh, *ve_comp, *ve_g, *ve_a, *ve_b, *ve_same;
+    const double *ve_scale;
+    int64_t n_terms; const int64_t *wt_g, *wt_l; const double *wt_f; const int64_t *host;
+    const double *phi_w;
+    int64_t ng; const int64_t *gsize; double pole_near;
+} ww_layout;
+
+/* Version of the calling convention; counting.py refuses a library with another. */
+int ww_abi_version(void) { return 2; }
+
+int ww_evaluate_layout(const ww_layout *y, int64_t nb, const double *omegas, int64_t *count,
+                       double *logf, double *signf, int64_t nrhs, const double *rhs,
+                       double *x) {
+    return ww_evaluate(nb, omegas, y->ns, y->L, y->EI, y->mu4, y->sec_kind, y->short_series,
+                       y->series, y->n_se, y->se_sec, y->se_comp, y->se_g, y->se_a, y->se_b,
+                       y->se_same, y->se_scale, y->nv, y->om2, y->phiphi, y->ka, y->n_ve,
+                       y->ve_veh, y->ve_comp, y->ve_g, y->ve_a, y->ve_b, y->ve_same,
+                       y->ve_scale, y->n_terms, y->wt_g, y->wt_l, y->wt_f, y->host, y->phi_w,
+                       y->ng, y->gsize, y->pole_near, count, logf, signf, nrhs, rhs, x);
+}

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -461,9 +462,8 @@ class CountingSystem:
             self._c_keep = keep
             # Plain addresses (the arrays are kept alive in _c_keep): ndarray.ctypes.data_as
             # builds reference cycles that pile up until a full garbage collection.
-            self._c_args = [ctypes.c_void_p(a.ctypes.data) if isinstance(a, np.ndarray)
-                            else (ctypes.c_double(a) if isinstance(a, float)
-                                  else ctypes.c_int64(a)) for a in keep]
+            self._c_args = _Layout(*[a.ctypes.data if isinstance(a, np.ndarray) else a
+                                     for a in keep])
         return self._c_args
 
     def _call(self, w: np.ndarray, rhs: np.ndarray | None) -> tuple[Evaluation, np.ndarray | None]:
@@ -477,10 +477,9 @@ class CountingSystem:
             rhs = np.ascontiguousarray(rhs, dtype=float)
             nrhs = rhs.shape[-1]
             x = np.empty_like(rhs)
-            rhs_p, x_p = ctypes.c_void_p(rhs.ctypes.data), ctypes.c_void_p(x.ctypes.data)
-        rc = _KERNEL(ctypes.c_int64(nb), ctypes.c_void_p(w.ctypes.data), *self._c_arguments(),
-                     ctypes.c_void_p(count.ctypes.data), ctypes.c_void_p(logf.ctypes.data),
-                     ctypes.c_void_p(signf.ctypes.data), ctypes.c_int64(nrhs), rhs_p, x_p)
+            rhs_p, x_p = rhs.ctypes.data, x.ctypes.data
+        rc = _KERNEL(ctypes.byref(self._c_arguments()), nb, w.ctypes.data, count.ctypes.data,
+                     logf.ctypes.data, signf.ctypes.data, nrhs, rhs_p, x_p)
         if rc != 0:
             raise RuntimeError(f"counting kernel failed with code {rc}")
         return Evaluation(w, count, logf, signf), x
@@ -590,21 +589,49 @@ def _cyclic_reduction(D: np.ndarray, E: np.ndarray) -> tuple[np.ndarray, np.ndar
     return neg, logdet, sign
 
 
-def _load_kernel():
-    """The compiled kernel (``_wwkernel*.so`` built by ``setup.py``), or None. Setting
+#: The kernel's calling convention (``ww_abi_version`` in ``_wwkernel.c``).
+ABI_VERSION = 2
+_P, _I, _D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
+
+
+class _Layout(ctypes.Structure):
+    """``ww_layout`` of ``_wwkernel.c``: a layout's static arguments, field for field."""
+
+    _fields_ = [(name, kind) for name, kind in (
+        ("ns", _I), ("L", _P), ("EI", _P), ("mu4", _P), ("sec_kind", _P),
+        ("short_series", _P), ("series", _P),
+        ("n_se", _I), ("se_sec", _P), ("se_comp", _P), ("se_g", _P), ("se_a", _P),
+        ("se_b", _P), ("se_same", _P), ("se_scale", _P),
+        ("nv", _I), ("om2", _P), ("phiphi", _P), ("ka", _P),
+        ("n_ve", _I), ("ve_veh", _P), ("ve_comp", _P), ("ve_g", _P), ("ve_a", _P),
+        ("ve_b", _P), ("ve_same", _P), ("ve_scale", _P),
+        ("n_terms", _I), ("wt_g", _P), ("wt_l", _P), ("wt_f", _P), ("host", _P),
+        ("phi_w", _P),
+        ("ng", _I), ("gsize", _P), ("pole_near", _D))]
+
+
+def _load_kernel(lib: Path | None = None):
+    """The compiled kernel (``lib``, by default ``_wwkernel`` + this interpreter's extension
+    suffix, built by ``setup.py``), or None: not built, or built for another calling
+    convention (a stale library from before a change of ``_wwkernel.c``). Setting
     ``BRIDGE_MODAL_KERNEL=numpy`` forces the numpy path."""
     if os.environ.get("BRIDGE_MODAL_KERNEL", "").lower() == "numpy":
         return None
-    here = Path(__file__).resolve().parent
-    for lib in sorted(here.glob("_wwkernel*.so")) + sorted(here.glob("_wwkernel*.pyd")):
-        try:
-            dll = ctypes.CDLL(str(lib))
-        except OSError:
-            continue
-        fn = dll.ww_evaluate
-        fn.restype = ctypes.c_int
-        return fn
-    return None
+    if lib is None:
+        lib = Path(__file__).resolve().parent / ("_wwkernel"
+                                                 + sysconfig.get_config_var("EXT_SUFFIX"))
+    try:
+        dll = ctypes.CDLL(str(lib))
+        version = dll.ww_abi_version
+    except (OSError, AttributeError):
+        return None
+    version.restype = ctypes.c_int
+    if version() != ABI_VERSION:
+        return None
+    fn = dll.ww_evaluate_layout
+    fn.restype = ctypes.c_int
+    fn.argtypes = [ctypes.POINTER(_Layout), _I, _P, _P, _P, _P, _I, _P, _P]
+    return fn
 
 
 _KERNEL = _load_kernel()

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
+from operator import attrgetter
 from typing import Iterable, Sequence
 
 from bridge_modal.errors import BridgeModalError
@@ -38,6 +39,7 @@ VEHICLE_PARAMETER_UNITS: dict[str, str] = {
     "cg_fraction": "1 (0 < s1 < 1)",
 }
 VEHICLE_PARAMETER_KEYS: tuple[str, ...] = tuple(VEHICLE_PARAMETER_UNITS)
+_PARAMETERS_OF = attrgetter(*VEHICLE_PARAMETER_KEYS)     # one C call for the ten values
 
 
 def _finite(name: str, value: object) -> float:
@@ -173,7 +175,7 @@ class Vehicle:
     @cached_property
     def parameter_key(self) -> tuple[float, ...]:
         """The ten parameters as a tuple (hashable; identifies a vehicle class)."""
-        return tuple(getattr(self, key) for key in VEHICLE_PARAMETER_KEYS)
+        return _PARAMETERS_OF(self)
 
     def moved_to(self, x: float) -> "Vehicle":
         """The same vehicle with wheel 1 at ``x`` (m)."""

@@ -76,6 +76,18 @@ def test_simulating_loads_no_ros_or_mcap():
     assert r.returncode == 0, r.stdout + r.stderr
 
 
+def test_the_monitor_node_loads_no_statistics_or_signal_processing_until_it_needs_them():
+    # scipy.stats/optimize (the alarm limits) and scipy.signal (identification) are ~50 MB of
+    # resident set: a monitor without a baseline, which never uses them, must not carry them.
+    code = ("import sys; import bridge_modal.ros.node, bridge_modal.replay;"
+            "bad = [m for m in ('scipy.stats', 'scipy.optimize', 'scipy.signal')"
+            " if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
+    from bridge_modal import oma
+    assert callable(oma.identify) and callable(oma.excitation_profile)   # still there
+
+
 def test_twin_and_oma_never_read_the_clock():
     for path in list(TWIN.glob("*.py")) + list(OMA.glob("*.py")):
         text = path.read_text()

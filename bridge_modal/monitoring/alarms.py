@@ -24,9 +24,11 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, stats
 
 from bridge_modal.errors import BridgeModalError
+
+# scipy.stats and scipy.optimize are imported where they are used: ~30 MB of resident set that
+# a monitor without a baseline never needs.
 
 SECONDS_PER_DAY = 86400.0
 
@@ -46,6 +48,7 @@ def exceed_probability(rate: float, k: int, n: int) -> float:
     if not 0 < rate < 1:
         raise BridgeModalError(f"false-alarm rate per window: must be in (0, 1), got {rate!r} "
                                "(windows too far apart for the stated rate)")
+    from scipy import optimize, stats
     f = lambda q: stats.binom.sf(k - 1, n, q) - rate  # noqa: E731
     return float(optimize.brentq(f, 1e-15, 1.0 - 1e-15, xtol=1e-18, rtol=1e-12))
 
@@ -83,6 +86,7 @@ class Limits:
         N = self.training_windows
         if p < 1 or N <= p:
             return math.nan
+        from scipy import stats
         scale = p * (N + 1) * (N - 1) / (N * (N - p))
         return float(scale * stats.f.isf(self.q_t2, p, N - p))
 
@@ -90,11 +94,13 @@ class Limits:
         """The drift index's limit for p residuals and EWMA weight ``lam`` (NaN: off)."""
         if p < 1 or not 0 < lam < 1:
             return math.nan
+        from scipy import stats
         return float(stats.chi2.isf(self.rate_per_window / 3.0, p))
 
     @property
     def z_limit(self) -> float:
         """The limit on |residual| / σ for one mode."""
+        from scipy import stats
         N = self.training_windows
         return float(math.sqrt(1 + 1 / N) * stats.t.isf(self.q_mode / 2.0, N - 1))
 

@@ -13,7 +13,6 @@ the monitor weights its prediction history by it (``monitoring.PredictionHistory
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
 
 #: Length of one block of the profile (s): shorter than a vehicle's crossing.
 BLOCK_S = 1.0
@@ -31,6 +30,7 @@ def excitation_profile(acc: np.ndarray, sample_rate_hz: float, *, f_min_hz: floa
     fs = float(sample_rate_hz)
     hi = min(f_max_hz, 0.45 * fs)
     lo = min(max(f_min_hz, 1e-3), 0.5 * hi)
+    from scipy import signal      # here, not at import: ~20 MB the monitor node never needs
     sos = signal.butter(4, (lo, hi), btype="band", fs=fs, output="sos")
     pad = min(a.shape[0] - 1, 3 * int(fs / lo) + 1)
     band = signal.sosfiltfilt(sos, a - a.mean(axis=0), axis=0, padlen=max(0, pad))

@@ -27,7 +27,6 @@ import math
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
-import scipy.signal
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.oma.shapes import mac, mpc, real_shape
@@ -121,6 +120,7 @@ def _prepare(acc: np.ndarray, fs: float, o: Options) -> tuple[np.ndarray, float]
     q = int(fs // (2.5 * o.f_max_hz)) if o.decimate else 1
     while q > 1:
         step = min(q, 8)                      # decimate in stages of at most 8 (scipy's advice)
+        import scipy.signal       # here, not at import: ~20 MB the monitor node never needs
         y = scipy.signal.decimate(y, step, axis=0, zero_phase=True)
         fs /= step
         q //= step

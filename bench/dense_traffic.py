@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -33,6 +32,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 from layouts import CLASSES, moved  # noqa: E402
+from solver_bench import best_time as best  # noqa: E402
 
 from bridge_modal import solve  # noqa: E402
 from bridge_modal.core.counting import CountingSystem  # noqa: E402
@@ -67,15 +67,6 @@ def jam(cars: int) -> Scenario:
     xs = np.linspace(0.3, b.length_m - CLASSES["car"]["wheelbase"] - 0.3, cars)
     return Scenario(b, tuple(Vehicle(id=f"c{i}", x=float(x), **CLASSES["car"])
                              for i, x in enumerate(xs)))
-
-
-def best(fn, repeat: int):
-    out, t_best = None, float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        t_best = min(t_best, time.perf_counter() - t0)
-    return t_best, out
 
 
 def row(name: str, sc: Scenario, repeat: int, fe: bool = True) -> tuple:

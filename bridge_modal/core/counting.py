@@ -103,7 +103,7 @@ def _bound_short_runs(short: np.ndarray, length_m: np.ndarray) -> None:
 
     A child's physical w and θ are its ancestors' unknowns carried rigidly plus its own, so a
     run of r short sections gives term lists of length ~r and ~r² entries per section: dense
-    traffic (wheels every few decimetres, each section under 2 % of its span) makes the whole
+    traffic (wheels every few centimetres, each section under SHORT_SECTION of its span) makes the whole
     deck one run and the index maps alone run out of memory. Each overlong run is split at
     its longest section among the next MAX_SHORT_RUN, which is carried as a plain section:
     in such traffic the sections are all of one size, and a plain section that short is
@@ -597,7 +597,7 @@ _P, _I, _D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
 class _Layout(ctypes.Structure):
     """``ww_layout`` of ``_wwkernel.c``: a layout's static arguments, field for field."""
 
-    _fields_ = [(name, kind) for name, kind in (
+    _fields_ = [
         ("ns", _I), ("L", _P), ("EI", _P), ("mu4", _P), ("sec_kind", _P),
         ("short_series", _P), ("series", _P),
         ("n_se", _I), ("se_sec", _P), ("se_comp", _P), ("se_g", _P), ("se_a", _P),
@@ -607,7 +607,7 @@ class _Layout(ctypes.Structure):
         ("ve_b", _P), ("ve_same", _P), ("ve_scale", _P),
         ("n_terms", _I), ("wt_g", _P), ("wt_l", _P), ("wt_f", _P), ("host", _P),
         ("phi_w", _P),
-        ("ng", _I), ("gsize", _P), ("pole_near", _D))]
+        ("ng", _I), ("gsize", _P), ("pole_near", _D)]
 
 
 def _load_kernel(lib: Path | None = None):

@@ -151,7 +151,7 @@ class MonitorWork:
                                    descriptor(name, ptype, text))
         self._lock = threading.Lock()
         self._wake = threading.Condition(self._lock)
-        self._entities: list[tuple[object, object]] = []
+        self._entities: list = []          # what _activate created, for _deactivate
         self._recordings: list[str] = []
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -248,9 +248,8 @@ class MonitorWork:
 
     def _release(self) -> None:
         with self._lock:
-            self._settings = None
-            self._meas = None
-            self._prediction = None
+            self._settings = self._meas = self._prediction = None
+            self._traffic = self._predictor = self._schedule = None
             self._pending = self._last_names = None
 
     # ---- parameters --------------------------------------------------------------------
@@ -542,7 +541,6 @@ class MonitorWork:
         """The last published prediction (for tests and embedding)."""
         with self._lock:
             return self._prediction
-
 
 
 class ModalMonitor(MonitorWork, Node):

@@ -68,7 +68,7 @@ def main() -> int:
         cs = CountingSystem(lay)
         t.append(time.perf_counter())
         roots = find_roots(cs.evaluate, windows=windows, guesses=guesses,
-                           avoid=cs.vehicle_poles_rad_s)
+                           avoid=cs.vehicle_poles_rad_s, isolate=cs.isolate)
         t.append(time.perf_counter())
         modes, _ = exact_modes(lay, cs, roots.omegas, roots.multiplicity, predictor.SAMPLES)
         t.append(time.perf_counter())

@@ -369,7 +369,7 @@ typedef struct {
 } ww_layout;
 
 /* Version of the calling convention; counting.py refuses a library with another. */
-int ww_abi_version(void) { return 2; }
+int ww_abi_version(void) { return 3; }
 
 int ww_evaluate_layout(const ww_layout *y, int64_t nb, const double *omegas, int64_t *count,
                        double *logf, double *signf, int64_t nrhs, const double *rhs,
@@ -380,4 +380,242 @@ int ww_evaluate_layout(const ww_layout *y, int64_t nb, const double *omegas, int
                        y->ve_veh, y->ve_comp, y->ve_g, y->ve_a, y->ve_b, y->ve_same,
                        y->ve_scale, y->n_terms, y->wt_g, y->wt_l, y->wt_f, y->host, y->phi_w,
                        y->ng, y->gsize, y->pole_near, count, logf, signf, nrhs, rhs, x);
+}
+
+/* ---- Roots: isolation and polish in one call (spectrum.find_roots, stages 2 and 3) -------- *
+ *
+ * Given count-proved brackets, every root inside them: a bracket holding several roots is
+ * bisected on the count until each piece holds one (or it is narrower than mult_tol and holds a
+ * repeated root); a one-root bracket is polished by secant steps on F (the first slope from a
+ * point close by), safeguarded by the bracket. The count decides which end every new point
+ * replaces, so the bracket stays proved at every step, whatever F does: sign F = (-1)^J here,
+ * both coming from the same pivots. A root is done when the bracket around it is at most
+ * 2·tol wide (relative): once the secant's predicted error is far below tol, one or two points
+ * placed at tol from it close the bracket, and the secant of F across that bracket is the root.
+ * Evaluations one at a time: in C a trial frequency costs the same alone or in a batch. */
+
+typedef struct { double x, lf, s; int64_t j; } ww_point;
+
+typedef struct {
+    const ww_layout *y;
+    int64_t evals, fallback, non_monotone, failed, zero;
+} ww_search;
+
+static int eval_point(ww_search *c, double x, ww_point *p) {
+    p->x = x;
+    c->evals++;
+    return ww_evaluate_layout(c->y, 1, &x, &p->j, &p->lf, &p->s, 0, NULL, NULL);
+}
+
+/* F(q) / F(p) from logs and signs (no overflow). */
+static double f_ratio(const ww_point *p, const ww_point *q) {
+    return p->s * q->s * exp(q->lf - p->lf);
+}
+
+/* Regula falsi on [a, b], each end's value scaled by exp(w) (no overflow). */
+static double falsi(const ww_point *a, const ww_point *b, double wa, double wb) {
+    double ref = fmax(a->lf + wa, b->lf + wb);
+    double fa = a->s * exp(a->lf + wa - ref), fb = b->s * exp(b->lf + wb - ref);
+    double x = b->x - fb * (b->x - a->x) / (fb - fa);
+    if (!(isfinite(x) && x > a->x && x < b->x)) x = 0.5 * (a->x + b->x);
+    return x;
+}
+
+/* Place p in the bracket [a, b] by its count: left of the root if J(p) = ja. */
+static int take(ww_search *c, const ww_point *p, ww_point *a, ww_point *b, int64_t ja) {
+    if (!(p->x > a->x && p->x < b->x)) return 0;
+    if (p->j < ja || p->j > ja + 1) c->non_monotone = 1;
+    if (p->j <= ja) { *a = *p; return 1; }
+    *b = *p;
+    return 2;
+}
+
+#define POLISH_MAX 100
+#define SPLIT_MAX 8
+
+/* One root in [a, b] (J(a) = ja, J(b) = ja + 1); guess inside or NaN. */
+static int polish_one(ww_search *c, ww_point a, ww_point b, int64_t ja, double guess,
+                      double tol, double *root) {
+    const double a0 = a.x, b0 = b.x;
+    double last_step = INFINITY, prev_step = INFINITY;
+    ww_point p, q;
+    int have_q = 0, rc;
+    double x = guess;
+    if (!(isfinite(guess) && guess > a.x && guess < b.x)) {
+        /* Regula falsi, kept off the ends: a root just outside the bracket (a cluster) makes
+         * F small there and would pull the first point onto the end. */
+        double w = b.x - a.x;
+        x = fmin(fmax(falsi(&a, &b, 0, 0), a.x + 0.05 * w), b.x - 0.05 * w);
+    }
+    if ((rc = eval_point(c, x, &p))) return rc;
+    for (int it = 0; it < POLISH_MAX; it++) {
+        if (p.s == 0.0) { *root = p.x; return 0; }                 /* F exactly zero */
+        take(c, &p, &a, &b, ja);
+        if (b.x - a.x <= 2.0 * tol * b.x) break;
+        if (!have_q) {                    /* the first slope: a point 1e-7 away */
+            double h = 1e-7 * p.x, xq = p.x + h < b.x ? p.x + h : p.x - h;
+            if ((rc = eval_point(c, xq, &q))) return rc;
+            take(c, &q, &a, &b, ja);
+            have_q = 1;
+            if (b.x - a.x <= 2.0 * tol * b.x) break;
+        }
+        double r = f_ratio(&p, &q);                            /* F(q) / F(p) */
+        double xn = p.x - (p.x - q.x) / (1.0 - r);
+        double step = fabs(xn - p.x);
+        /* Brent's safeguard: a step that leaves the bracket, or is not half the one before
+         * last (no superlinear progress), is replaced by bisection of the bracket. */
+        int ok = isfinite(xn) && xn > a.x && xn < b.x
+                 && !(step > 0.5 * prev_step && prev_step < INFINITY);
+        if (!ok) {
+            xn = 0.5 * (a.x + b.x);
+            step = INFINITY;
+        } else {
+            /* Secant error ≈ |F''/2F'|·e_n·e_(n-1); |F''/2F'| is at most ~1/(distance to the
+             * nearest other root), and no other root lies in the bracket the count proved. */
+            double room = fmin(p.x - a0, b0 - p.x);
+            double est = step * (step + fabs(q.x - p.x)) / room;
+            if (est <= 0.05 * tol * xn) {
+                /* Close the bracket: one point at tol beyond xn if p is already within tol
+                 * on the other side, else one on each side. */
+                ww_point u, v;
+                const double gap = 0.95 * tol;      /* inside the 2·tol the loop tests */
+                if (step <= 0.5 * tol * xn) {
+                    double dir = xn > p.x ? 1.0 : -1.0;
+                    if ((rc = eval_point(c, xn + dir * gap * xn, &u))) return rc;
+                    take(c, &u, &a, &b, ja);
+                } else {
+                    if ((rc = eval_point(c, xn * (1.0 - gap), &u))) return rc;
+                    if ((rc = eval_point(c, xn * (1.0 + gap), &v))) return rc;
+                    take(c, &u, &a, &b, ja);
+                    take(c, &v, &a, &b, ja);
+                }
+                if (b.x - a.x <= 2.0 * tol * b.x) break;
+                c->fallback++;            /* the count disagreed: go on from the new bracket */
+                have_q = 0;
+                prev_step = last_step = INFINITY;
+                if ((rc = eval_point(c, 0.5 * (a.x + b.x), &p))) return rc;
+                continue;
+            }
+        }
+        prev_step = last_step;
+        last_step = step;
+        q = p;
+        if ((rc = eval_point(c, xn, &p))) return rc;
+    }
+    if (b.x - a.x > 2.0 * tol * b.x) {
+        /* Out of iterations (F too noisy to converge): bisect on the count alone. */
+        c->fallback++;
+        while (b.x - a.x > 2.0 * tol * b.x) {
+            if ((rc = eval_point(c, 0.5 * (a.x + b.x), &p))) return rc;
+            if (!take(c, &p, &a, &b, ja)) break;
+        }
+        *root = 0.5 * (a.x + b.x);
+        return 0;
+    }
+    /* The root lies in [a, b]; the secant of F across it is the estimate. */
+    double r = f_ratio(&a, &b);                                /* F(b) / F(a) < 0 */
+    double xs = a.x + (b.x - a.x) / (1.0 - r);
+    *root = (isfinite(xs) && xs >= a.x && xs <= b.x) ? xs : 0.5 * (a.x + b.x);
+    return 0;
+}
+
+typedef struct { ww_point a, b; double guess; } ww_bracket;
+
+/* Every root in the brackets (ascending, disjoint), each bracket given with its ends'
+ * evaluations and a guess (NaN for none); brackets and pieces whose J(lo) >= j_stop are
+ * skipped. Writes each distinct root, its multiplicity and the top of its final bracket
+ * (ω and J there); stats = evaluations, roots finished by a fallback, whether the count
+ * ever decreased, roots beyond capacity, roots at ω = 0. Returns -3 after max_evals
+ * evaluations. */
+int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi,
+             const int64_t *jlo, const int64_t *jhi, const double *llo, const double *slo,
+             const double *lhi, const double *shi, const double *guess, int64_t j_stop,
+             double tol, double mult_tol, int64_t max_evals, int64_t cap, double *root, int64_t *mult,
+             double *top, int64_t *jtop, int64_t *n_out, int64_t *stats) {
+    ww_search c = {y, 0, 0, 0, 0, 0};
+    int64_t n = 0, depth_cap = 256;
+    ww_bracket *stack = malloc(sizeof(ww_bracket) * depth_cap);
+    int rc = 0;
+    if (!stack) return -2;
+    for (int64_t k = 0; k < nbr && rc == 0; k++) {
+        int64_t sp = 0;
+        ww_bracket *t = &stack[sp++];
+        t->a = (ww_point){lo[k], llo[k], slo[k], jlo[k]};
+        t->b = (ww_point){hi[k], lhi[k], shi[k], jhi[k]};
+        t->guess = guess[k];
+        while (sp > 0 && rc == 0) {
+            ww_bracket br = stack[--sp];
+            int64_t m = br.b.j - br.a.j;
+            if (m <= 0 || br.a.j >= j_stop) continue;
+            /* Several roots: bisect, unless the piece is already narrower than mult_tol (a
+             * repeated root). One root: polish, unless an end is not a usable point of F
+             * (ω = 0 starts the first bracket). */
+            int split = m >= 2 ? br.b.x - br.a.x > mult_tol * br.b.x
+                               : br.a.x <= 0.0 || !isfinite(br.a.lf) || !isfinite(br.b.lf);
+            if (c.evals > max_evals) { rc = -3; break; }
+            if (m == 1 && br.a.x <= 0.0 && br.b.x <= mult_tol * hi[k]) {
+                /* The count holds a root below every ω > 0: a mode with ω² ≤ 0 (a vehicle
+                 * whose stiffness is singular to round-off). Reported at 0. */
+                split = 0;
+                c.zero++;
+            }
+            /* An end where F is exactly zero (a pivot vanished: ln|F| = −inf) is the root. */
+            int at_end = m == 1 && br.a.x > 0.0 && (br.a.s == 0.0 || br.b.s == 0.0);
+            if (at_end) split = 0;
+            /* Round-off floor: no point fits between the ends any more. */
+            if (split && !(0.5 * (br.a.x + br.b.x) > br.a.x && 0.5 * (br.a.x + br.b.x) < br.b.x)) {
+                split = 0;
+                c.fallback++;
+            }
+            if (!split) {
+                double r;
+                if (at_end) r = br.a.s == 0.0 ? br.a.x : br.b.x;
+                else if (m == 1 && !(isfinite(br.a.lf) && isfinite(br.b.lf)))
+                    r = br.a.x <= 0.0 ? 0.0 : 0.5 * (br.a.x + br.b.x);
+                else if (br.a.x <= 0.0) r = 0.0;
+                else if (m == 1) rc = polish_one(&c, br.a, br.b, br.a.j, br.guess, tol, &r);
+                else r = 0.5 * (br.a.x + br.b.x);
+                if (rc) break;
+                if (n < cap) {
+                    root[n] = r; mult[n] = m; top[n] = br.b.x; jtop[n] = br.b.j;
+                    n++;
+                } else {
+                    c.failed++;
+                }
+                continue;
+            }
+            /* Split into as many equal pieces as the bracket holds roots (at most
+             * SPLIT_MAX; two for a one-root bracket at ω = 0): where the roots are spread
+             * out, one round isolates most of them. Pieces are pushed from the top down so
+             * that the lowest is done first. */
+            int pieces = m >= 2 ? (int)(m < SPLIT_MAX ? m : SPLIT_MAX) : 2;
+            if (sp + pieces > depth_cap) {
+                while (sp + pieces > depth_cap) depth_cap *= 2;
+                ww_bracket *grown = realloc(stack, sizeof(ww_bracket) * depth_cap);
+                if (!grown) { rc = -2; break; }
+                stack = grown;
+            }
+            ww_point upper = br.b;
+            for (int q = pieces - 1; q >= 1 && rc == 0; q--) {
+                ww_point mid;
+                double xm = br.a.x + (br.b.x - br.a.x) * q / pieces;
+                if ((rc = eval_point(&c, xm, &mid))) break;
+                if (mid.j < br.a.j || mid.j > upper.j) {
+                    c.non_monotone = 1;
+                    mid.j = mid.j < br.a.j ? br.a.j : upper.j;
+                }
+                double g = br.guess;
+                stack[sp++] = (ww_bracket){mid, upper, g > mid.x && g < upper.x ? g : NAN};
+                upper = mid;
+            }
+            if (rc) break;
+            double g = br.guess;
+            stack[sp++] = (ww_bracket){br.a, upper, g > br.a.x && g < upper.x ? g : NAN};
+        }
+    }
+    free(stack);
+    *n_out = n;
+    stats[0] = c.evals; stats[1] = c.fallback; stats[2] = c.non_monotone; stats[3] = c.failed;
+    stats[4] = c.zero;
+    return rc;
 }

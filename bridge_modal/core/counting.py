@@ -34,6 +34,7 @@ import os
 import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -59,6 +60,34 @@ class Evaluation:
     count: np.ndarray
     log_abs_f: np.ndarray
     sign_f: np.ndarray
+
+
+@dataclass(frozen=True)
+class Isolated:
+    """Roots found inside count-proved brackets (``CountingSystem.isolate_roots``).
+
+    Attributes:
+        omegas: each distinct root (rad/s), ascending.
+        multiplicity: its multiplicity.
+        top_rad_s, count_at_top: the upper end of the bracket each root was isolated in, and
+            J there.
+        evaluations: trial frequencies evaluated.
+        fallbacks: roots whose polish the count had to correct (or finish by bisection).
+        non_monotone: the count decreased somewhere (a numerical failure of the count).
+        beyond_capacity: roots found but not returned (should be 0).
+        at_zero: roots reported at ω = 0: the count holds a mode with ω² ≤ 0 (a vehicle
+            whose stiffness matrix is singular to round-off).
+    """
+
+    omegas: np.ndarray
+    multiplicity: np.ndarray
+    top_rad_s: np.ndarray
+    count_at_top: np.ndarray
+    evaluations: int
+    fallbacks: int
+    non_monotone: bool
+    beyond_capacity: int
+    at_zero: int
 
 
 def _small_ldl_inverse(D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -487,6 +516,44 @@ class CountingSystem:
     def _evaluate_compiled(self, w: np.ndarray) -> Evaluation:
         return self._call(w, None)[0]
 
+    @property
+    def isolate(self) -> Callable[..., Isolated] | None:
+        """The compiled isolation and polish of ``spectrum.find_roots`` (``isolate_roots``),
+        or None on the numpy path."""
+        return self.isolate_roots if _KERNEL is not None else None
+
+    def isolate_roots(self, lo: Evaluation, hi: Evaluation, guesses: np.ndarray, j_stop: int,
+                      tol: float, multiple_tol: float) -> Isolated:
+        """Every root inside count-proved brackets, by the compiled kernel in one call.
+
+        Args:
+            lo, hi: the evaluations at the brackets' ends (rad/s; ascending, disjoint).
+            guesses: a starting point (rad/s) inside each bracket, NaN for none.
+            j_stop: pieces of brackets with J(lo) ≥ this are skipped (the wanted modes).
+            tol: relative width of the count-proved bracket that finishes each root.
+            multiple_tol: a piece narrower than this (relative) still holding several roots
+                is a repeated root.
+        """
+        n = lo.omega_rad_s.size
+        cap = int(np.sum(hi.count - lo.count)) + 1
+        root, top = np.empty(cap), np.empty(cap)
+        mult, jtop = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
+        n_out, stats = np.zeros(1, dtype=np.int64), np.zeros(5, dtype=np.int64)
+        arrays = [np.ascontiguousarray(a, dtype=t) for a, t in (
+            (lo.omega_rad_s, float), (hi.omega_rad_s, float), (lo.count, np.int64),
+            (hi.count, np.int64), (lo.log_abs_f, float), (lo.sign_f, float),
+            (hi.log_abs_f, float), (hi.sign_f, float), (guesses, float))]
+        rc = _KERNEL.roots(ctypes.byref(self._c_arguments()), n,
+                           *[a.ctypes.data for a in arrays], int(min(j_stop, 2 ** 62)),
+                           tol, multiple_tol, 1000 + 400 * cap, cap,
+                           root.ctypes.data, mult.ctypes.data, top.ctypes.data,
+                           jtop.ctypes.data, n_out.ctypes.data, stats.ctypes.data)
+        if rc != 0:
+            raise RuntimeError(f"root search in the counting kernel failed with code {rc}")
+        k = int(n_out[0])
+        return Isolated(root[:k], mult[:k], top[:k], jtop[:k], int(stats[0]), int(stats[1]),
+                        bool(stats[2]), int(stats[3]), int(stats[4]))
+
     def solve(self, omegas: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
         """Solve the condensed system K_eff(ω) x = rhs at each ω, or None without the kernel.
 
@@ -590,7 +657,7 @@ def _cyclic_reduction(D: np.ndarray, E: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 
 #: The kernel's calling convention (``ww_abi_version`` in ``_wwkernel.c``).
-ABI_VERSION = 2
+ABI_VERSION = 3
 _P, _I, _D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
 
 
@@ -631,6 +698,11 @@ def _load_kernel(lib: Path | None = None):
     fn = dll.ww_evaluate_layout
     fn.restype = ctypes.c_int
     fn.argtypes = [ctypes.POINTER(_Layout), _I, _P, _P, _P, _P, _I, _P, _P]
+    roots = dll.ww_roots
+    roots.restype = ctypes.c_int
+    roots.argtypes = ([ctypes.POINTER(_Layout), _I] + [_P] * 9
+                      + [_I, _D, _D, _I, _I] + [_P] * 6)
+    fn.roots = roots
     return fn
 
 

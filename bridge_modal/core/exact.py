@@ -74,7 +74,8 @@ def solve_exact(scenario: Scenario, *, modes: int | None = None,
         (2.0 * math.pi * a, 2.0 * math.pi * b) for a, b in windows_hz]
     roots = find_roots(cs.evaluate, n_modes=modes, omega_max=omega_max,
                        omega_scale=lowest_frequency_scale(layout, poles), guesses=guesses,
-                       avoid=poles if poles.size else None, windows=windows)
+                       avoid=poles if poles.size else None, windows=windows,
+                       isolate=cs.isolate)
     problems = list(roots.problems)
     mode_list = []
     if roots.omegas.size:

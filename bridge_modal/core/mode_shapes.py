@@ -23,6 +23,7 @@ from bridge_modal.core.assembly import DynamicStiffness
 from bridge_modal.core.counting import CountingSystem
 from bridge_modal.core.layout import Layout
 from bridge_modal.core.results import BRIDGE_DOMINATED_FRACTION, Mode
+from bridge_modal.core.section import stiffness_derivatives
 
 
 def null_vectors(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndarray,
@@ -188,6 +189,28 @@ def _shape_at(coef: np.ndarray, ends: np.ndarray, beta: np.ndarray, L: np.ndarra
     return np.where(tiny, herm, exact)
 
 
+def deck_kinetic_energy(w: np.ndarray, th: np.ndarray, lam: np.ndarray, L: np.ndarray,
+                        mpl: np.ndarray) -> np.ndarray:
+    """∫ m φ² dx over the deck (kg·m², for φ in m) of each mode, from its node values alone.
+
+    For the exact section shape between end values d, ``∫ m φ² dx = −dᵀ (∂K/∂ω²) d``
+    (``section.stiffness_derivatives``): no quadrature, no shape, and exact where βL is tiny
+    (short sections) as well as large.
+
+    Args:
+        w, th: node deflections (m) and slopes (rad), (modes, nodes).
+        lam: λ = βL of each section in each mode, (modes, sections).
+        L, mpl: section lengths (m) and masses per length (kg/m), (sections,).
+    """
+    dF = stiffness_derivatives(lam)
+    w1, w2 = w[:, :-1], w[:, 1:]
+    u1, u2 = th[:, :-1] * L, th[:, 1:] * L
+    q = (dF[..., 0] * (w1 * w1 + w2 * w2) + dF[..., 2] * (u1 * u1 + u2 * u2)
+         + 2.0 * (dF[..., 1] * (w1 * u1 - w2 * u2) - dF[..., 3] * w1 * w2
+                  + dF[..., 4] * (w1 * u2 - u1 * w2) + dF[..., 5] * u1 * u2))
+    return -(q @ (mpl * L))
+
+
 def exact_modes(layout: Layout, cs: CountingSystem | None, omegas: np.ndarray,
                 multiplicity: np.ndarray, n_samples: int = 201) -> tuple[list[Mode], list[str]]:
     """Modes (shapes, vehicle amplitudes, energy fractions) at the given roots (rad/s).
@@ -215,31 +238,25 @@ def exact_modes(layout: Layout, cs: CountingSystem | None, omegas: np.ndarray,
         veh = V[:, dofs.vehicle.reshape(-1)].reshape(V.shape[0], -1, 4) if layout.vehicles \
             else np.zeros((V.shape[0], 0, 4))
     nm = w.shape[0]
-    ends = np.stack([w[:, :-1], th[:, :-1], w[:, 1:], th[:, 1:]], -1)   # (modes, sections, 4)
     L = layout.section_length_m
     mpl = layout.section_mass_per_length
     beta = np.sqrt(omegas)[:, None] * (mpl / layout.section_flexural_rigidity)[None, :] ** 0.25
     beta = np.maximum(beta, 1e-300)
-    coef = _section_coefficients(ends, beta, L[None, :])
-
-    # Kinetic energy of the deck by Gauss–Legendre on each section.
-    n_q = int(min(64, 8 + 2 * np.ceil((beta * L).max())))
-    gx, gw = _gauss_legendre(n_q)
-    xi = 0.5 * (gx[None, :] + 1.0) * L[:, None]         # (sections, q)
-    phi_q = _shape_at(coef[..., None, :], ends[..., None, :], beta[..., None], L[None, :, None],
-                      xi[None, :, :])
-    t_bridge = (phi_q ** 2 * gw[None, None, :]).sum(-1) @ (0.5 * L * mpl)
+    t_bridge = deck_kinetic_energy(w, th, beta * L[None, :], L, mpl)
 
     vm = np.array([[v.wheel_mass_1, v.wheel_mass_2, v.body_mass, v.body_pitch_inertia]
                    for v in layout.vehicles]).reshape(-1, 4)
     t_veh = (veh ** 2 * vm[None, :, :]).sum(axis=(1, 2))
     fraction = t_bridge / (t_bridge + t_veh)
 
-    # Deflection on the sample grid.
+    # Deflection on the sample grid, from the exact shape of the sections that hold samples.
     x = np.linspace(0.0, layout.node_x_m[-1], n_samples)
     sec = np.clip(np.searchsorted(layout.node_x_m, x, side="right") - 1, 0, L.size - 1)
     xs = x - layout.node_x_m[sec]
-    defl = _shape_at(coef[:, sec, :], ends[:, sec, :], beta[:, sec], L[sec], xs[None, :])
+    held, at = np.unique(sec, return_inverse=True)
+    ends = np.stack([w[:, held], th[:, held], w[:, held + 1], th[:, held + 1]], -1)
+    coef = _section_coefficients(ends, beta[:, held], L[None, held])
+    defl = _shape_at(coef[:, at, :], ends[:, at, :], beta[:, sec], L[sec], xs[None, :])
 
     # Scale: the largest translation (deck sample or vehicle Y) is +1.
     trans = np.concatenate([defl, veh[:, :, :3].reshape(nm, -1)], axis=1)

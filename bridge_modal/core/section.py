@@ -181,6 +181,54 @@ def stiffness_functions(lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return F, delta_scaled
 
 
+def stiffness_derivatives(lam: np.ndarray) -> np.ndarray:
+    """dF_k/dz of the six stiffness functions, z = λ⁴ (so ∂K/∂ω² = m L · P (dKn/dz) P).
+
+    With the exact section shape between given end values, ``dᵀ (∂K/∂ω²) d = −∫ m φ² dx``
+    (K(ω) makes the section's energy functional stationary over interior shapes), so these give
+    a section's kinetic energy from its end values alone, without integrating the shape. Below
+    ``SMALL_LAMBDA`` they come from the series (the quotient rule on N_k(z)/D(z): no
+    cancellation, the static parts are constants); above it from the closed forms
+    differentiated in λ. At λ → 0 they tend to minus the consistent mass matrix's
+    coefficients, (−156, −22, −4, 54, 13, 3)/420.
+
+    Args:
+        lam: λ > 0, any shape.
+
+    Returns:
+        shape ``lam.shape + (6,)``.
+    """
+    lam = np.asarray(lam, dtype=float)
+    out = np.empty(lam.shape + (6,))
+    small = lam < SMALL_LAMBDA
+    with np.errstate(all="ignore"):
+        z = lam[small] ** 4
+        # Horner for the series and their z-derivatives together.
+        ser = np.zeros(z.shape + (7,))
+        dser = np.zeros(z.shape + (7,))
+        for t in range(_SERIES_TERMS - 1, -1, -1):
+            dser = dser * z[:, None] + ser
+            ser = ser * z[:, None] + _SERIES[t]
+        N, D, dN, dD = ser[:, :6], ser[:, 6:7], dser[:, :6], dser[:, 6:7]
+        out[small] = (dN * D - N * dD) / (D * D)
+        # F = λ^p · num / d with t = tanh, h = sech: t' = h², h' = −t h, d = h − c.
+        x = lam[~small]
+        c, s = np.cos(x), np.sin(x)
+        e = np.exp(-2.0 * x)
+        t = (1.0 - e) / (1.0 + e)
+        h = 2.0 * np.exp(-x) / (1.0 + e)
+        d = (h - c)[:, None]
+        dd = (s - t * h)[:, None]
+        num = np.stack((c * t + s, s * t, s - c * t, s * h + t, 1.0 - c * h, t - s * h), -1)
+        dnum = np.stack((c + c * h * h - s * t, c * t + s * h * h, c + s * t - c * h * h,
+                         h * h + c * h - s * t * h, s * h + c * t * h, h * h - c * h + s * t * h),
+                        -1)
+        xp = x[:, None] ** _POWERS
+        d_lam = xp * ((_POWERS / x[:, None]) * num / d + (dnum * d - num * dd) / (d * d))
+        out[~small] = d_lam / (4.0 * x[:, None] ** 3)
+    return out
+
+
 def clamped_count(lam: np.ndarray, delta_scaled: np.ndarray) -> np.ndarray:
     """Number of the section's clamped–clamped natural frequencies below the trial ω.
 

@@ -29,7 +29,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from bridge_modal.core.counting import Evaluation
+from bridge_modal.core.counting import Evaluation, Isolated
 from bridge_modal.errors import BridgeModalError
 
 Evaluator = Callable[[np.ndarray], Evaluation]
@@ -144,7 +144,8 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
                omega_max: float | None = None, omega_scale: float = 1.0,
                guesses: Sequence[float] | None = None, rel_tol: float = 1e-13,
                max_rounds: int = 200, avoid: Sequence[float] | None = None,
-               windows: Sequence[tuple[float, float]] | None = None) -> RootSet:
+               windows: Sequence[tuple[float, float]] | None = None,
+               isolate: Callable[..., Isolated] | None = None) -> RootSet:
     """All natural frequencies up to ``n_modes`` roots, up to ``omega_max``, or inside given
     ``windows`` (rad/s).
 
@@ -159,6 +160,9 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         avoid: frequencies (rad/s) that bracketing points should not sit on (vehicle poles).
         windows: disjoint intervals (lo, hi) in rad/s: every root inside them, each window's
             count proved by J at its two ends (used when only some modes matter).
+        isolate: stages 2 and 3 compiled (``CountingSystem.isolate``): given the brackets of
+            stage 1, it isolates and polishes every root in one call. Without it they run
+            here, batched, on ``evaluate`` (the reference path).
     """
     if sum(a is not None for a in (n_modes, omega_max, windows)) != 1:
         raise ValueError("give exactly one of n_modes, omega_max and windows")
@@ -221,6 +225,10 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
             return hi <= top_w
         return np.any((lo[:, None] >= win[None, :, 0] * (1 - 1e-15))
                       & (hi[:, None] <= win[None, :, 1] * (1 + 1e-15)), axis=1)
+
+    if isolate is not None:
+        return _isolate_compiled(pts, isolate, n_modes, win, omega_max, top_w, guess_arr,
+                                 wanted, in_scope)
 
     # ---- 2. isolate -----------------------------------------------------------------------
     rounds = 0
@@ -286,6 +294,60 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
     verified = count == omegas.size and not pts.non_monotone
     if pts.non_monotone:
         problems.append("the eigenvalue count decreased somewhere: ill-conditioned layout")
+    return RootSet(omegas, mult, verified, limit, count, pts.n_evals, problems)
+
+
+def _guess_inside(guess_arr: np.ndarray | None, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """For each bracket (lo, hi), the first guess strictly inside it, else NaN."""
+    if guess_arr is None:
+        return np.full(lo.size, np.nan)
+    pos = np.searchsorted(guess_arr, lo, side="right")
+    cand = guess_arr[np.clip(pos, 0, guess_arr.size - 1)]
+    return np.where((cand > lo) & (cand < hi), cand, np.nan)
+
+
+def _isolate_compiled(pts: _Points, isolate: Callable[..., Isolated], n_modes: int | None,
+                      win: np.ndarray | None, omega_max: float | None, top_w: float,
+                      guess_arr: np.ndarray | None, wanted: Callable, in_scope: Callable
+                      ) -> RootSet:
+    """Stages 2 and 3 by ``isolate``, from the brackets of stage 1 in ``pts``, and the proof."""
+    lo, hi = pts.w[:-1], pts.w[1:]
+    jlo, jhi = pts.j[:-1], pts.j[1:]
+    active = np.flatnonzero(wanted(jlo) & in_scope(lo, hi) & (jhi > jlo))
+    a, b = active, active + 1
+
+    def at(i: np.ndarray) -> Evaluation:
+        return Evaluation(pts.w[i], pts.j[i], pts.logf[i], pts.sign[i])
+
+    out = isolate(at(a), at(b), _guess_inside(guess_arr, lo[active], hi[active]),
+                  n_modes if n_modes is not None else 2 ** 62, VERIFY_TOLERANCE,
+                  MULTIPLE_ROOT_TOLERANCE)
+    pts.n_evals += out.evaluations
+    omegas = np.repeat(out.omegas, out.multiplicity)
+    mult = np.repeat(out.multiplicity, out.multiplicity)
+    problems: list[str] = []
+    if out.fallbacks:
+        problems.append(f"{out.fallbacks} root(s) needed the count to correct their polish "
+                        "(F was too noisy to trust alone)")
+    if out.at_zero:
+        problems.append(f"{out.at_zero} root(s) at ω = 0: the count holds a mode with ω² ≤ 0 "
+                        "(a mechanism, or a vehicle singular to round-off)")
+    if out.beyond_capacity:
+        problems.append(f"{out.beyond_capacity} root(s) found but not returned")
+    if win is not None:
+        j_at = {float(w): int(j) for w, j in zip(pts.w, pts.j)}
+        limit = float(win[-1, 1])
+        count = sum(j_at[float(e)] - j_at[float(s)] for s, e in win)
+    elif omega_max is not None:
+        limit, count = float(omega_max), int(pts.j[np.searchsorted(pts.w, omega_max)])
+    elif out.omegas.size:
+        limit, count = float(out.top_rad_s[-1]), int(out.count_at_top[-1])
+    else:
+        limit, count = float(top_w), int(pts.j[np.searchsorted(pts.w, top_w)])
+    non_monotone = pts.non_monotone or out.non_monotone
+    if non_monotone:
+        problems.append("the eigenvalue count decreased somewhere: ill-conditioned layout")
+    verified = count == omegas.size and not non_monotone and not out.beyond_capacity
     return RootSet(omegas, mult, verified, limit, count, pts.n_evals, problems)
 
 

@@ -1,0 +1,147 @@
+"""The compiled root search (isolation and polish in one kernel call) against the batched
+reference path in spectrum.py on the numpy count, and the deck energy from end values against
+quadrature of the exact shape."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bridge_modal import solve
+from bridge_modal.core.counting import CountingSystem
+from bridge_modal.core.exact import lowest_frequency_scale
+from bridge_modal.core.layout import build_layout
+from bridge_modal.core.mode_shapes import (_section_coefficients, _shape_at,
+                                           condensed_null_vectors, deck_kinetic_energy)
+from bridge_modal.core.model import Bridge, Scenario
+from bridge_modal.core.section import stiffness_derivatives, stiffness_functions
+from bridge_modal.core.spectrum import find_roots
+from conftest import anchor_bridge, half_car
+from test_anchors import sprung_mass
+
+SCENARIOS = {
+    "mixed": Scenario(Bridge((30.0, 40.0, 30.0), (1e11, 2e11, 1e11), (1e4, 1.2e4, 1e4)),
+                      tuple(half_car(f"v{i}", x, wheelbase=w) for i, (x, w) in
+                            enumerate([(3.0, 4.0), (21.5, 9.0), (44.0, 2.5), (70.2, 6.0)]))),
+    # Identical trucks in a queue: clusters of close roots.
+    "queue": Scenario(anchor_bridge(), tuple(half_car(f"t{i}", 5.0 + 9.0 * i)
+                                             for i in range(9))),
+}
+
+
+def roots_both_ways(sc: Scenario, **request):
+    cs = CountingSystem(build_layout(sc))
+    poles = cs.vehicle_poles_rad_s
+    common = dict(omega_scale=lowest_frequency_scale(cs.layout, poles),
+                  avoid=poles if poles.size else None, **request)
+    compiled = find_roots(cs.evaluate, isolate=cs.isolate, **common)
+    reference = find_roots(cs.evaluate_numpy, **common)
+    return cs, compiled, reference
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("request_", [{"n_modes": 24}, {"omega_max": 300.0}])
+def test_the_compiled_search_finds_the_reference_roots(name, request_):
+    cs, c, r = roots_both_ways(SCENARIOS[name], **request_)
+    assert cs.isolate is not None
+    assert c.verified and r.verified and not c.problems
+    assert c.count_at_limit == c.omegas.size == r.omegas.size
+    np.testing.assert_array_equal(c.multiplicity, r.multiplicity)
+    np.testing.assert_allclose(c.omegas, r.omegas, rtol=1e-11)
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_every_compiled_root_is_where_the_reference_count_steps(name):
+    # Independent of the polish: the numpy count just below and above each root.
+    cs, c, _ = roots_both_ways(SCENARIOS[name], n_modes=24)
+    distinct = np.unique(c.omegas)
+    below = cs.evaluate_numpy(distinct * (1 - 3e-10)).count
+    above = cs.evaluate_numpy(distinct * (1 + 3e-10)).count
+    steps = np.array([np.count_nonzero(c.omegas == w) for w in distinct])
+    np.testing.assert_array_equal(above - below, steps)
+    np.testing.assert_array_equal(below, np.concatenate([[0], np.cumsum(steps)[:-1]]))
+
+
+def test_equal_spans_match_the_closed_form_band():
+    # Six equal spans: the band of the periodic beam in closed form. A bracket end can fall
+    # on a root to round-off here (a pivot vanishes exactly). The numpy cyclic reduction is
+    # no oracle on this deck: its equal odd blocks give exact zero pivots near the 4th root,
+    # and its count is not monotone within 1e-10 of it.
+    from test_completeness import periodic_band
+    sc = Scenario(Bridge((30.0,) * 6, 1.0e11, 1.0e4))
+    cs = CountingSystem(build_layout(sc))
+    c = find_roots(cs.evaluate, n_modes=6, omega_scale=30.0, isolate=cs.isolate)
+    exact = (periodic_band(6) / 30.0) ** 2 * math.sqrt(1e11 / 1e4)
+    assert c.verified and not c.problems
+    np.testing.assert_allclose(c.omegas, exact, rtol=1e-14)
+
+
+def test_windows_are_searched_like_the_reference():
+    sc = SCENARIOS["mixed"]
+    wins = [(20.0, 60.0), (100.0, 180.0)]
+    _, c, r = roots_both_ways(sc, windows=wins)
+    assert c.verified and c.count_at_limit == c.omegas.size > 4
+    np.testing.assert_allclose(c.omegas, r.omegas, rtol=1e-11)
+    assert all(any(a < w < b for a, b in wins) for w in c.omegas)
+
+
+def test_a_warm_start_finds_the_same_roots_in_fewer_evaluations():
+    sc = SCENARIOS["queue"]
+    cold = solve(sc, modes=20)
+    moved = sc.with_vehicles([v.moved_to(v.x + 0.5) for v in sc.vehicles])
+    warm = solve(moved, modes=20, warm_start=cold)
+    again = solve(moved, modes=20)
+    np.testing.assert_allclose(warm.omegas_rad_s, again.omegas_rad_s, rtol=1e-11)
+    assert warm.evaluations < again.evaluations
+
+
+def test_a_mode_below_zero_is_reported_at_zero_after_a_bounded_search():
+    # The anchors' sprung mass has a body on a 1e-12 suspension: its rigid-ground stiffness is
+    # singular to round-off and one ω² comes out negative, a mode below every ω > 0. Halving
+    # towards 0 would never isolate it; it is reported at 0 with a note, the rest exact.
+    mass, k = 0.2, 0.2 * math.pi ** 4
+    r = solve(Scenario(Bridge((1.0,), 1.0, 1.0), (sprung_mass(0.5, mass, k),)),
+              max_frequency_hz=30 * math.pi ** 2 / (2 * math.pi))
+    assert r.omegas_rad_s[0] == 0.0 and r.count_verified
+    assert any("ω = 0" in p for p in r.problems)
+    assert r.evaluations < 400
+
+
+# ---- the deck's kinetic energy from end values -----------------------------------------------
+def test_stiffness_derivatives_tend_to_the_consistent_mass_matrix():
+    # K ≈ K_static − ω² M_consistent for a short section: dF/dz → −(156, 22, 4, −54, −13, −3)/420.
+    d = stiffness_derivatives(np.array([1e-4]))[0]
+    np.testing.assert_allclose(d * 420, [-156, -22, -4, 54, 13, 3], rtol=1e-12)
+
+
+@pytest.mark.parametrize("lam", [0.4, 1.2, 1.4999, 1.5, 2.3, 4.0, 7.0, 15.0, 40.0])
+def test_stiffness_derivatives_match_differences_of_the_stiffness_functions(lam):
+    h = 1e-5 * lam
+    fp, fm = stiffness_functions(np.array([lam + h]))[0][0], stiffness_functions(
+        np.array([lam - h]))[0][0]
+    diff = (fp - fm) / (2 * h) / (4 * lam ** 3)           # dF/dz = dF/dλ / (4λ³)
+    np.testing.assert_allclose(stiffness_derivatives(np.array([lam]))[0], diff, rtol=2e-6,
+                               atol=1e-9 * np.max(np.abs(diff)))
+
+
+@pytest.mark.parametrize("name", ["mixed", "queue"])
+def test_deck_energy_from_end_values_equals_quadrature_of_the_shape(name):
+    sc = SCENARIOS[name]
+    lay = build_layout(sc)
+    r = solve(sc, modes=12)
+    cs = CountingSystem(lay)
+    om = r.omegas_rad_s
+    mult = np.array([m.multiplicity for m in r.modes])
+    w, th, _, _ = condensed_null_vectors(cs, om, mult, np.random.default_rng(1))
+    L, mpl = lay.section_length_m, lay.section_mass_per_length
+    beta = np.sqrt(om)[:, None] * (mpl / lay.section_flexural_rigidity)[None, :] ** 0.25
+    ends = np.stack([w[:, :-1], th[:, :-1], w[:, 1:], th[:, 1:]], -1)
+    coef = _section_coefficients(ends, beta, L[None, :])
+    gx, gw = np.polynomial.legendre.leggauss(48)
+    xi = 0.5 * (gx[None, :] + 1.0) * L[:, None]
+    phi = _shape_at(coef[..., None, :], ends[..., None, :], beta[..., None], L[None, :, None],
+                    xi[None, :, :])
+    quad = (phi ** 2 * gw).sum(-1) @ (0.5 * L * mpl)
+    np.testing.assert_allclose(deck_kinetic_energy(w, th, beta * L, L, mpl), quad, rtol=1e-9)

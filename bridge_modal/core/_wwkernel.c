@@ -407,9 +407,16 @@ static int eval_point(ww_search *c, double x, ww_point *p) {
     return ww_evaluate_layout(c->y, 1, &x, &p->j, &p->lf, &p->s, 0, NULL, NULL);
 }
 
-/* F(q) / F(p) from logs and signs (no overflow). */
-static double f_ratio(const ww_point *p, const ww_point *q) {
-    return p->s * q->s * exp(q->lf - p->lf);
+/* The other roots' estimates that the polish divides out (Ehrlich–Aberth): in a cluster of
+ * close roots (identical vehicles, a vehicle mode next to its pole) F is strongly curved
+ * between them, and a secant step on F/Π(ω − r_j) goes as far as on an isolated root. */
+typedef struct { const double *r; int n; } ww_deflate;
+
+/* G(q) / G(p) with G = F / Π (ω − r_j), from logs and signs (no overflow). */
+static double f_ratio(const ww_point *p, const ww_point *q, ww_deflate d) {
+    double ratio = p->s * q->s * exp(q->lf - p->lf);
+    for (int i = 0; i < d.n; i++) ratio *= (p->x - d.r[i]) / (q->x - d.r[i]);
+    return ratio;
 }
 
 /* Regula falsi on [a, b], each end's value scaled by exp(w) (no overflow). */
@@ -432,10 +439,11 @@ static int take(ww_search *c, const ww_point *p, ww_point *a, ww_point *b, int64
 
 #define POLISH_MAX 100
 #define SPLIT_MAX 8
+#define DEFLATE_MAX 8
 
 /* One root in [a, b] (J(a) = ja, J(b) = ja + 1); guess inside or NaN. */
 static int polish_one(ww_search *c, ww_point a, ww_point b, int64_t ja, double guess,
-                      double tol, double *root) {
+                      ww_deflate defl, double tol, double *root) {
     const double a0 = a.x, b0 = b.x;
     double last_step = INFINITY, prev_step = INFINITY;
     ww_point p, q;
@@ -459,7 +467,7 @@ static int polish_one(ww_search *c, ww_point a, ww_point b, int64_t ja, double g
             have_q = 1;
             if (b.x - a.x <= 2.0 * tol * b.x) break;
         }
-        double r = f_ratio(&p, &q);                            /* F(q) / F(p) */
+        double r = f_ratio(&p, &q, defl);                      /* G(q) / G(p) */
         double xn = p.x - (p.x - q.x) / (1.0 - r);
         double step = fabs(xn - p.x);
         /* Brent's safeguard: a step that leaves the bracket, or is not half the one before
@@ -512,8 +520,8 @@ static int polish_one(ww_search *c, ww_point a, ww_point b, int64_t ja, double g
         *root = 0.5 * (a.x + b.x);
         return 0;
     }
-    /* The root lies in [a, b]; the secant of F across it is the estimate. */
-    double r = f_ratio(&a, &b);                                /* F(b) / F(a) < 0 */
+    /* The root lies in [a, b]; the secant of G across it is the estimate. */
+    double r = f_ratio(&a, &b, defl);                          /* G(b) / G(a) < 0 */
     double xs = a.x + (b.x - a.x) / (1.0 - r);
     *root = (isfinite(xs) && xs >= a.x && xs <= b.x) ? xs : 0.5 * (a.x + b.x);
     return 0;
@@ -521,99 +529,139 @@ static int polish_one(ww_search *c, ww_point a, ww_point b, int64_t ja, double g
 
 typedef struct { ww_point a, b; double guess; } ww_bracket;
 
+/* A piece of a bracket that needs no more splitting: one root to polish (fixed = 0), or a root
+ * whose value is already decided (fixed = 1: a repeated root, an end where F vanishes, ω = 0). */
+typedef struct { ww_bracket br; int64_t m; int fixed; double value; } ww_piece;
+
+/* The first of the ascending guesses strictly inside (a, b), or NaN. */
+static double guess_inside(const double *g, int64_t n, double a, double b) {
+    int64_t lo = 0, hi = n;                     /* first index with g > a */
+    while (lo < hi) {
+        int64_t mid = (lo + hi) / 2;
+        if (g[mid] > a) hi = mid; else lo = mid + 1;
+    }
+    return lo < n && g[lo] < b ? g[lo] : NAN;
+}
+
+static int grow(void **buf, int64_t *cap, int64_t need, size_t size) {
+    if (need <= *cap) return 0;
+    int64_t c = *cap;
+    while (c < need) c *= 2;
+    void *grown = realloc(*buf, size * c);
+    if (!grown) return -2;
+    *buf = grown;
+    *cap = c;
+    return 0;
+}
+
 /* Every root in the brackets (ascending, disjoint), each bracket given with its ends'
- * evaluations and a guess (NaN for none); brackets and pieces whose J(lo) >= j_stop are
- * skipped. Writes each distinct root, its multiplicity and the top of its final bracket
- * (ω and J there); stats = evaluations, roots finished by a fallback, whether the count
- * ever decreased, roots beyond capacity, roots at ω = 0. Returns -3 after max_evals
- * evaluations. */
+ * evaluations, and the guesses (ascending; a warm start's previous roots), each piece
+ * starting from the first guess inside it; brackets and pieces whose J(lo) >= j_stop are skipped. First every bracket
+ * is split until each piece holds one root (or a repeated one); then the pieces are polished
+ * in ascending order, each with the roots found below it and the estimates above it (the
+ * guess inside each piece, else its midpoint) divided out of F. Writes each distinct root,
+ * its multiplicity and the top of its bracket (ω and J there); stats = evaluations, roots
+ * finished by bisection alone, whether the count ever decreased, roots beyond capacity,
+ * roots at ω = 0. Returns -3 after max_evals evaluations. */
 int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi,
              const int64_t *jlo, const int64_t *jhi, const double *llo, const double *slo,
-             const double *lhi, const double *shi, const double *guess, int64_t j_stop,
-             double tol, double mult_tol, int64_t max_evals, int64_t cap, double *root, int64_t *mult,
-             double *top, int64_t *jtop, int64_t *n_out, int64_t *stats) {
+             const double *lhi, const double *shi, int64_t n_guess, const double *guess,
+             int64_t j_stop,
+             double tol, double mult_tol, int64_t max_evals, int64_t cap, double *root,
+             int64_t *mult, double *top, int64_t *jtop, int64_t *n_out, int64_t *stats) {
     ww_search c = {y, 0, 0, 0, 0, 0};
-    int64_t n = 0, depth_cap = 256;
+    int64_t n = 0, depth_cap = 256, piece_cap = 256, n_pieces = 0;
     ww_bracket *stack = malloc(sizeof(ww_bracket) * depth_cap);
+    ww_piece *piece = malloc(sizeof(ww_piece) * piece_cap);
     int rc = 0;
-    if (!stack) return -2;
+    if (!stack || !piece) { free(stack); free(piece); return -2; }
+    /* ---- isolate ---- */
     for (int64_t k = 0; k < nbr && rc == 0; k++) {
         int64_t sp = 0;
-        ww_bracket *t = &stack[sp++];
-        t->a = (ww_point){lo[k], llo[k], slo[k], jlo[k]};
-        t->b = (ww_point){hi[k], lhi[k], shi[k], jhi[k]};
-        t->guess = guess[k];
+        stack[sp++] = (ww_bracket){(ww_point){lo[k], llo[k], slo[k], jlo[k]},
+                                   (ww_point){hi[k], lhi[k], shi[k], jhi[k]}, NAN};
         while (sp > 0 && rc == 0) {
             ww_bracket br = stack[--sp];
             int64_t m = br.b.j - br.a.j;
             if (m <= 0 || br.a.j >= j_stop) continue;
-            /* Several roots: bisect, unless the piece is already narrower than mult_tol (a
+            if (c.evals > max_evals) { rc = -3; break; }
+            /* Several roots: split, unless the piece is already narrower than mult_tol (a
              * repeated root). One root: polish, unless an end is not a usable point of F
              * (ω = 0 starts the first bracket). */
             int split = m >= 2 ? br.b.x - br.a.x > mult_tol * br.b.x
                                : br.a.x <= 0.0 || !isfinite(br.a.lf) || !isfinite(br.b.lf);
-            if (c.evals > max_evals) { rc = -3; break; }
+            int fixed = m >= 2;
+            double value = 0.5 * (br.a.x + br.b.x);
             if (m == 1 && br.a.x <= 0.0 && br.b.x <= mult_tol * hi[k]) {
                 /* The count holds a root below every ω > 0: a mode with ω² ≤ 0 (a vehicle
                  * whose stiffness is singular to round-off). Reported at 0. */
-                split = 0;
+                split = 0; fixed = 1; value = 0.0;
                 c.zero++;
             }
-            /* An end where F is exactly zero (a pivot vanished: ln|F| = −inf) is the root. */
-            int at_end = m == 1 && br.a.x > 0.0 && (br.a.s == 0.0 || br.b.s == 0.0);
-            if (at_end) split = 0;
-            /* Round-off floor: no point fits between the ends any more. */
-            if (split && !(0.5 * (br.a.x + br.b.x) > br.a.x && 0.5 * (br.a.x + br.b.x) < br.b.x)) {
-                split = 0;
+            if (m == 1 && br.a.x > 0.0 && (br.a.s == 0.0 || br.b.s == 0.0)) {
+                /* An end where F is exactly zero (a pivot vanished) is the root. */
+                split = 0; fixed = 1; value = br.a.s == 0.0 ? br.a.x : br.b.x;
+            }
+            if (split && !(value > br.a.x && value < br.b.x)) {
+                /* Round-off floor: no point fits between the ends any more. */
+                split = 0; fixed = 1;
                 c.fallback++;
             }
             if (!split) {
-                double r;
-                if (at_end) r = br.a.s == 0.0 ? br.a.x : br.b.x;
-                else if (m == 1 && !(isfinite(br.a.lf) && isfinite(br.b.lf)))
-                    r = br.a.x <= 0.0 ? 0.0 : 0.5 * (br.a.x + br.b.x);
-                else if (br.a.x <= 0.0) r = 0.0;
-                else if (m == 1) rc = polish_one(&c, br.a, br.b, br.a.j, br.guess, tol, &r);
-                else r = 0.5 * (br.a.x + br.b.x);
-                if (rc) break;
-                if (n < cap) {
-                    root[n] = r; mult[n] = m; top[n] = br.b.x; jtop[n] = br.b.j;
-                    n++;
-                } else {
-                    c.failed++;
-                }
+                if ((rc = grow((void **)&piece, &piece_cap, n_pieces + 1, sizeof(ww_piece))))
+                    break;
+                br.guess = guess_inside(guess, n_guess, br.a.x, br.b.x);
+                piece[n_pieces++] = (ww_piece){br, m, fixed, value};
                 continue;
             }
             /* Split into as many equal pieces as the bracket holds roots (at most
              * SPLIT_MAX; two for a one-root bracket at ω = 0): where the roots are spread
              * out, one round isolates most of them. Pieces are pushed from the top down so
-             * that the lowest is done first. */
-            int pieces = m >= 2 ? (int)(m < SPLIT_MAX ? m : SPLIT_MAX) : 2;
-            if (sp + pieces > depth_cap) {
-                while (sp + pieces > depth_cap) depth_cap *= 2;
-                ww_bracket *grown = realloc(stack, sizeof(ww_bracket) * depth_cap);
-                if (!grown) { rc = -2; break; }
-                stack = grown;
-            }
+             * that the lowest comes out first. */
+            int parts = m >= 2 ? (int)(m < SPLIT_MAX ? m : SPLIT_MAX) : 2;
+            if ((rc = grow((void **)&stack, &depth_cap, sp + parts, sizeof(ww_bracket)))) break;
             ww_point upper = br.b;
-            for (int q = pieces - 1; q >= 1 && rc == 0; q--) {
+            for (int q = parts - 1; q >= 1; q--) {
                 ww_point mid;
-                double xm = br.a.x + (br.b.x - br.a.x) * q / pieces;
-                if ((rc = eval_point(&c, xm, &mid))) break;
+                if ((rc = eval_point(&c, br.a.x + (br.b.x - br.a.x) * q / parts, &mid))) break;
                 if (mid.j < br.a.j || mid.j > upper.j) {
                     c.non_monotone = 1;
                     mid.j = mid.j < br.a.j ? br.a.j : upper.j;
                 }
-                double g = br.guess;
-                stack[sp++] = (ww_bracket){mid, upper, g > mid.x && g < upper.x ? g : NAN};
+                stack[sp++] = (ww_bracket){mid, upper, NAN};
                 upper = mid;
             }
             if (rc) break;
-            double g = br.guess;
-            stack[sp++] = (ww_bracket){br.a, upper, g > br.a.x && g < upper.x ? g : NAN};
+            stack[sp++] = (ww_bracket){br.a, upper, NAN};
+        }
+    }
+    /* ---- polish ---- */
+    double near[2 * DEFLATE_MAX];
+    for (int64_t k = 0; k < n_pieces && rc == 0; k++) {
+        const ww_piece *pc = &piece[k];
+        double r = pc->value;
+        if (!pc->fixed) {
+            int nd = 0;
+            for (int64_t i = n - DEFLATE_MAX < 0 ? 0 : n - DEFLATE_MAX; i < n; i++)
+                near[nd++] = root[i];
+            for (int64_t i = k + 1; i < n_pieces && i <= k + DEFLATE_MAX; i++) {
+                const ww_bracket *up = &piece[i].br;
+                near[nd++] = isfinite(up->guess) ? up->guess
+                             : piece[i].fixed ? piece[i].value : 0.5 * (up->a.x + up->b.x);
+            }
+            rc = polish_one(&c, pc->br.a, pc->br.b, pc->br.a.j, pc->br.guess,
+                            (ww_deflate){near, nd}, tol, &r);
+            if (rc) break;
+        }
+        if (n < cap) {
+            root[n] = r; mult[n] = pc->m; top[n] = pc->br.b.x; jtop[n] = pc->br.b.j;
+            n++;
+        } else {
+            c.failed++;
         }
     }
     free(stack);
+    free(piece);
     *n_out = n;
     stats[0] = c.evals; stats[1] = c.fallback; stats[2] = c.non_monotone; stats[3] = c.failed;
     stats[4] = c.zero;

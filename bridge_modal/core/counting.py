@@ -528,7 +528,8 @@ class CountingSystem:
 
         Args:
             lo, hi: the evaluations at the brackets' ends (rad/s; ascending, disjoint).
-            guesses: a starting point (rad/s) inside each bracket, NaN for none.
+            guesses: root estimates (rad/s, ascending; a warm start's previous roots): each
+                one-root piece starts from the first one inside it.
             j_stop: pieces of brackets with J(lo) ≥ this are skipped (the wanted modes).
             tol: relative width of the count-proved bracket that finishes each root.
             multiple_tol: a piece narrower than this (relative) still holding several roots
@@ -544,7 +545,8 @@ class CountingSystem:
             (hi.count, np.int64), (lo.log_abs_f, float), (lo.sign_f, float),
             (hi.log_abs_f, float), (hi.sign_f, float), (guesses, float))]
         rc = _KERNEL.roots(ctypes.byref(self._c_arguments()), n,
-                           *[a.ctypes.data for a in arrays], int(min(j_stop, 2 ** 62)),
+                           *[a.ctypes.data for a in arrays[:8]], arrays[8].size,
+                           arrays[8].ctypes.data, int(min(j_stop, 2 ** 62)),
                            tol, multiple_tol, 1000 + 400 * cap, cap,
                            root.ctypes.data, mult.ctypes.data, top.ctypes.data,
                            jtop.ctypes.data, n_out.ctypes.data, stats.ctypes.data)
@@ -700,7 +702,7 @@ def _load_kernel(lib: Path | None = None):
     fn.argtypes = [ctypes.POINTER(_Layout), _I, _P, _P, _P, _P, _I, _P, _P]
     roots = dll.ww_roots
     roots.restype = ctypes.c_int
-    roots.argtypes = ([ctypes.POINTER(_Layout), _I] + [_P] * 9
+    roots.argtypes = ([ctypes.POINTER(_Layout), _I] + [_P] * 8 + [_I, _P]
                       + [_I, _D, _D, _I, _I] + [_P] * 6)
     fn.roots = roots
     return fn

@@ -297,15 +297,6 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
     return RootSet(omegas, mult, verified, limit, count, pts.n_evals, problems)
 
 
-def _guess_inside(guess_arr: np.ndarray | None, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """For each bracket (lo, hi), the first guess strictly inside it, else NaN."""
-    if guess_arr is None:
-        return np.full(lo.size, np.nan)
-    pos = np.searchsorted(guess_arr, lo, side="right")
-    cand = guess_arr[np.clip(pos, 0, guess_arr.size - 1)]
-    return np.where((cand > lo) & (cand < hi), cand, np.nan)
-
-
 def _isolate_compiled(pts: _Points, isolate: Callable[..., Isolated], n_modes: int | None,
                       win: np.ndarray | None, omega_max: float | None, top_w: float,
                       guess_arr: np.ndarray | None, wanted: Callable, in_scope: Callable
@@ -319,7 +310,7 @@ def _isolate_compiled(pts: _Points, isolate: Callable[..., Isolated], n_modes: i
     def at(i: np.ndarray) -> Evaluation:
         return Evaluation(pts.w[i], pts.j[i], pts.logf[i], pts.sign[i])
 
-    out = isolate(at(a), at(b), _guess_inside(guess_arr, lo[active], hi[active]),
+    out = isolate(at(a), at(b), guess_arr if guess_arr is not None else np.zeros(0),
                   n_modes if n_modes is not None else 2 ** 62, VERIFY_TOLERANCE,
                   MULTIPLE_ROOT_TOLERANCE)
     pts.n_evals += out.evaluations

@@ -17,6 +17,7 @@ one that a method did not return. Times are the best of ``--repeat`` runs, one t
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import time
 
@@ -32,11 +33,21 @@ from bridge_modal.core import counting  # noqa: E402
 
 
 def best_time(fn, repeat: int) -> tuple[float, object]:
+    """Best of ``repeat`` runs of ``fn`` (s) and its result. As in ``timeit``, the garbage
+    collector is off while timing: the paper's method leaves a heap whose collections
+    otherwise land in whichever solve runs next (they made it 1.8× slower)."""
     best, out = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
+    gc.collect()
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            out = fn()
+            best = min(best, time.perf_counter() - t0)
+    finally:
+        if was:
+            gc.enable()
     return best, out
 
 

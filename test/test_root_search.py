@@ -144,4 +144,14 @@ def test_deck_energy_from_end_values_equals_quadrature_of_the_shape(name):
     phi = _shape_at(coef[..., None, :], ends[..., None, :], beta[..., None], L[None, :, None],
                     xi[None, :, :])
     quad = (phi ** 2 * gw).sum(-1) @ (0.5 * L * mpl)
-    np.testing.assert_allclose(deck_kinetic_energy(w, th, beta * L, L, mpl), quad, rtol=1e-9)
+    for dF in (cs.section_derivatives(om), stiffness_derivatives(beta * L)):
+        np.testing.assert_allclose(deck_kinetic_energy(w, th, dF, L, mpl), quad, rtol=1e-9)
+
+
+def test_the_kernel_section_derivatives_equal_numpy():
+    cs = CountingSystem(build_layout(SCENARIOS["mixed"]))
+    om = np.geomspace(0.5, 3000.0, 40)
+    lam = (om[:, None] ** 0.5 * cs.layout.section_length_m
+           * (cs.layout.section_mass_per_length / cs.layout.section_flexural_rigidity) ** 0.25)
+    np.testing.assert_allclose(cs.section_derivatives(om), stiffness_derivatives(lam),
+                               rtol=1e-12, atol=1e-300)

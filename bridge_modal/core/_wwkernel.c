@@ -20,6 +20,24 @@
 #define N_TERMS 10
 #define TINY 2.2250738585072014e-308
 
+/* ln|Π x| accumulated as a running product with its binary exponent taken out now and then:
+ * a log per factor (sections, vehicle modes, pivots) was a third of an evaluation. */
+typedef struct { double m; int64_t e; int zero; } ww_logacc;
+
+static inline void acc_mul(ww_logacc *a, double x) {
+    if (x == 0.0) { a->zero = 1; return; }
+    a->m *= fabs(x);
+    if (a->m > 0x1p+500 || a->m < 0x1p-500) {
+        int ex;
+        a->m = frexp(a->m, &ex);
+        a->e += ex;
+    }
+}
+
+static inline double acc_log(const ww_logacc *a) {
+    return a->zero ? -INFINITY : log(a->m) + (double)a->e * M_LN2;
+}
+
 /* Power series in z = λ⁴ of N1…N6 and D = Δ/λ⁴, as passed from section._SERIES (terms × 7). */
 static void section_functions(double lam, const double *series, double F[6], double *dsc,
                               double *dz) {
@@ -31,8 +49,8 @@ static void section_functions(double lam, const double *series, double F[6], dou
         *dsc = z * ser[6] / cosh(lam);
         *dz = ser[6];
     } else {
-        double c = cos(lam), s = sin(lam), e = exp(-2.0 * lam);
-        double t = (1.0 - e) / (1.0 + e), h = 2.0 * exp(-lam) / (1.0 + e);
+        double c = cos(lam), s = sin(lam), e1 = exp(-lam), e = e1 * e1;
+        double t = (1.0 - e) / (1.0 + e), h = 2.0 * e1 / (1.0 + e);
         double ct = c * t, sh = s * h, d = h - c;
         double l2 = lam * lam, l3 = l2 * lam;
         F[0] = l3 * (ct + s) / d;
@@ -46,28 +64,29 @@ static void section_functions(double lam, const double *series, double F[6], dou
     }
 }
 
+/* i − ½[1 − (−1)^i sgn Δ], i = floor(λ/π) (λ ≥ 0, so truncation is the floor): one less
+ * than i exactly when (−1)^i and sgn Δ disagree. */
 static int64_t clamped_count(double lam, double dsc) {
-    int64_t i = (int64_t)floor(lam / M_PI);
-    double parity = (i % 2 == 0) ? 1.0 : -1.0;
-    double sg = (dsc > 0) - (dsc < 0);
-    return i - (int64_t)floor((1.0 - parity * sg) / 2.0);
+    int64_t i = (int64_t)(lam / M_PI);
+    int odd = (int)(i & 1);
+    return i - ((odd ? dsc > 0 : dsc < 0) ? 1 : 0);
 }
 
 /* L D L^T without pivoting of the symmetric s×s block A (row-major, both triangles given),
  * in place: D on the diagonal, L (unit) strictly below it. Accumulates the negative-pivot count,
  * ln|pivot| and the sign. A zero pivot is replaced by the smallest normal number and marks the
  * determinant zero. */
-static void ldl_factor(double *A, int s, int64_t *neg, double *logabs, double *sign) {
+static void ldl_factor(double *A, int s, int64_t *neg, ww_logacc *logabs, double *sign) {
     for (int k = 0; k < s; k++) {
         double d = A[k * s + k];
         for (int m = 0; m < k; m++) d -= A[k * s + m] * A[k * s + m] * A[m * s + m];
         if (d < 0) (*neg)++;
         if (d == 0.0) {
             *sign = 0.0;
-            *logabs = -INFINITY;
+            logabs->zero = 1;
             d = TINY;
         } else {
-            *logabs += log(fabs(d));
+            acc_mul(logabs, d);
             if (d < 0) *sign = -*sign;
         }
         A[k * s + k] = d;
@@ -95,12 +114,12 @@ static const double LINK[2][16] = {
 };
 
 static void section_matrix(double lam, double L, double EI, int64_t kind, const double *series,
-                           const double *short_series, double *K, int64_t *j0, double *lf,
+                           const double *short_series, double *K, int64_t *j0, ww_logacc *lf,
                            double *sg) {
     double F[6], dsc, dz, Kn[16], Kt[16];
     section_functions(lam, series, F, &dsc, &dz);
     *j0 += clamped_count(lam, dsc);
-    *lf += log(fabs(dsc));
+    acc_mul(lf, dsc);
     if (dsc < 0) *sg = -*sg; else if (dsc == 0) *sg = 0;
     /* Nondimensional unknowns (w1, Lθ1, w2, Lθ2). */
     Kn[0] = F[0]; Kn[1] = F[1]; Kn[2] = -F[3]; Kn[3] = F[4];
@@ -148,9 +167,11 @@ int ww_evaluate(
     const int64_t *sec_kind, const double *short_series, const double *series,
     int64_t n_se, const int64_t *se_sec, const int64_t *se_comp, const int64_t *se_g,
     const int64_t *se_a, const int64_t *se_b, const int64_t *se_same, const double *se_scale,
+    const int64_t *se_flat0,
     int64_t nv, const double *om2, const double *phiphi, const double *ka,
     int64_t n_ve, const int64_t *ve_veh, const int64_t *ve_comp, const int64_t *ve_g,
     const int64_t *ve_a, const int64_t *ve_b, const int64_t *ve_same, const double *ve_scale,
+    const int64_t *ve_flat0,
     int64_t n_terms, const int64_t *wt_g, const int64_t *wt_l, const double *wt_f,
     const int64_t *host, const double *phi_w,
     int64_t ng, const int64_t *gsize, double pole_near,
@@ -177,14 +198,16 @@ int ww_evaluate(
     for (int64_t b = 0; b < nb; b++) {
         double w = omegas[b], sq = sqrt(fabs(w)), w2 = w * w;
         int64_t j0 = 0;
-        double lf = 0.0, sg = 1.0;
+        ww_logacc lf = {1.0, 0, 0};
+        double sg = 1.0;
         /* Which vehicle modes are near their pole at this ω. */
         for (int64_t g = 0; g < ng; g++) fill[g] = gsize[g];
+        int any_near = 0;
         for (int64_t v = 0; v < nv; v++)
             for (int k = 0; k < 4; k++) {
                 double gap = om2[4 * v + k] - w2;
                 near[4 * v + k] = fabs(gap) < pole_near * w2 && host[v] >= 0;
-                if (near[4 * v + k]) fill[host[v]]++;
+                if (near[4 * v + k]) { fill[host[v]]++; any_near = 1; }
             }
         int64_t dsize = 0, esize = 0, ncw = 0;
         max_fill = 0;
@@ -212,9 +235,15 @@ int ww_evaluate(
             section_matrix(L[i] * sq * mu4[i], L[i], EI[i], sec_kind[i], series, short_series,
                            ksec + 16 * i, &j0, &lf, &sg);
         memset(store, 0, sizeof(double) * stride);
-        for (int64_t e = 0; e < n_se; e++)
-            store[flat_index(se_g[e], se_a[e], se_b[e], se_same[e], fill, doff, eoff, dsize)] +=
-                ksec[16 * se_sec[e] + se_comp[e]] * se_scale[e];
+        /* Without explicit vehicle modes the blocks have their static sizes, and the flat
+         * indices were computed once per layout (se_flat0, ve_flat0). */
+        if (!any_near)
+            for (int64_t e = 0; e < n_se; e++)
+                store[se_flat0[e]] += ksec[16 * se_sec[e] + se_comp[e]] * se_scale[e];
+        else
+            for (int64_t e = 0; e < n_se; e++)
+                store[flat_index(se_g[e], se_a[e], se_b[e], se_same[e], fill, doff, eoff,
+                                 dsize)] += ksec[16 * se_sec[e] + se_comp[e]] * se_scale[e];
         int64_t *extra = coff0;   /* reuse: running count of explicit modes per group */
         int64_t *run = malloc(sizeof(int64_t) * (ng > 0 ? ng : 1));
         if (!run) { rc = -2; goto done; }
@@ -226,8 +255,8 @@ int ww_evaluate(
                 double gap = om2[4 * v + k] - w2;
                 if (near[4 * v + k]) { rg[k] = 0.0; continue; }   /* counted by its pivot */
                 if (gap < 0) { j0++; sg = -sg; }
-                if (gap == 0) { sg = 0; lf = -INFINITY; gap = TINY; }
-                else lf += log(fabs(gap));
+                if (gap == 0) { sg = 0; lf.zero = 1; gap = TINY; }
+                else acc_mul(&lf, gap);
                 rg[k] = 1.0 / gap;
             }
             for (int ab = 0; ab < 4; ab++) {
@@ -263,16 +292,21 @@ int ww_evaluate(
             }
         }
         free(run);
-        for (int64_t e = 0; e < n_ve; e++)
-            store[flat_index(ve_g[e], ve_a[e], ve_b[e], ve_same[e], fill, doff, eoff, dsize)] +=
-                keff[4 * ve_veh[e] + ve_comp[e]] * ve_scale[e];
+        if (!any_near)
+            for (int64_t e = 0; e < n_ve; e++)
+                store[ve_flat0[e]] += keff[4 * ve_veh[e] + ve_comp[e]] * ve_scale[e];
+        else
+            for (int64_t e = 0; e < n_ve; e++)
+                store[flat_index(ve_g[e], ve_a[e], ve_b[e], ve_same[e], fill, doff, eoff,
+                                 dsize)] += keff[4 * ve_veh[e] + ve_comp[e]] * ve_scale[e];
 
         /* Block L D L^T along the deck: each group's block, less the Schur complement of the
          * groups before it, is factored as L D L^T (no pivoting; the pivots' signs are the
          * inertia). The coupling E to the previous group has few nonzero columns, so the
          * Schur term E^T S⁻¹ E is formed from solves for those columns only. */
         int64_t neg = 0;
-        double logdet = 0.0, sdet = 1.0;
+        ww_logacc logdet = {1.0, 0, 0};
+        double sdet = 1.0;
         if (nrhs > 0) {
             for (int64_t i = 0; i < ncw * nrhs; i++) y[i] = 0.0;
             for (int64_t g = 0; g < ng; g++)
@@ -343,7 +377,7 @@ int ww_evaluate(
                         x[(b * n_cond + coff0[g] + l) * nrhs + r] = y[(coff[g] + l) * nrhs + r];
         }
         count[b] = j0 + neg;
-        logf[b] = lf + logdet;
+        logf[b] = acc_log(&lf) + acc_log(&logdet);
         signf[b] = sg * sdet;
     }
 done:
@@ -359,26 +393,65 @@ typedef struct {
     int64_t ns; const double *L, *EI, *mu4; const int64_t *sec_kind;
     const double *short_series, *series;
     int64_t n_se; const int64_t *se_sec, *se_comp, *se_g, *se_a, *se_b, *se_same;
-    const double *se_scale;
+    const double *se_scale; const int64_t *se_flat0;
     int64_t nv; const double *om2, *phiphi, *ka;
     int64_t n_ve; const int64_t *ve_veh, *ve_comp, *ve_g, *ve_a, *ve_b, *ve_same;
-    const double *ve_scale;
+    const double *ve_scale; const int64_t *ve_flat0;
     int64_t n_terms; const int64_t *wt_g, *wt_l; const double *wt_f; const int64_t *host;
     const double *phi_w;
     int64_t ng; const int64_t *gsize; double pole_near;
 } ww_layout;
 
 /* Version of the calling convention; counting.py refuses a library with another. */
-int ww_abi_version(void) { return 3; }
+int ww_abi_version(void) { return 5; }
+
+/* dF_k/dz (z = λ⁴) of the six stiffness functions of a plain section (section.py,
+ * stiffness_derivatives): the quotient rule on the series below SMALL_LAMBDA, the closed forms
+ * differentiated in λ above it. */
+static void section_derivatives(double lam, const double *series, double dF[6]) {
+    if (lam < SMALL_LAMBDA) {
+        double z = lam * lam * lam * lam, ser[7] = {0}, dser[7] = {0};
+        for (int t = N_TERMS - 1; t >= 0; t--)
+            for (int k = 0; k < 7; k++) {
+                dser[k] = dser[k] * z + ser[k];
+                ser[k] = ser[k] * z + series[t * 7 + k];
+            }
+        for (int k = 0; k < 6; k++)
+            dF[k] = (dser[k] * ser[6] - ser[k] * dser[6]) / (ser[6] * ser[6]);
+        return;
+    }
+    double c = cos(lam), s = sin(lam), e = exp(-2.0 * lam);
+    double t = (1.0 - e) / (1.0 + e), h = 2.0 * exp(-lam) / (1.0 + e);
+    double d = h - c, dd = s - t * h, hh = h * h;
+    const double num[6] = {c * t + s, s * t, s - c * t, s * h + t, 1.0 - c * h, t - s * h};
+    const double dnum[6] = {c + c * hh - s * t, c * t + s * hh, c + s * t - c * hh,
+                            hh + c * h - s * t * h, s * h + c * t * h, hh - c * h + s * t * h};
+    const double l2 = lam * lam, l3 = l2 * lam, lp[6] = {l3, l2, lam, l3, l2, lam};
+    const int pw[6] = {3, 2, 1, 3, 2, 1};
+    for (int k = 0; k < 6; k++)
+        dF[k] = lp[k] * (pw[k] / lam * num[k] / d + (dnum[k] * d - num[k] * dd) / (d * d))
+                / (4.0 * l3);
+}
+
+/* dF/dz of every section of the layout at each ω: out is (nb, sections, 6). With a mode's end
+ * values d, -m L d̃ᵀ(dKn/dz)d̃ is the section's ∫ m φ² dx (mode_shapes.deck_kinetic_energy). */
+int ww_section_derivatives(const ww_layout *y, int64_t nb, const double *omegas, double *out) {
+    for (int64_t b = 0; b < nb; b++) {
+        double sq = sqrt(fabs(omegas[b]));
+        for (int64_t i = 0; i < y->ns; i++)
+            section_derivatives(y->L[i] * sq * y->mu4[i], y->series, out + (b * y->ns + i) * 6);
+    }
+    return 0;
+}
 
 int ww_evaluate_layout(const ww_layout *y, int64_t nb, const double *omegas, int64_t *count,
                        double *logf, double *signf, int64_t nrhs, const double *rhs,
                        double *x) {
     return ww_evaluate(nb, omegas, y->ns, y->L, y->EI, y->mu4, y->sec_kind, y->short_series,
                        y->series, y->n_se, y->se_sec, y->se_comp, y->se_g, y->se_a, y->se_b,
-                       y->se_same, y->se_scale, y->nv, y->om2, y->phiphi, y->ka, y->n_ve,
-                       y->ve_veh, y->ve_comp, y->ve_g, y->ve_a, y->ve_b, y->ve_same,
-                       y->ve_scale, y->n_terms, y->wt_g, y->wt_l, y->wt_f, y->host, y->phi_w,
+                       y->se_same, y->se_scale, y->se_flat0, y->nv, y->om2, y->phiphi, y->ka,
+                       y->n_ve, y->ve_veh, y->ve_comp, y->ve_g, y->ve_a, y->ve_b, y->ve_same,
+                       y->ve_scale, y->ve_flat0, y->n_terms, y->wt_g, y->wt_l, y->wt_f, y->host, y->phi_w,
                        y->ng, y->gsize, y->pole_near, count, logf, signf, nrhs, rhs, x);
 }
 

@@ -41,7 +41,7 @@ import numpy as np
 from bridge_modal.core.layout import Layout
 from bridge_modal.core.section import (_SERIES, _SHORT_SERIES, clamped_count,
                                        frequency_parameter, short_section_matrices,
-                                       stiffness_functions)
+                                       stiffness_derivatives, stiffness_functions)
 from bridge_modal.core.vehicle import rigid_ground_modes
 
 
@@ -468,6 +468,19 @@ class CountingSystem:
             return self._call(w, None)[0]
         return self.evaluate_numpy(w)
 
+    def _kernel_flat(self, where: list[np.ndarray]) -> np.ndarray:
+        """The kernel's flat storage index of each entry (group, row, column, same-group) when
+        every block has its static size (no vehicle mode carried explicitly)."""
+        g, a, b, same = where
+        gs = self._group_sizes
+        doff = np.concatenate([[0], np.cumsum(gs * gs)[:-1]])
+        eoff = np.concatenate([[0], np.cumsum(gs[:-1] * gs[1:])[:-1]]) if gs.size > 1 \
+            else np.zeros(1, np.int64)
+        nxt = gs[np.minimum(g + 1, gs.size - 1)]
+        flat = np.where(same != 0, doff[g] + a * gs[g] + b,
+                        int(np.sum(gs * gs)) + eoff[np.minimum(g, eoff.size - 1)] + a * nxt + b)
+        return np.ascontiguousarray(flat, dtype=np.int64)
+
     def _c_arguments(self) -> list:
         if self._c_args is None:
             mu4 = (self._m / self._EI) ** 0.25
@@ -478,14 +491,16 @@ class CountingSystem:
                 tg, tl, tf = self._wheel_terms
                 veh = (self._nv, self._om2, self._phiphi, self._ka,
                        vg.size, self._veh_id, self._veh_comp, vg, va, vb, vs, self._veh_scale,
+                       self._kernel_flat(self._veh_where),
                        tg.shape[-1], tg, tl, tf, self._host_group, np.ascontiguousarray(
                            np.transpose(self._phi_wheels, (0, 1, 2))))
             else:
                 ei, ed = np.zeros(1, np.int64), np.zeros(1)
-                veh = (0, ed, ed, ed, 0, ei, ei, ei, ei, ei, ei, ed, 0, ei, ei, ed, ei, ed)
+                veh = (0, ed, ed, ed, 0, ei, ei, ei, ei, ei, ei, ed, ei, 0, ei, ei, ed, ei, ed)
             gsize = self._group_sizes
             arrays = ((self._L.size, self._L, self._EI, mu4, self._sec_kind, short, _SERIES,
-                       sg.size, self._sec_id, self._sec_comp, sg, sa, sb, ss, self._sec_scale)
+                       sg.size, self._sec_id, self._sec_comp, sg, sa, sb, ss, self._sec_scale,
+                       self._kernel_flat(self._sec_where))
                       + veh + (self.n_groups, gsize, POLE_NEAR))
             keep = [np.ascontiguousarray(a) if isinstance(a, np.ndarray) else a for a in arrays]
             self._c_keep = keep
@@ -555,6 +570,18 @@ class CountingSystem:
         k = int(n_out[0])
         return Isolated(root[:k], mult[:k], top[:k], jtop[:k], int(stats[0]), int(stats[1]),
                         bool(stats[2]), int(stats[3]), int(stats[4]))
+
+    def section_derivatives(self, omegas: np.ndarray) -> np.ndarray:
+        """dF_k/dz of every section at each ω (rad/s), shape (nb, sections, 6): the kernel's
+        ``section_derivatives``, else ``section.stiffness_derivatives`` (same numbers)."""
+        w = np.ascontiguousarray(np.atleast_1d(np.asarray(omegas, dtype=float)))
+        if _KERNEL is None:
+            lam = frequency_parameter(w[:, None], self._L, self._EI, self._m)
+            return stiffness_derivatives(lam)
+        out = np.empty((w.size, self._L.size, 6))
+        _KERNEL.derivatives(ctypes.byref(self._c_arguments()), w.size, w.ctypes.data,
+                            out.ctypes.data)
+        return out
 
     def solve(self, omegas: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
         """Solve the condensed system K_eff(ω) x = rhs at each ω, or None without the kernel.
@@ -659,7 +686,7 @@ def _cyclic_reduction(D: np.ndarray, E: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 
 #: The kernel's calling convention (``ww_abi_version`` in ``_wwkernel.c``).
-ABI_VERSION = 3
+ABI_VERSION = 5
 _P, _I, _D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
 
 
@@ -670,10 +697,10 @@ class _Layout(ctypes.Structure):
         ("ns", _I), ("L", _P), ("EI", _P), ("mu4", _P), ("sec_kind", _P),
         ("short_series", _P), ("series", _P),
         ("n_se", _I), ("se_sec", _P), ("se_comp", _P), ("se_g", _P), ("se_a", _P),
-        ("se_b", _P), ("se_same", _P), ("se_scale", _P),
+        ("se_b", _P), ("se_same", _P), ("se_scale", _P), ("se_flat0", _P),
         ("nv", _I), ("om2", _P), ("phiphi", _P), ("ka", _P),
         ("n_ve", _I), ("ve_veh", _P), ("ve_comp", _P), ("ve_g", _P), ("ve_a", _P),
-        ("ve_b", _P), ("ve_same", _P), ("ve_scale", _P),
+        ("ve_b", _P), ("ve_same", _P), ("ve_scale", _P), ("ve_flat0", _P),
         ("n_terms", _I), ("wt_g", _P), ("wt_l", _P), ("wt_f", _P), ("host", _P),
         ("phi_w", _P),
         ("ng", _I), ("gsize", _P), ("pole_near", _D)]
@@ -705,6 +732,10 @@ def _load_kernel(lib: Path | None = None):
     roots.argtypes = ([ctypes.POINTER(_Layout), _I] + [_P] * 8 + [_I, _P]
                       + [_I, _D, _D, _I, _I] + [_P] * 6)
     fn.roots = roots
+    deriv = dll.ww_section_derivatives
+    deriv.restype = ctypes.c_int
+    deriv.argtypes = [ctypes.POINTER(_Layout), _I, _P, _P]
+    fn.derivatives = deriv
     return fn
 
 

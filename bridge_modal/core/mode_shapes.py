@@ -189,7 +189,7 @@ def _shape_at(coef: np.ndarray, ends: np.ndarray, beta: np.ndarray, L: np.ndarra
     return np.where(tiny, herm, exact)
 
 
-def deck_kinetic_energy(w: np.ndarray, th: np.ndarray, lam: np.ndarray, L: np.ndarray,
+def deck_kinetic_energy(w: np.ndarray, th: np.ndarray, dF: np.ndarray, L: np.ndarray,
                         mpl: np.ndarray) -> np.ndarray:
     """∫ m φ² dx over the deck (kg·m², for φ in m) of each mode, from its node values alone.
 
@@ -199,10 +199,10 @@ def deck_kinetic_energy(w: np.ndarray, th: np.ndarray, lam: np.ndarray, L: np.nd
 
     Args:
         w, th: node deflections (m) and slopes (rad), (modes, nodes).
-        lam: λ = βL of each section in each mode, (modes, sections).
+        dF: dF_k/dz of each section in each mode, (modes, sections, 6)
+            (``CountingSystem.section_derivatives`` or ``section.stiffness_derivatives``).
         L, mpl: section lengths (m) and masses per length (kg/m), (sections,).
     """
-    dF = stiffness_derivatives(lam)
     w1, w2 = w[:, :-1], w[:, 1:]
     u1, u2 = th[:, :-1] * L, th[:, 1:] * L
     q = (dF[..., 0] * (w1 * w1 + w2 * w2) + dF[..., 2] * (u1 * u1 + u2 * u2)
@@ -242,7 +242,8 @@ def exact_modes(layout: Layout, cs: CountingSystem | None, omegas: np.ndarray,
     mpl = layout.section_mass_per_length
     beta = np.sqrt(omegas)[:, None] * (mpl / layout.section_flexural_rigidity)[None, :] ** 0.25
     beta = np.maximum(beta, 1e-300)
-    t_bridge = deck_kinetic_energy(w, th, beta * L[None, :], L, mpl)
+    dF = cs.section_derivatives(omegas) if cs is not None else stiffness_derivatives(beta * L)
+    t_bridge = deck_kinetic_energy(w, th, dF, L, mpl)
 
     vm = np.array([[v.wheel_mass_1, v.wheel_mass_2, v.body_mass, v.body_pitch_inertia]
                    for v in layout.vehicles]).reshape(-1, 4)

@@ -155,3 +155,21 @@ def test_the_kernel_section_derivatives_equal_numpy():
            * (cs.layout.section_mass_per_length / cs.layout.section_flexural_rigidity) ** 0.25)
     np.testing.assert_allclose(cs.section_derivatives(om), stiffness_derivatives(lam),
                                rtol=1e-12, atol=1e-300)
+
+
+def test_the_kernel_samples_shapes_as_numpy_does():
+    # Random end values on sections with βL from 1e-5 to 5e-4 (the Hermite branch) and from
+    # 0.3 to 40. (In between, random end values are far from any smooth shape and the basis'
+    # round-off, ~eps/(βL)³, is the difference; a mode's end values are consistent.)
+    from bridge_modal.core.counting import sample_shapes
+    rng = np.random.default_rng(3)
+    nm, nh = 3, 40
+    L = rng.uniform(0.05, 30.0, nh)
+    lam = np.concatenate([np.geomspace(1e-5, 5e-4, 30), np.geomspace(0.3, 40.0, 90)])
+    beta = rng.permutation(lam).reshape(nm, nh) / L
+    ends = rng.standard_normal((nm, nh, 4))
+    at = rng.integers(0, nh, 300)
+    xs = rng.uniform(0.0, 1.0, at.size) * L[at]
+    coef = _section_coefficients(ends, beta, L[None, :])
+    ref = _shape_at(coef[:, at, :], ends[:, at, :], beta[:, at], L[at], xs[None, :])
+    np.testing.assert_allclose(sample_shapes(beta, L, ends, at, xs), ref, rtol=1e-10, atol=1e-10)

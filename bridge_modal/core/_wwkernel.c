@@ -740,3 +740,65 @@ int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi
     stats[4] = c.zero;
     return rc;
 }
+
+/* ---- Mode shapes on a sample grid (mode_shapes.exact_modes) -------------------------------- *
+ *
+ * Inside a section the deflection at ω is A sin βξ + B cos βξ + C e^{−βξ} + D e^{−β(L−ξ)}
+ * (bounded basis); the four coefficients follow from the end values (w1, θ1, w2, θ2) by a 4×4
+ * solve with partial pivoting. Where βL < 1e-3 that basis is degenerate and the section
+ * practically static: the Hermite cubic of the end values is used (error O((βL)⁴)). */
+static void section_shape_coefficients(double beta, double L, const double e4[4], double c[4]) {
+    double lam = beta * L, ex = exp(-lam), s = sin(lam), co = cos(lam);
+    double A[4][5] = {{0, 1, 1, ex, e4[0]},
+                      {1, 0, -1, ex, e4[1] / beta},
+                      {s, co, ex, 1, e4[2]},
+                      {co, -s, -ex, 1, e4[3] / beta}};
+    for (int k = 0; k < 4; k++) {
+        int piv = k;
+        for (int i = k + 1; i < 4; i++) if (fabs(A[i][k]) > fabs(A[piv][k])) piv = i;
+        if (piv != k)
+            for (int j = 0; j < 5; j++) { double t = A[k][j]; A[k][j] = A[piv][j]; A[piv][j] = t; }
+        for (int i = k + 1; i < 4; i++) {
+            double f = A[i][k] / A[k][k];
+            for (int j = k; j < 5; j++) A[i][j] -= f * A[k][j];
+        }
+    }
+    for (int k = 3; k >= 0; k--) {
+        double v = A[k][4];
+        for (int j = k + 1; j < 4; j++) v -= A[k][j] * c[j];
+        c[k] = v / A[k][k];
+    }
+}
+
+/* out (modes × samples): the deflection of each mode at each sample, which lies at local
+ * coordinate xs[j] (m) in held section at[j]; beta (modes × held), L (held), ends (modes ×
+ * held × 4: w1, θ1, w2, θ2 in m and rad). */
+int ww_sample_shapes(int64_t nm, int64_t nh, const double *beta, const double *L,
+                     const double *ends, int64_t nx, const int64_t *at, const double *xs,
+                     double *out) {
+    double *coef = malloc(sizeof(double) * (nh > 0 ? nh : 1) * 4);
+    if (!coef) return -2;
+    for (int64_t m = 0; m < nm; m++) {
+        for (int64_t h = 0; h < nh; h++) {
+            double b = beta[m * nh + h];
+            if (b * L[h] >= 1e-3)
+                section_shape_coefficients(b, L[h], ends + (m * nh + h) * 4, coef + 4 * h);
+        }
+        for (int64_t j = 0; j < nx; j++) {
+            int64_t h = at[j];
+            double b = beta[m * nh + h], l = L[h], x = xs[j];
+            const double *e4 = ends + (m * nh + h) * 4;
+            if (b * l < 1e-3) {
+                double r = x / l, r2 = r * r, r3 = r2 * r;
+                out[m * nx + j] = e4[0] * (1 - 3 * r2 + 2 * r3) + e4[1] * l * (r - 2 * r2 + r3)
+                                  + e4[2] * (3 * r2 - 2 * r3) + e4[3] * l * (r3 - r2);
+            } else {
+                const double *c = coef + 4 * h;
+                out[m * nx + j] = c[0] * sin(b * x) + c[1] * cos(b * x) + c[2] * exp(-b * x)
+                                  + c[3] * exp(-b * (l - x));
+            }
+        }
+    }
+    free(coef);
+    return 0;
+}

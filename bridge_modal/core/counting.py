@@ -653,6 +653,31 @@ class CountingSystem:
         return Evaluation(w, j0 + neg, log_f + logdet, sign_f * sign)
 
 
+def sample_shapes(beta: np.ndarray, L: np.ndarray, ends: np.ndarray, at: np.ndarray,
+                  xs: np.ndarray) -> np.ndarray | None:
+    """Deflections (modes × samples) at local coordinates ``xs`` (m) in sections ``at`` from
+    the sections' end values, by the kernel (``ww_sample_shapes``), or None without it.
+
+    Args:
+        beta: β = (m ω² / EI)^¼ of each (mode, section), 1/m.
+        L: section lengths (m).
+        ends: (modes, sections, 4) end values w1, θ1, w2, θ2 (m, rad).
+        at, xs: each sample's section and local coordinate (m).
+    """
+    if _KERNEL is None:
+        return None
+    beta, L, ends = (np.ascontiguousarray(a, dtype=float) for a in (beta, L, ends))
+    at = np.ascontiguousarray(at, dtype=np.int64)
+    xs = np.ascontiguousarray(xs, dtype=float)
+    nm, nh = beta.shape
+    out = np.empty((nm, xs.size))
+    rc = _KERNEL.sample(nm, nh, beta.ctypes.data, L.ctypes.data, ends.ctypes.data, xs.size,
+                        at.ctypes.data, xs.ctypes.data, out.ctypes.data)
+    if rc != 0:
+        raise RuntimeError(f"shape sampling in the counting kernel failed with code {rc}")
+    return out
+
+
 def _cyclic_reduction(D: np.ndarray, E: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Inertia (negative count), ln|det| and sign of det of block-tridiagonal symmetric
     matrices, a batch at once. ``D``: (batch, N, s, s) diagonal blocks; ``E``: (batch, N−1, s, s),
@@ -736,6 +761,10 @@ def _load_kernel(lib: Path | None = None):
     deriv.restype = ctypes.c_int
     deriv.argtypes = [ctypes.POINTER(_Layout), _I, _P, _P]
     fn.derivatives = deriv
+    sample = dll.ww_sample_shapes
+    sample.restype = ctypes.c_int
+    sample.argtypes = [_I, _I, _P, _P, _P, _I, _P, _P, _P]
+    fn.sample = sample
     return fn
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from bridge_modal.core.assembly import DynamicStiffness
-from bridge_modal.core.counting import CountingSystem
+from bridge_modal.core.counting import CountingSystem, sample_shapes
 from bridge_modal.core.layout import Layout
 from bridge_modal.core.results import BRIDGE_DOMINATED_FRACTION, Mode
 from bridge_modal.core.section import stiffness_derivatives
@@ -37,6 +37,7 @@ def null_vectors(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndar
     distinct = omegas[starts]
     bands = ds.evaluate(distinct)[0]
     notes: list[str] = []
+    simple = flat[:, :, 0] / np.linalg.norm(flat[:, :, 0], axis=1, keepdims=True)
     rows = []
     for k, i in enumerate(starts):
         m = int(multiplicity[i])
@@ -120,12 +121,12 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     flat = np.concatenate([w, th, y.reshape(starts.size, nv * 4, nrhs)], axis=1)  # (d, n, r)
     if not np.all(np.isfinite(flat[~hits.any(axis=(1, 2))])):
         return None
+    simple = flat[:, :, 0] / np.linalg.norm(flat[:, :, 0], axis=1, keepdims=True)
     rows = []
     for k, i in enumerate(starts):
         m = int(multiplicity[i])
         if m == 1 and not hits[k].any():
-            v = flat[k, :, 0]
-            rows.append(v / np.linalg.norm(v))
+            rows.append(simple[k])
             continue
         # A repeated root, or a decoupled vehicle at its own frequency.
         own = []
@@ -256,8 +257,10 @@ def exact_modes(layout: Layout, cs: CountingSystem | None, omegas: np.ndarray,
     xs = x - layout.node_x_m[sec]
     held, at = np.unique(sec, return_inverse=True)
     ends = np.stack([w[:, held], th[:, held], w[:, held + 1], th[:, held + 1]], -1)
-    coef = _section_coefficients(ends, beta[:, held], L[None, held])
-    defl = _shape_at(coef[:, at, :], ends[:, at, :], beta[:, sec], L[sec], xs[None, :])
+    defl = sample_shapes(beta[:, held], L[held], ends, at, xs)
+    if defl is None:
+        coef = _section_coefficients(ends, beta[:, held], L[None, held])
+        defl = _shape_at(coef[:, at, :], ends[:, at, :], beta[:, sec], L[sec], xs[None, :])
 
     # Scale: the largest translation (deck sample or vehicle Y) is +1.
     trans = np.concatenate([defl, veh[:, :, :3].reshape(nm, -1)], axis=1)

@@ -37,7 +37,6 @@ def null_vectors(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndar
     distinct = omegas[starts]
     bands = ds.evaluate(distinct)[0]
     notes: list[str] = []
-    simple = flat[:, :, 0] / np.linalg.norm(flat[:, :, 0], axis=1, keepdims=True)
     rows = []
     for k, i in enumerate(starts):
         m = int(multiplicity[i])

@@ -501,6 +501,17 @@ static double falsi(const ww_point *a, const ww_point *b, double wa, double wb) 
     return x;
 }
 
+/* Regula falsi on G: values scaled by exp(w) and signed by Π sign(x − r_j). */
+static double falsi_signed(const ww_point *a, const ww_point *b, double wa, double wb,
+                           ww_deflate d) {
+    ww_point ga = *a, gb = *b;
+    for (int i = 0; i < d.n; i++) {
+        if (a->x < d.r[i]) ga.s = -ga.s;
+        if (b->x < d.r[i]) gb.s = -gb.s;
+    }
+    return falsi(&ga, &gb, wa, wb);
+}
+
 /* Place p in the bracket [a, b] by its count: left of the root if J(p) = ja. */
 static int take(ww_search *c, const ww_point *p, ww_point *a, ww_point *b, int64_t ja) {
     if (!(p->x > a->x && p->x < b->x)) return 0;
@@ -522,18 +533,29 @@ static int polish_one(ww_search *c, ww_point a, ww_point b, int64_t ja, double g
     ww_point p, q;
     int have_q = 0, rc;
     double x = guess;
-    if (!(isfinite(guess) && guess > a.x && guess < b.x)) {
+    const int warm = isfinite(guess) && guess > a.x && guess < b.x;
+    if (!warm) {
         /* Regula falsi, kept off the ends: a root just outside the bracket (a cluster) makes
          * F small there and would pull the first point onto the end. */
         double w = b.x - a.x;
-        x = fmin(fmax(falsi(&a, &b, 0, 0), a.x + 0.05 * w), b.x - 0.05 * w);
+        double wa = 0.0, wb = 0.0;       /* falsi on G = F / Π (ω − r_j), as the secant */
+        for (int i = 0; i < defl.n; i++)
+            wa -= log(fabs(a.x - defl.r[i])), wb -= log(fabs(b.x - defl.r[i]));
+        x = fmin(fmax(falsi_signed(&a, &b, wa, wb, defl), a.x + 0.05 * w), b.x - 0.05 * w);
     }
     if ((rc = eval_point(c, x, &p))) return rc;
     for (int it = 0; it < POLISH_MAX; it++) {
         if (p.s == 0.0) { *root = p.x; return 0; }                 /* F exactly zero */
         take(c, &p, &a, &b, ja);
         if (b.x - a.x <= 2.0 * tol * b.x) break;
-        if (!have_q) {                    /* the first slope: a point 1e-7 away */
+        if (!have_q && !warm && it == 0) {
+            /* From a cold start the first slope is the secant to the far end of the bracket
+             * (on G, nearly linear across a one-root bracket); from a warm guess, close to
+             * the root already, a point 1e-7 away gives the tangent. */
+            q = p.x == a.x ? b : a;
+            have_q = 1;
+        }
+        if (!have_q) {
             double h = 1e-7 * p.x, xq = p.x + h < b.x ? p.x + h : p.x - h;
             if ((rc = eval_point(c, xq, &q))) return rc;
             take(c, &q, &a, &b, ja);
@@ -571,7 +593,8 @@ static int polish_one(ww_search *c, ww_point a, ww_point b, int64_t ja, double g
                     take(c, &v, &a, &b, ja);
                 }
                 if (b.x - a.x <= 2.0 * tol * b.x) break;
-                c->fallback++;            /* the count disagreed: go on from the new bracket */
+                /* The count put the root outside the two points (the error estimate was
+                 * optimistic): go on from the narrower bracket. */
                 have_q = 0;
                 prev_step = last_step = INFINITY;
                 if ((rc = eval_point(c, 0.5 * (a.x + b.x), &p))) return rc;

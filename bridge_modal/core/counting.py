@@ -72,7 +72,8 @@ class Isolated:
         top_rad_s, count_at_top: the upper end of the bracket each root was isolated in, and
             J there.
         evaluations: trial frequencies evaluated.
-        fallbacks: roots whose polish the count had to correct (or finish by bisection).
+        fallbacks: roots finished by bisection on the count alone (F too noisy for the
+            secant, or a bracket narrowed to round-off).
         non_monotone: the count decreased somewhere (a numerical failure of the count).
         beyond_capacity: roots found but not returned (should be 0).
         at_zero: roots reported at ω = 0: the count holds a mode with ω² ≤ 0 (a vehicle

@@ -201,7 +201,8 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
             if g.size:
                 pts.add(np.concatenate([[g[0] * 0.8], np.sqrt(g[:-1] * g[1:])]))
         else:
-            pts.add(_grid(omega_max, max(8, 2 * int(pts.j[-1]))))
+            pts.add(_grid(omega_max, max(8, 2 * int(pts.j[-1]))) if isolate is None
+                    else _grid(omega_max, 8))
         top_w = omega_max
     else:
         assert n_modes is not None
@@ -215,7 +216,9 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
                 raise RuntimeError("count does not grow: no roots found")
         top_w = pts.w[np.argmax(pts.j >= n_modes)]
         if guess_arr is None:
-            pts.add(_grid(top_w, max(8, 2 * n_modes)))
+            # The compiled isolation splits a bracket into as many pieces as it holds roots,
+            # one evaluation at a time: a coarse grid is enough to start it.
+            pts.add(_grid(top_w, max(8, 2 * n_modes) if isolate is None else 8))
 
     def wanted(jlo: np.ndarray) -> np.ndarray:
         return jlo < n_modes if n_modes is not None else np.ones(jlo.shape, bool)
@@ -318,8 +321,8 @@ def _isolate_compiled(pts: _Points, isolate: Callable[..., Isolated], n_modes: i
     mult = np.repeat(out.multiplicity, out.multiplicity)
     problems: list[str] = []
     if out.fallbacks:
-        problems.append(f"{out.fallbacks} root(s) needed the count to correct their polish "
-                        "(F was too noisy to trust alone)")
+        problems.append(f"{out.fallbacks} root(s) finished by bisection on the count alone (F "
+                        "too noisy for the secant to converge, or a bracket at round-off)")
     if out.at_zero:
         problems.append(f"{out.at_zero} root(s) at ω = 0: the count holds a mode with ω² ≤ 0 "
                         "(a mechanism, or a vehicle singular to round-off)")

@@ -161,8 +161,33 @@ static inline int64_t flat_index(int64_t ga, int64_t la, int64_t lb, int64_t sam
     return same ? doff[ga] + la * fill[ga] + lb : dsize + eoff[ga] + la * fill[ga + 1] + lb;
 }
 
-int ww_evaluate(
-    int64_t nb, const double *omegas,
+/* Work arrays of an evaluation, kept across calls by a caller that evaluates one trial
+ * frequency at a time (the root search): allocating them per call cost ~20 % there. */
+typedef struct {
+    int64_t *fill, *run; char *near; double *ksec, *keff, *store, *Wall, *y, *T, *tmp;
+    int *cols;
+    int64_t cap_fill, cap_run, cap_nv, cap_ns, cap_keff, cap_store, cap_w, cap_y, cap_s;
+} ww_work;
+
+static void work_free(ww_work *ws) {
+    free(ws->fill); free(ws->run); free(ws->near); free(ws->ksec); free(ws->keff);
+    free(ws->store); free(ws->Wall); free(ws->y); free(ws->T); free(ws->tmp); free(ws->cols);
+    memset(ws, 0, sizeof *ws);
+}
+
+/* Make *buf hold at least n elements of size bytes (capacity in *cap); 0 on success. */
+static int reserve(void **buf, int64_t *cap, int64_t n, size_t size) {
+    if (n <= *cap && *buf) return 0;
+    int64_t c = n > 2 * *cap ? n : 2 * *cap;
+    if (c < 1) c = 1;
+    free(*buf);
+    *buf = malloc(size * c);
+    *cap = *buf ? c : 0;
+    return *buf ? 0 : -2;
+}
+
+static int evaluate_ws(
+    ww_work *ws, int64_t nb, const double *omegas,
     int64_t ns, const double *L, const double *EI, const double *mu4,
     const int64_t *sec_kind, const double *short_series, const double *series,
     int64_t n_se, const int64_t *se_sec, const int64_t *se_comp, const int64_t *se_g,
@@ -179,22 +204,24 @@ int ww_evaluate(
     int64_t nrhs, const double *rhs, double *x) {
     /* Static layout (what rhs and x use) and the per-ω one, which adds the explicit vehicle
      * modes at the end of their host group. */
-    int64_t *fill = malloc(sizeof(int64_t) * (ng > 0 ? ng : 1) * 5);
-    char *near = malloc(nv > 0 ? nv * 4 : 1);
-    if (!fill || !near) { free(fill); free(near); return -2; }
+    if (reserve((void **)&ws->fill, &ws->cap_fill, 5 * ng + 1, sizeof(int64_t))
+        || reserve((void **)&ws->run, &ws->cap_run, ng + 1, sizeof(int64_t))
+        || reserve((void **)&ws->near, &ws->cap_nv, 4 * nv + 1, 1)
+        || reserve((void **)&ws->ksec, &ws->cap_ns, 16 * ns + 1, sizeof(double))
+        || reserve((void **)&ws->keff, &ws->cap_keff, 4 * nv + 1, sizeof(double)))
+        return -2;
+    double *keff = ws->keff;
+    int64_t *fill = ws->fill;
+    char *near = ws->near;
+    double *ksec = ws->ksec;
     int64_t *doff = fill + ng, *eoff = fill + 2 * ng, *coff = fill + 3 * ng, *coff0 = fill + 4 * ng;
     int64_t n_cond = 0, max_fill = 0;
     for (int64_t g = 0; g < ng; g++) { coff0[g] = n_cond; n_cond += gsize[g]; }
-    int64_t cap_store = 0, cap_w = 0, cap_y = 0;
-    double *store = NULL, *Wall = NULL, *y = NULL;
-    double *ksec = malloc(sizeof(double) * (ns > 0 ? ns * 16 : 1));
-    double *keff = malloc(sizeof(double) * (nv > 0 ? nv * 4 : 1));
+    double *store = ws->store, *Wall = ws->Wall, *y = ws->y;
     /* Work arrays of the Schur update, sized to the largest group met so far. */
-    int64_t cap_s = 0;
-    double *T = NULL, *tmp = NULL;
-    int *cols = NULL;
+    double *T = ws->T, *tmp = ws->tmp;
+    int *cols = ws->cols;
     int rc = 0;
-    if (!ksec || !keff) { rc = -2; goto done; }
     for (int64_t b = 0; b < nb; b++) {
         double w = omegas[b], sq = sqrt(fabs(w)), w2 = w * w;
         int64_t j0 = 0;
@@ -217,19 +244,24 @@ int ww_evaluate(
             if (fill[g] > max_fill) max_fill = fill[g];
         }
         for (int64_t g = 0; g + 1 < ng; g++) { eoff[g] = esize; esize += fill[g] * fill[g + 1]; }
-        if (max_fill > cap_s) {
-            free(T); free(tmp); free(cols);
-            cap_s = max_fill;
-            T = malloc(sizeof(double) * cap_s * cap_s);
-            tmp = malloc(sizeof(double) * cap_s);
-            cols = malloc(sizeof(int) * cap_s);
-            if (!T || !tmp || !cols) { rc = -2; goto done; }
+        if (max_fill > ws->cap_s || !ws->T) {
+            free(ws->T); free(ws->tmp); free(ws->cols);
+            ws->cap_s = max_fill > 1 ? max_fill : 1;
+            ws->T = malloc(sizeof(double) * ws->cap_s * ws->cap_s);
+            ws->tmp = malloc(sizeof(double) * ws->cap_s);
+            ws->cols = malloc(sizeof(int) * ws->cap_s);
+            if (!ws->T || !ws->tmp || !ws->cols) { ws->cap_s = 0; rc = -2; goto done; }
+            T = ws->T; tmp = ws->tmp; cols = ws->cols;
         }
+        const int64_t cap_s = ws->cap_s;
         int64_t stride = dsize + esize;
-        if (stride > cap_store) { free(store); cap_store = 2 * stride; store = malloc(sizeof(double) * cap_store); }
-        if (dsize > cap_w) { free(Wall); cap_w = 2 * dsize; Wall = malloc(sizeof(double) * cap_w); }
-        if (nrhs > 0 && ncw * nrhs > cap_y) { free(y); cap_y = 2 * ncw * nrhs; y = malloc(sizeof(double) * cap_y); }
-        if (!store || !Wall || (nrhs > 0 && !y)) { rc = -2; goto done; }
+        if (reserve((void **)&ws->store, &ws->cap_store, stride, sizeof(double))
+            || reserve((void **)&ws->Wall, &ws->cap_w, dsize, sizeof(double))
+            || (nrhs > 0 && reserve((void **)&ws->y, &ws->cap_y, ncw * nrhs, sizeof(double)))) {
+            rc = -2;
+            goto done;
+        }
+        store = ws->store; Wall = ws->Wall; y = ws->y;
 
         for (int64_t i = 0; i < ns; i++)
             section_matrix(L[i] * sq * mu4[i], L[i], EI[i], sec_kind[i], series, short_series,
@@ -245,8 +277,7 @@ int ww_evaluate(
                 store[flat_index(se_g[e], se_a[e], se_b[e], se_same[e], fill, doff, eoff,
                                  dsize)] += ksec[16 * se_sec[e] + se_comp[e]] * se_scale[e];
         int64_t *extra = coff0;   /* reuse: running count of explicit modes per group */
-        int64_t *run = malloc(sizeof(int64_t) * (ng > 0 ? ng : 1));
-        if (!run) { rc = -2; goto done; }
+        int64_t *run = ws->run;
         for (int64_t g = 0; g < ng; g++) run[g] = gsize[g];
         (void)extra;
         for (int64_t v = 0; v < nv; v++) {
@@ -291,7 +322,6 @@ int ww_evaluate(
                 }
             }
         }
-        free(run);
         if (!any_near)
             for (int64_t e = 0; e < n_ve; e++)
                 store[ve_flat0[e]] += keff[4 * ve_veh[e] + ve_comp[e]] * ve_scale[e];
@@ -381,8 +411,33 @@ int ww_evaluate(
         signf[b] = sg * sdet;
     }
 done:
-    free(fill); free(near); free(store); free(ksec); free(keff); free(Wall); free(y);
-    free(T); free(tmp); free(cols);
+    return rc;
+}
+
+int ww_evaluate(
+    int64_t nb, const double *omegas,
+    int64_t ns, const double *L, const double *EI, const double *mu4,
+    const int64_t *sec_kind, const double *short_series, const double *series,
+    int64_t n_se, const int64_t *se_sec, const int64_t *se_comp, const int64_t *se_g,
+    const int64_t *se_a, const int64_t *se_b, const int64_t *se_same, const double *se_scale,
+    const int64_t *se_flat0,
+    int64_t nv, const double *om2, const double *phiphi, const double *ka,
+    int64_t n_ve, const int64_t *ve_veh, const int64_t *ve_comp, const int64_t *ve_g,
+    const int64_t *ve_a, const int64_t *ve_b, const int64_t *ve_same, const double *ve_scale,
+    const int64_t *ve_flat0,
+    int64_t n_terms, const int64_t *wt_g, const int64_t *wt_l, const double *wt_f,
+    const int64_t *host, const double *phi_w,
+    int64_t ng, const int64_t *gsize, double pole_near,
+    int64_t *count, double *logf, double *signf,
+    int64_t nrhs, const double *rhs, double *x) {
+    ww_work ws;
+    memset(&ws, 0, sizeof ws);
+    int rc = evaluate_ws(&ws, nb, omegas, ns, L, EI, mu4, sec_kind, short_series, series, n_se,
+                         se_sec, se_comp, se_g, se_a, se_b, se_same, se_scale, se_flat0, nv, om2,
+                         phiphi, ka, n_ve, ve_veh, ve_comp, ve_g, ve_a, ve_b, ve_same, ve_scale,
+                         ve_flat0, n_terms, wt_g, wt_l, wt_f, host, phi_w, ng, gsize, pole_near,
+                         count, logf, signf, nrhs, rhs, x);
+    work_free(&ws);
     return rc;
 }
 
@@ -444,15 +499,25 @@ int ww_section_derivatives(const ww_layout *y, int64_t nb, const double *omegas,
     return 0;
 }
 
-int ww_evaluate_layout(const ww_layout *y, int64_t nb, const double *omegas, int64_t *count,
-                       double *logf, double *signf, int64_t nrhs, const double *rhs,
-                       double *x) {
-    return ww_evaluate(nb, omegas, y->ns, y->L, y->EI, y->mu4, y->sec_kind, y->short_series,
+static int evaluate_layout_ws(ww_work *ws, const ww_layout *y, int64_t nb,
+                              const double *omegas, int64_t *count, double *logf, double *signf,
+                              int64_t nrhs, const double *rhs, double *x) {
+    return evaluate_ws(ws, nb, omegas, y->ns, y->L, y->EI, y->mu4, y->sec_kind, y->short_series,
                        y->series, y->n_se, y->se_sec, y->se_comp, y->se_g, y->se_a, y->se_b,
                        y->se_same, y->se_scale, y->se_flat0, y->nv, y->om2, y->phiphi, y->ka,
                        y->n_ve, y->ve_veh, y->ve_comp, y->ve_g, y->ve_a, y->ve_b, y->ve_same,
                        y->ve_scale, y->ve_flat0, y->n_terms, y->wt_g, y->wt_l, y->wt_f, y->host, y->phi_w,
                        y->ng, y->gsize, y->pole_near, count, logf, signf, nrhs, rhs, x);
+}
+
+int ww_evaluate_layout(const ww_layout *y, int64_t nb, const double *omegas, int64_t *count,
+                       double *logf, double *signf, int64_t nrhs, const double *rhs,
+                       double *x) {
+    ww_work ws;
+    memset(&ws, 0, sizeof ws);
+    int rc = evaluate_layout_ws(&ws, y, nb, omegas, count, logf, signf, nrhs, rhs, x);
+    work_free(&ws);
+    return rc;
 }
 
 /* ---- Roots: isolation and polish in one call (spectrum.find_roots, stages 2 and 3) -------- *
@@ -472,12 +537,13 @@ typedef struct { double x, lf, s; int64_t j; } ww_point;
 typedef struct {
     const ww_layout *y;
     int64_t evals, fallback, non_monotone, failed, zero;
+    ww_work ws;
 } ww_search;
 
 static int eval_point(ww_search *c, double x, ww_point *p) {
     p->x = x;
     c->evals++;
-    return ww_evaluate_layout(c->y, 1, &x, &p->j, &p->lf, &p->s, 0, NULL, NULL);
+    return evaluate_layout_ws(&c->ws, c->y, 1, &x, &p->j, &p->lf, &p->s, 0, NULL, NULL);
 }
 
 /* The other roots' estimates that the polish divides out (Ehrlich–Aberth): in a cluster of
@@ -665,7 +731,9 @@ int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi
              int64_t j_stop,
              double tol, double mult_tol, int64_t max_evals, int64_t cap, double *root,
              int64_t *mult, double *top, int64_t *jtop, int64_t *n_out, int64_t *stats) {
-    ww_search c = {y, 0, 0, 0, 0, 0};
+    ww_search c;
+    memset(&c, 0, sizeof c);
+    c.y = y;
     int64_t n = 0, depth_cap = 256, piece_cap = 256, n_pieces = 0;
     ww_bracket *stack = malloc(sizeof(ww_bracket) * depth_cap);
     ww_piece *piece = malloc(sizeof(ww_piece) * piece_cap);
@@ -758,6 +826,7 @@ int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi
     }
     free(stack);
     free(piece);
+    work_free(&c.ws);
     *n_out = n;
     stats[0] = c.evals; stats[1] = c.fallback; stats[2] = c.non_monotone; stats[3] = c.failed;
     stats[4] = c.zero;

@@ -140,12 +140,19 @@ def _bound_short_runs(short: np.ndarray, length_m: np.ndarray) -> None:
     still exact (the series branch of section.py), only without the rigid-body cancellation
     that a section a thousand times shorter needs. (Its round-off is ~(span/L)³·eps: 5e-9 of
     the frequency for 8 cm on a 30 m span, 1e-11 for the 40 cm of two-lane traffic.)"""
+    if not short.any():
+        return
     for i, j in _runs(short):
         while j - i + 1 > MAX_SHORT_RUN:
             window = np.arange(i + 1, i + MAX_SHORT_RUN + 1)
             k = int(window[np.argmax(length_m[window])])
             short[k] = False
             i = k + 1
+
+
+#: (row, column) of every entry of a 4×4 and a 2×2 block, row-major.
+_PAIRS_4 = (np.repeat(np.arange(4), 4), np.tile(np.arange(4), 4))
+_PAIRS_2 = (np.repeat(np.arange(2), 2), np.tile(np.arange(2), 2))
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -219,7 +226,7 @@ class CountingSystem:
         parent = np.full(nn, -1, dtype=np.int64)
         kind = np.zeros(ns, dtype=np.int64)               # 0 plain, 1 child right, 2 child left
         merge_into_prev = np.zeros(nn, dtype=bool)
-        for i, j in _runs(short):
+        for i, j in _runs(short) if short.any() else ():
             lo, hi = i, j + 1                              # nodes lo..hi
             sup = [k for k in range(lo, hi + 1) if layout.node_is_support[k]]
             root = sup[0] if sup else lo
@@ -238,7 +245,7 @@ class CountingSystem:
         free_w = ~layout.node_is_support
         per_node = 1 + free_w.astype(np.int64)
         start = np.cumsum(per_node) - per_node                 # first unknown of each node
-        first_of_group = np.flatnonzero(np.r_[True, np.diff(group) != 0])
+        first_of_group = np.flatnonzero(np.concatenate(([True], np.diff(group) != 0)))
         local = start - start[first_of_group][group]
         w_local = np.where(free_w, local, -1).astype(np.int64)
         t_local = (local + free_w).astype(np.int64)
@@ -372,8 +379,7 @@ class CountingSystem:
                 sec_node[idx, slot], sec_loc[idx, slot], sec_fac[idx, slot] = On[e_], Ol[e_], Of[e_]
                 sec_node[idx, slot + 1], sec_loc[idx, slot + 1], sec_fac[idx, slot + 1] = \
                     Qn[e_], Ql[e_], Qf[e_]
-        ra = np.repeat(np.arange(4), 4)
-        ca = np.tile(np.arange(4), 4)
+        ra, ca = _PAIRS_4
         (self._sec_flat, self._sec_where, self._sec_scale, self._sec_id,
          self._sec_comp) = expand(sec_node, sec_loc, sec_fac, ra, ca)
         self._sec_kind = kind
@@ -408,7 +414,8 @@ class CountingSystem:
             phi_all = np.array([phi for _, phi in modes])[which]
             phi_c = phi_all[:, :2, :]
             ka = np.array([(v.tyre_stiffness_1, v.tyre_stiffness_2) for v in reps])[which]
-            self.vehicle_poles_rad_s = np.unique(np.sqrt(np.clip(lam2_class, 0.0, None)))
+            poles = np.sort(np.sqrt(np.clip(lam2_class, 0.0, None)).ravel())
+            self.vehicle_poles_rad_s = poles[np.concatenate(([True], np.diff(poles) > 0))]
             #: Per vehicle in the model: ω² of its rigid-ground modes (rad²/s², (nv, 4)), the
             #: mass-normalised shapes ((nv, 4, 4), columns) and the tyre stiffnesses (N/m).
             self.vehicle_modes = (om2, phi_all, ka)
@@ -426,8 +433,7 @@ class CountingSystem:
             wheel_loc = np.where(on, np.concatenate([Wl[nodes], np.where(e != 0, Tl[nodes], -1)],
                                                     axis=-1), -1)
             wheel_fac = np.concatenate([Wf[nodes], e * Tf[nodes]], axis=-1)
-            ia = np.repeat(np.arange(2), 2)
-            ib = np.tile(np.arange(2), 2)
+            ia, ib = _PAIRS_2
             (self._veh_flat, self._veh_where, self._veh_scale, self._veh_id,
              combo) = expand(wheel_node, wheel_loc, wheel_fac, ia, ib)
             self._veh_comp = (2 * ia[combo] + ib[combo]).astype(np.int64)   # keff component

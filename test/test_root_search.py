@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from bridge_modal import solve
 from bridge_modal.core.counting import CountingSystem
@@ -18,7 +20,9 @@ from bridge_modal.core.mode_shapes import (_section_coefficients, _shape_at,
 from bridge_modal.core.model import Bridge, Scenario
 from bridge_modal.core.section import stiffness_derivatives, stiffness_functions
 from bridge_modal.core.spectrum import find_roots
+from bridge_modal.core.assembly import DynamicStiffness
 from conftest import anchor_bridge, half_car
+from test_kernels import dense_count
 from test_anchors import sprung_mass
 
 SCENARIOS = {
@@ -173,3 +177,43 @@ def test_the_kernel_samples_shapes_as_numpy_does():
     coef = _section_coefficients(ends, beta, L[None, :])
     ref = _shape_at(coef[:, at, :], ends[:, at, :], beta[:, at], L[at], xs[None, :])
     np.testing.assert_allclose(sample_shapes(beta, L, ends, at, xs), ref, rtol=1e-10, atol=1e-10)
+
+
+@st.composite
+def traffic_layouts(draw):
+    """Up to four spans and up to eight vehicles anywhere (overlapping, next to supports)."""
+    sp = draw(st.lists(st.floats(10.0, 40.0), min_size=1, max_size=4))
+    bridge = Bridge(tuple(sp), 1e11, 1.2e4)
+    vehicles = []
+    for i in range(draw(st.integers(0, 8))):
+        vehicles.append(half_car(f"v{i}", draw(st.floats(-6.0, sum(sp))),
+                                 wheelbase=draw(st.floats(1.5, 9.0)),
+                                 body_mass=draw(st.floats(1e3, 4e4))))
+    return Scenario(bridge, tuple(vehicles))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(traffic_layouts(), st.floats(-1.0, 1.0))
+def test_compiled_roots_step_the_reference_count_cold_and_warm(scenario, dx):
+    # Every root, cold and warm-started from the layout moved by dx, sits where an
+    # independent count steps by its multiplicity: the numpy cyclic reduction (another
+    # elimination, no root loop) or the dense eigenvalues of the uncondensed matrix (no
+    # condensation at all). Either alone can be off 3e-10 from a root: the cyclic reduction
+    # on equal bare spans (exact zero pivots) or next to a 4 kHz root, the dense eigenvalues
+    # next to a vehicle's own frequency. A misplaced root fails both.
+    cold = solve(scenario, modes=12)
+    moved = scenario.with_vehicles([v.moved_to(v.x + dx) for v in scenario.vehicles])
+    for r in (cold, solve(moved, modes=12, warm_start=cold)):
+        assert r.count_verified and r.count_at_limit == len(r.modes), r.problems
+        lay = build_layout(scenario if r is cold else moved)
+        om = np.unique(r.omegas_rad_s)
+        om = om[om > 0]
+        mult = np.array([np.count_nonzero(r.omegas_rad_s == w) for w in om])
+        cs, ds = CountingSystem(lay), DynamicStiffness(lay)
+        lo, hi = om * (1 - 3e-10), om * (1 + 3e-10)
+        start = np.concatenate([[0], np.cumsum(mult)[:-1]]) + np.count_nonzero(
+            r.omegas_rad_s == 0)
+        by_numpy = (cs.evaluate_numpy(lo).count == start) & (
+            cs.evaluate_numpy(hi).count == start + mult)
+        by_dense = (dense_count(lay, ds, lo) == start) & (dense_count(lay, ds, hi) == start + mult)
+        assert np.all(by_numpy | by_dense), (om[~(by_numpy | by_dense)], r.problems)

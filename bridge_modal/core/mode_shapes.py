@@ -33,7 +33,7 @@ def null_vectors(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndar
     ``omegas`` are the roots with repeated roots repeated; a root of multiplicity k gets k
     orthonormal vectors. Returns the (modes, n) array and notes on nudged solves."""
     b = ds.half_bandwidth
-    starts = np.flatnonzero(np.r_[True, np.diff(omegas) != 0]) if omegas.size else []
+    starts = _distinct(omegas)
     distinct = omegas[starts]
     bands = ds.evaluate(distinct)[0]
     notes: list[str] = []
@@ -63,7 +63,8 @@ def null_vectors(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndar
 
 
 def _distinct(omegas: np.ndarray) -> np.ndarray:
-    return np.flatnonzero(np.r_[True, np.diff(omegas) != 0]) if omegas.size else np.zeros(0, int)
+    return (np.flatnonzero(np.concatenate(([True], np.diff(omegas) != 0))) if omegas.size
+            else np.zeros(0, int))
 
 
 def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity: np.ndarray,
@@ -121,10 +122,11 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     if not np.all(np.isfinite(flat[~hits.any(axis=(1, 2))])):
         return None
     simple = flat[:, :, 0] / np.linalg.norm(flat[:, :, 0], axis=1, keepdims=True)
+    special = (multiplicity[starts] > 1) | hits.any(axis=(1, 2))
     rows = []
     for k, i in enumerate(starts):
         m = int(multiplicity[i])
-        if m == 1 and not hits[k].any():
+        if not special[k]:
             rows.append(simple[k])
             continue
         # A repeated root, or a decoupled vehicle at its own frequency.

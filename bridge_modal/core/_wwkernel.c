@@ -7,7 +7,12 @@
  * rigid-link unknowns for short sections, same condensed vehicles, same block-tridiagonal
  * storage — except that the blocks, at their own sizes, are eliminated one after another along
  * the deck (block L D L^T, each block factored without pivoting) instead of by cyclic
- * reduction: both are congruences, so the inertia is the same. The numpy path stays as the reference; tests check that both agree.
+ * reduction: both are congruences, so the inertia is the same. The numpy path stays as the
+ * reference; tests check that both agree.
+ *
+ * Besides the evaluation (ww_evaluate_layout): the root search of spectrum.find_roots, stages
+ * 2 and 3, in one call (ww_roots); dF/dz of every section (ww_section_derivatives, for the
+ * modes' kinetic energy); and mode shapes on a sample grid (ww_sample_shapes).
  *
  * Plain C with pointer arguments, loaded through ctypes: no Python or numpy headers needed.
  */
@@ -161,6 +166,23 @@ static inline int64_t flat_index(int64_t ga, int64_t la, int64_t lb, int64_t sam
     return same ? doff[ga] + la * fill[ga] + lb : dsize + eoff[ga] + la * fill[ga + 1] + lb;
 }
 
+/* store[index of entry e] += src[width·id[e] + comp[e]]·scale[e] for each entry. Without
+ * explicit vehicle modes the blocks have their static sizes, and the flat indices were
+ * computed once per layout (flat0); otherwise (flat0 NULL) they follow the per-ω sizes. */
+static void scatter(double *store, int64_t n, const int64_t *flat0, const int64_t *g,
+                    const int64_t *a, const int64_t *b, const int64_t *same, const double *src,
+                    int width, const int64_t *id, const int64_t *comp, const double *scale,
+                    const int64_t *fill, const int64_t *doff, const int64_t *eoff,
+                    int64_t dsize) {
+    if (flat0)
+        for (int64_t e = 0; e < n; e++)
+            store[flat0[e]] += src[width * id[e] + comp[e]] * scale[e];
+    else
+        for (int64_t e = 0; e < n; e++)
+            store[flat_index(g[e], a[e], b[e], same[e], fill, doff, eoff, dsize)] +=
+                src[width * id[e] + comp[e]] * scale[e];
+}
+
 /* Work arrays of an evaluation, kept across calls by a caller that evaluates one trial
  * frequency at a time (the root search): allocating them per call cost ~20 % there. */
 typedef struct {
@@ -267,19 +289,10 @@ static int evaluate_ws(
             section_matrix(L[i] * sq * mu4[i], L[i], EI[i], sec_kind[i], series, short_series,
                            ksec + 16 * i, &j0, &lf, &sg);
         memset(store, 0, sizeof(double) * stride);
-        /* Without explicit vehicle modes the blocks have their static sizes, and the flat
-         * indices were computed once per layout (se_flat0, ve_flat0). */
-        if (!any_near)
-            for (int64_t e = 0; e < n_se; e++)
-                store[se_flat0[e]] += ksec[16 * se_sec[e] + se_comp[e]] * se_scale[e];
-        else
-            for (int64_t e = 0; e < n_se; e++)
-                store[flat_index(se_g[e], se_a[e], se_b[e], se_same[e], fill, doff, eoff,
-                                 dsize)] += ksec[16 * se_sec[e] + se_comp[e]] * se_scale[e];
-        int64_t *extra = coff0;   /* reuse: running count of explicit modes per group */
-        int64_t *run = ws->run;
+        scatter(store, n_se, any_near ? NULL : se_flat0, se_g, se_a, se_b, se_same, ksec, 16,
+                se_sec, se_comp, se_scale, fill, doff, eoff, dsize);
+        int64_t *run = ws->run;   /* running count of explicit modes per group */
         for (int64_t g = 0; g < ng; g++) run[g] = gsize[g];
-        (void)extra;
         for (int64_t v = 0; v < nv; v++) {
             double rg[4];
             for (int k = 0; k < 4; k++) {
@@ -322,13 +335,8 @@ static int evaluate_ws(
                 }
             }
         }
-        if (!any_near)
-            for (int64_t e = 0; e < n_ve; e++)
-                store[ve_flat0[e]] += keff[4 * ve_veh[e] + ve_comp[e]] * ve_scale[e];
-        else
-            for (int64_t e = 0; e < n_ve; e++)
-                store[flat_index(ve_g[e], ve_a[e], ve_b[e], ve_same[e], fill, doff, eoff,
-                                 dsize)] += keff[4 * ve_veh[e] + ve_comp[e]] * ve_scale[e];
+        scatter(store, n_ve, any_near ? NULL : ve_flat0, ve_g, ve_a, ve_b, ve_same, keff, 4,
+                ve_veh, ve_comp, ve_scale, fill, doff, eoff, dsize);
 
         /* Block L D L^T along the deck: each group's block, less the Schur complement of the
          * groups before it, is factored as L D L^T (no pivoting; the pivots' signs are the
@@ -411,33 +419,6 @@ static int evaluate_ws(
         signf[b] = sg * sdet;
     }
 done:
-    return rc;
-}
-
-int ww_evaluate(
-    int64_t nb, const double *omegas,
-    int64_t ns, const double *L, const double *EI, const double *mu4,
-    const int64_t *sec_kind, const double *short_series, const double *series,
-    int64_t n_se, const int64_t *se_sec, const int64_t *se_comp, const int64_t *se_g,
-    const int64_t *se_a, const int64_t *se_b, const int64_t *se_same, const double *se_scale,
-    const int64_t *se_flat0,
-    int64_t nv, const double *om2, const double *phiphi, const double *ka,
-    int64_t n_ve, const int64_t *ve_veh, const int64_t *ve_comp, const int64_t *ve_g,
-    const int64_t *ve_a, const int64_t *ve_b, const int64_t *ve_same, const double *ve_scale,
-    const int64_t *ve_flat0,
-    int64_t n_terms, const int64_t *wt_g, const int64_t *wt_l, const double *wt_f,
-    const int64_t *host, const double *phi_w,
-    int64_t ng, const int64_t *gsize, double pole_near,
-    int64_t *count, double *logf, double *signf,
-    int64_t nrhs, const double *rhs, double *x) {
-    ww_work ws;
-    memset(&ws, 0, sizeof ws);
-    int rc = evaluate_ws(&ws, nb, omegas, ns, L, EI, mu4, sec_kind, short_series, series, n_se,
-                         se_sec, se_comp, se_g, se_a, se_b, se_same, se_scale, se_flat0, nv, om2,
-                         phiphi, ka, n_ve, ve_veh, ve_comp, ve_g, ve_a, ve_b, ve_same, ve_scale,
-                         ve_flat0, n_terms, wt_g, wt_l, wt_f, host, phi_w, ng, gsize, pole_near,
-                         count, logf, signf, nrhs, rhs, x);
-    work_free(&ws);
     return rc;
 }
 

@@ -9,12 +9,12 @@ well-conditioned basis sin βξ, cos βξ, e^{−βξ}, e^{−β(L−ξ)}), all 
 
 The bridge energy fraction is the bridge's share of the mode's kinetic energy,
 ``∫ m φ² dx / (∫ m φ² dx + Σ_vehicles (m_t1 Y_t1² + m_t2 Y_t2² + m_b Y_b² + I_b θ²))``, the
-deck integral by Gauss–Legendre quadrature on every section.
+deck integral from each section's end values in closed form, ``−dᵀ (∂K/∂ω²) d``
+(``deck_kinetic_energy``); the deflection on the sample grid is evaluated by the kernel
+(``counting.sample_shapes``), with the numpy functions here as the fallback.
 """
 
 from __future__ import annotations
-
-from functools import lru_cache
 
 import numpy as np
 from scipy.linalg import lapack
@@ -148,11 +148,6 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
             rows.extend(vt[:m - len(own)])
     V = np.array(rows)
     return V[:, :nn], V[:, nn:2 * nn], V[:, 2 * nn:].reshape(V.shape[0], nv, 4), []
-
-
-@lru_cache(maxsize=64)
-def _gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
-    return np.polynomial.legendre.leggauss(n)
 
 
 def _section_coefficients(ends: np.ndarray, beta: np.ndarray, L: np.ndarray) -> np.ndarray:

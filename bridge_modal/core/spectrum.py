@@ -6,22 +6,26 @@ function F(ω) (``counting.py``), the roots are found in three stages:
 1. **Bracket.** Evaluate J on a set of trial points: a grid uniform in √ω (beam roots are evenly
    spaced in λ ∝ √ω) on a cold start, or the gaps between the previous layout's roots on a warm
    start. Consecutive points whose counts differ bracket that many roots.
-2. **Isolate.** Bisect every bracket holding more than one root, all brackets in one batch per
-   round, until each holds exactly one — or, if it shrinks below the tolerance still holding k,
-   report a root of multiplicity k. Nothing here depends on signs, so close pairs and double
-   roots (symmetric layouts, identical vehicles, equal spans) are found like any other root.
-3. **Polish.** On each one-root bracket F changes sign exactly once; a vectorised, bracketed
-   Newton iteration (derivative from a neighbouring point in the same batch) narrows all
-   brackets together. Each root is then verified by J at root·(1 ± 1e-10) and finished by the
-   secant of F between those two probes (once Newton is close enough that they are sure to
-   straddle the root, which saves the round that would only confirm convergence). A bracket
-   where F unexpectedly shows no sign change, or a root the probes do not confirm, is bisected
-   on J instead, so polishing can never leave the bracket the count proved.
+2. **Isolate** every bracket holding more than one root until each holds exactly one — or, if it
+   shrinks below the tolerance still holding k, report a root of multiplicity k. Nothing here
+   depends on signs, so close pairs and double roots (symmetric layouts, identical vehicles,
+   equal spans) are found like any other root.
+3. **Polish** the root in each one-root bracket on F.
+
+Stages 2 and 3 run in one of two ways. Compiled (``isolate=CountingSystem.isolate``, the norm):
+the kernel splits each bracket into as many pieces as it holds roots, then polishes the pieces
+in ascending order by secant steps on F with the nearest other roots divided out (those found
+below, the guesses or midpoints above), safeguarded as in Brent's method; J decides which end
+of the bracket each new point replaces (sign F = (−1)^J, both from the same pivots), so the
+bracket stays proved at every step, and a root is done when its bracket is 2·VERIFY_TOLERANCE
+wide, with the secant of F across it as the value. Reference (here, batched on any
+evaluator): multisection rounds on J, then a vectorised bracketed Newton iteration with the
+Ehrlich–Aberth correction, each root verified by J at root·(1 ± 1e-10) and finished by the
+secant between those probes; a root the probes do not confirm is bisected on J.
 
 The result says how far the proof reaches: J at the top bracket equals the number of roots
 returned.
 """
-
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -282,13 +286,8 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
     omegas = np.array([w for w, m in roots for _ in range(m)])
     mult = np.array([m for w, m in roots for _ in range(m)], dtype=np.int64)
     # ---- proof ------------------------------------------------------------------------------
-    if win is not None:
-        # Each window holds J(hi) − J(lo) roots, and exactly those must have been returned.
-        j_at = {float(w): int(j) for w, j in zip(pts.w, pts.j)}
-        limit = float(win[-1, 1])
-        count = sum(j_at[float(b)] - j_at[float(a)] for a, b in win)
-    elif omega_max is not None:
-        limit, count = float(omega_max), int(pts.j[np.searchsorted(pts.w, omega_max)])
+    if win is not None or omega_max is not None:
+        limit, count = _proved_limit(pts, win, omega_max)
     elif active.any():
         last = np.flatnonzero(active)[-1]
         limit, count = float(hi[last]), int(jhi[last])
@@ -298,6 +297,17 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
     if pts.non_monotone:
         problems.append("the eigenvalue count decreased somewhere: ill-conditioned layout")
     return RootSet(omegas, mult, verified, limit, count, pts.n_evals, problems)
+
+
+def _proved_limit(pts: _Points, win: np.ndarray | None, omega_max: float | None
+                  ) -> tuple[float, int]:
+    """The top of the proof (rad/s) and the number of roots the count puts below it: for
+    windows, J(hi) − J(lo) summed over them (exactly those must have been returned); for a
+    frequency limit, J there."""
+    if win is not None:
+        j_at = {float(w): int(j) for w, j in zip(pts.w, pts.j)}
+        return float(win[-1, 1]), sum(j_at[float(b)] - j_at[float(a)] for a, b in win)
+    return float(omega_max), int(pts.j[np.searchsorted(pts.w, omega_max)])
 
 
 def _isolate_compiled(pts: _Points, isolate: Callable[..., Isolated], n_modes: int | None,
@@ -328,12 +338,8 @@ def _isolate_compiled(pts: _Points, isolate: Callable[..., Isolated], n_modes: i
                         "(a mechanism, or a vehicle singular to round-off)")
     if out.beyond_capacity:
         problems.append(f"{out.beyond_capacity} root(s) found but not returned")
-    if win is not None:
-        j_at = {float(w): int(j) for w, j in zip(pts.w, pts.j)}
-        limit = float(win[-1, 1])
-        count = sum(j_at[float(e)] - j_at[float(s)] for s, e in win)
-    elif omega_max is not None:
-        limit, count = float(omega_max), int(pts.j[np.searchsorted(pts.w, omega_max)])
+    if win is not None or omega_max is not None:
+        limit, count = _proved_limit(pts, win, omega_max)
     elif out.omegas.size:
         limit, count = float(out.top_rad_s[-1]), int(out.count_at_top[-1])
     else:

@@ -162,3 +162,23 @@ def test_traffic_state_forgets_vehicles_long_gone_and_keeps_the_current_ones():
     assert 400 <= len(ts.params) <= 430
     assert "v9999" in ts.params and "v0" not in ts.params
     assert set(ts.params) == set(ts._seen)
+
+
+def test_a_vehicle_is_reported_as_defaulted_only_after_the_grace_without_parameters():
+    # Over DDS a vehicle's first position can overtake its announcement by milliseconds: it is
+    # modelled as the default class meanwhile, but only one still without parameters after
+    # DEFAULT_GRACE_S gets a log line, and that once.
+    from bridge_modal.core.model import Bridge
+    from bridge_modal.monitoring.state import DEFAULT_GRACE_S
+    car = dict(ANCHOR_VEHICLE)
+    ts = TrafficState(Bridge((30.0,), 1e10, 1e4), {"car": car}, default_class="car")
+    t0 = 100.0
+    ts.scenario(["late", "never"], [5.0, 12.0], stamp_s=t0)
+    assert ts.defaulted == {"late", "never"} and ts.take_new_defaults(t0) == []
+    ts.update_parameters("late", {"class": "car"}, stamp_s=t0 + 0.01)
+    ts.scenario(["late", "never"], [5.2, 12.2], stamp_s=t0 + 0.02)
+    assert ts.defaulted == {"never"} and ts.take_new_defaults(t0 + 0.02) == []
+    ts.scenario(["late", "never"], [9.0, 16.0], stamp_s=t0 + DEFAULT_GRACE_S)
+    assert ts.take_new_defaults(t0 + DEFAULT_GRACE_S) == ["never"]
+    assert ts.take_new_defaults(t0 + 10 * DEFAULT_GRACE_S) == []
+    assert ts.defaulted == {"never"}

@@ -185,6 +185,11 @@ def parse_parameters(vid: str, values: Mapping[str, str], classes: Mapping[str, 
     return params
 
 
+#: A vehicle is reported as modelled by the default class only after this long without its
+#: parameters (stamp time, s).
+DEFAULT_GRACE_S = 1.0
+
+
 @dataclass
 class TrafficState:
     """What the traffic system has told us, and the layout last solved.
@@ -197,7 +202,8 @@ class TrafficState:
         forget_after_s: a vehicle neither announced nor in a layout for this long (stamp time,
             s) is forgotten, so that years of traffic do not grow the node; classes are kept.
         defaulted: the vehicles modelled as ``default_class`` because no parameters came for
-            them (until they come); :meth:`take_new_defaults` lists each once, for a log line.
+            them (until they come); :meth:`take_new_defaults` lists each once, for a log line,
+            once it has gone DEFAULT_GRACE_S without them.
     """
 
     bridge: Bridge
@@ -210,7 +216,7 @@ class TrafficState:
     _seen: dict[str, float] = field(default_factory=dict)
     _pruned_at: float = -math.inf
     defaulted: set[str] = field(default_factory=set)
-    _new_defaults: list[str] = field(default_factory=list)
+    _new_defaults: dict[str, float] = field(default_factory=dict)
 
     def update_parameters(self, vid: str, values: Mapping[str, str],
                           stamp_s: float | None = None) -> None:
@@ -221,13 +227,22 @@ class TrafficState:
             raise BridgeModalError("vehicle parameters: status name (vehicle id) is empty")
         self.params[vid] = parse_parameters(vid, values, self.classes)
         self.defaulted.discard(vid)
+        self._new_defaults.pop(vid, None)
         if stamp_s is not None:
             self._seen[vid] = stamp_s
 
-    def take_new_defaults(self) -> list[str]:
-        """Vehicles that fell back to the default class since the last call (each once)."""
-        out, self._new_defaults = self._new_defaults, []
-        return out
+    def take_new_defaults(self, now_s: float | None = None) -> list[str]:
+        """Vehicles modelled as the default class for DEFAULT_GRACE_S (stamp time, s) without
+        their parameters coming, each once; with ``now_s`` None, all that fell back so far.
+
+        A traffic system announces a vehicle on one topic and reports it on another, so over
+        DDS its first position can overtake its announcement by a few milliseconds: only a
+        vehicle still without parameters after the grace is worth a log line."""
+        due = [v for v, t in self._new_defaults.items()
+               if now_s is None or now_s - t >= DEFAULT_GRACE_S]
+        for v in due:
+            del self._new_defaults[v]
+        return due
 
     def _forget(self, now_s: float) -> None:
         """Drop vehicles not seen for ``forget_after_s`` (checked once a minute of stamps)."""
@@ -241,6 +256,7 @@ class TrafficState:
             del self._seen[v]
             self.params.pop(v, None)
             self.defaulted.discard(v)
+            self._new_defaults.pop(v, None)
 
     def scenario(self, names: Sequence[str], positions: Sequence[float],
                  stamp_s: float | None = None) -> Scenario:
@@ -275,7 +291,7 @@ class TrafficState:
                 params = self.classes[self.default_class]
                 if vid not in self.defaulted:
                     self.defaulted.add(vid)
-                    self._new_defaults.append(vid)
+                    self._new_defaults[vid] = -math.inf if stamp_s is None else stamp_s
             vehicles.append(Vehicle(id=vid, x=float(x), **params))
         return Scenario(self.bridge, tuple(vehicles))
 

@@ -52,7 +52,7 @@ from bridge_modal.monitoring.health import open_health
 from bridge_modal.monitoring import (DEFAULTS, LEVELS, MeasurementState, MonitorSettings,
                                      Prediction, Predictor, SolveSchedule, TrafficState,
                                      diagnostics_report, validate_measured)
-from bridge_modal.monitoring.state import RANGES, stamp_ns
+from bridge_modal.monitoring.state import DEFAULT_GRACE_S, RANGES, stamp_ns
 from bridge_modal.ros.messages import status_message
 from bridge_modal.ros.recorder import Recorder
 
@@ -332,7 +332,7 @@ class MonitorWork:
                 self._last_names = (list(msg.name), list(msg.position), stamp)
                 scenario = self._traffic.scenario(list(msg.name), list(msg.position),
                                                   stamp * 1e-9)
-                fallbacks = self._traffic.take_new_defaults()
+                fallbacks = self._traffic.take_new_defaults(stamp * 1e-9)
                 self._meas.good("positions")
                 self._pending = (stamp, scenario)
                 self._schedule.arrived(time.monotonic())
@@ -343,7 +343,8 @@ class MonitorWork:
         for vid in fallbacks:
             # One line per vehicle: a truck modelled as a car is a wrong prediction.
             self.get_logger().warning(
-                f"vehicle {vid!r}: no parameters received; modelled as default_vehicle_class "
+                f"vehicle {vid!r}: no parameters received in the {DEFAULT_GRACE_S:g} s since "
+                f"it appeared; modelled as default_vehicle_class "
                 f"{self._settings.default_class!r} until they come")
 
     def _requeue(self) -> None:

@@ -180,3 +180,58 @@ def test_a_kernel_built_for_another_calling_convention_is_not_used(tmp_path):
     assert counting._load_kernel(lib) is None
     assert counting._load_kernel(tmp_path / "missing.so") is None
     assert counting._load_kernel() is not None           # the one make install built
+
+
+def _numpy_maps(lay):
+    """The index maps of ``lay`` by the numpy builder (the reference)."""
+    cs = CountingSystem.__new__(CountingSystem)
+    cs.layout, cs._c_args, cs._nv = lay, None, len(lay.vehicles)
+    cs._L, cs._EI = lay.section_length_m, lay.section_flexural_rigidity
+    cs._m = lay.section_mass_per_length
+    cs._index_numpy(lay)
+    return cs
+
+
+def map_scenarios(n: int, seed: int):
+    """Random traffic with clusters at a support, wheels at the abutments, and jams of
+    sections a few centimetres long (rigid-link runs, split at 16)."""
+    rng = np.random.default_rng(seed)
+    br = Bridge((30.0, 40.0, 30.0), 1e11, 1e4)
+    for k in range(n):
+        xs = list(rng.uniform(-5, 100, int(rng.integers(0, 12))))
+        if k % 3 == 0:
+            xs += list(30.0 + rng.uniform(-0.05, 0.05, 3)) + [0.001, 99.999]
+        if k % 4 == 0:
+            xs += list(40 + np.cumsum(rng.uniform(0.01, 0.12, 30)))
+        yield Scenario(br, tuple(half_car(f"v{i}", float(x),
+                                          wheelbase=float(rng.uniform(0.05, 8)))
+                                 for i, x in enumerate(xs)))
+
+
+@pytest.mark.parametrize("sc", list(map_scenarios(40, seed=21)))
+def test_the_kernel_builds_the_numpy_index_maps(sc):
+    lay = build_layout(sc)
+    a, b = CountingSystem(lay), _numpy_maps(lay)
+    for name in ("_sec_kind", "_group", "_w_local", "_t_local", "_group_sizes", "_sec_id",
+                 "_sec_comp", "_sec_flat", "_sec_scale", "_pad_flat"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert (a.short_sections, a.n_groups, a.block_size, a.n_unknowns, a._stride) == \
+        (b.short_sections, b.n_groups, b.block_size, b.n_unknowns, b._stride)
+    for x, y in zip(a._w_terms + a._t_terms + tuple(a._sec_where),
+                    b._w_terms + b._t_terms + tuple(b._sec_where)):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(a._sec_flat0, b._kernel_flat(b._sec_where))
+    if sc.vehicles:
+        for name in ("_veh_id", "_veh_comp", "_veh_flat", "_veh_scale", "_host_group"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+        for x, y in zip(a._wheel_terms + tuple(a._veh_where),
+                        b._wheel_terms + tuple(b._veh_where)):
+            np.testing.assert_array_equal(x, y)
+        np.testing.assert_array_equal(a._veh_flat0, b._kernel_flat(b._veh_where))
+
+
+def test_map_scenarios_reach_rigid_link_runs():
+    # The comparison above covers the hard cases: short sections and long term lists.
+    cs = [CountingSystem(build_layout(sc)) for sc in map_scenarios(40, seed=21)]
+    assert sum(c.short_sections > 0 for c in cs) >= 20
+    assert max(c._w_terms[0].shape[1] for c in cs) > 50

@@ -439,7 +439,7 @@ typedef struct {
 } ww_layout;
 
 /* Version of the calling convention; counting.py refuses a library with another. */
-int ww_abi_version(void) { return 5; }
+int ww_abi_version(void) { return 6; }
 
 /* dF_k/dz (z = λ⁴) of the six stiffness functions of a plain section (section.py,
  * stiffness_derivatives): the quotient rule on the series below SMALL_LAMBDA, the closed forms
@@ -874,4 +874,316 @@ int ww_sample_shapes(int64_t nm, int64_t nh, const double *beta, const double *L
     }
     free(coef);
     return 0;
+}
+
+/* ---- Index maps (counting.CountingSystem: the numpy builder there is the reference) ----- *
+ *
+ * Everything about a layout that does not depend on ω: short sections in rigid-link unknowns
+ * (runs bounded to max_run, each a tree rooted at its support or leftmost node), node groups
+ * (a cut wherever each vehicle's wheels stay in one group or neighbouring ones), the local
+ * numbering, the slope scales, every node's w and θ as a list of terms (node, local index,
+ * factor), and the entries of every section and vehicle spread over those terms, with their
+ * flat indices in the numpy layout and in the kernel's. Called twice: with ib = NULL it only
+ * writes the sizes (sz), then it fills buffers sized from them (see counting.py). */
+typedef struct { int64_t node, loc; double fac; } ww_term;
+
+typedef struct {
+    int64_t nn, ns, M, ng, s;
+    int64_t *kind, *group, *wl, *tl, *fill, *lenW, *lenT;
+    double *inv_ell;               /* 1 / slope scale of each node */
+    ww_term *W, *T;                /* nn × M */
+} ww_maps;
+
+static void maps_free(ww_maps *m) {
+    free(m->kind); free(m->group); free(m->wl); free(m->tl); free(m->fill); free(m->lenW);
+    free(m->lenT); free(m->inv_ell); free(m->W); free(m->T);
+}
+
+static int maps_build(ww_maps *m, int64_t nn, const double *x, const int64_t *support,
+                      const double *L, const double *span, int64_t nv, const int64_t *wn,
+                      double short_frac, int64_t max_run) {
+    int64_t ns = nn - 1;
+    memset(m, 0, sizeof *m);
+    m->nn = nn; m->ns = ns;
+    char *shrt = calloc(ns > 0 ? ns : 1, 1), *merge = calloc(nn, 1);
+    int64_t *parent = malloc(sizeof(int64_t) * nn), *reach = malloc(sizeof(int64_t) * (nn + 1));
+    double *ell = malloc(sizeof(double) * nn);
+    m->inv_ell = malloc(sizeof(double) * nn);
+    m->kind = calloc(ns > 0 ? ns : 1, sizeof(int64_t));
+    m->group = malloc(sizeof(int64_t) * nn);
+    m->wl = malloc(sizeof(int64_t) * nn); m->tl = malloc(sizeof(int64_t) * nn);
+    m->fill = calloc(nn, sizeof(int64_t));
+    m->lenW = malloc(sizeof(int64_t) * nn); m->lenT = malloc(sizeof(int64_t) * nn);
+    int rc = 0;
+    if (!shrt || !merge || !parent || !reach || !ell || !m->inv_ell || !m->kind || !m->group
+        || !m->wl
+        || !m->tl || !m->fill || !m->lenW || !m->lenT) { rc = -2; goto out; }
+    /* Short sections, runs bounded to max_run (split at the longest of the next max_run). */
+    for (int64_t i = 0; i < ns; i++) shrt[i] = L[i] < short_frac * span[i];
+    for (int64_t i = 0; i < ns;) {
+        if (!shrt[i]) { i++; continue; }
+        int64_t j = i;
+        while (j + 1 < ns && shrt[j + 1]) j++;
+        int64_t a = i;
+        while (j - a + 1 > max_run) {
+            int64_t k = a + 1;
+            for (int64_t q = a + 1; q <= a + max_run; q++) if (L[q] > L[k]) k = q;
+            shrt[k] = 0;
+            a = k + 1;
+        }
+        i = j + 1;
+    }
+    for (int64_t k = 0; k < nn; k++) parent[k] = -1;
+    for (int64_t i = 0; i < ns;) {
+        if (!shrt[i]) { i++; continue; }
+        int64_t j = i;
+        while (j + 1 < ns && shrt[j + 1]) j++;
+        int64_t lo = i, hi = j + 1, s0 = -1, s1 = -1;
+        for (int64_t k = lo; k <= hi; k++)
+            if (support[k]) { if (s0 < 0) s0 = k; else if (s1 < 0) s1 = k; }
+        int64_t root = s0 >= 0 ? s0 : lo, stop = s1 >= 0 ? s1 : hi + 1;
+        for (int64_t k = root + 1; k < stop; k++) { parent[k] = k - 1; m->kind[k - 1] = 1; }
+        for (int64_t k = lo; k < root; k++) { parent[k] = k + 1; m->kind[k] = 2; }
+        for (int64_t k = lo + 1; k <= hi; k++) merge[k] = 1;
+        i = j + 1;
+    }
+    /* Groups: after a cut at p the next may come at k only beyond every wheel b of a vehicle
+     * with its other wheel a < p (counting._node_groups). */
+    for (int64_t k = 0; k <= nn; k++) reach[k] = -1;
+    for (int64_t v = 0; v < nv; v++) {
+        int64_t a = wn[2 * v] < wn[2 * v + 1] ? wn[2 * v] : wn[2 * v + 1];
+        int64_t b = wn[2 * v] < wn[2 * v + 1] ? wn[2 * v + 1] : wn[2 * v];
+        if (a >= 0 && a != b && b > reach[a + 1]) reach[a + 1] = b;
+    }
+    for (int64_t k = 1; k <= nn; k++) if (reach[k - 1] > reach[k]) reach[k] = reach[k - 1];
+    int64_t last = 0, g = 0;
+    m->group[0] = 0;
+    for (int64_t k = 1; k < nn; k++) {
+        if (!merge[k] && k > reach[last]) { g++; last = k; }
+        m->group[k] = g;
+    }
+    m->ng = g + 1;
+    /* Local numbering: w (if free), then θ, node by node within each group. */
+    int64_t local = 0;
+    for (int64_t k = 0; k < nn; k++) {
+        if (k > 0 && m->group[k] != m->group[k - 1]) local = 0;
+        int64_t free_w = !support[k];
+        m->wl[k] = free_w ? local : -1;
+        m->tl[k] = local + free_w;
+        local += 1 + free_w;
+        m->fill[m->group[k]] += 1 + free_w;
+    }
+    m->s = 0;
+    for (int64_t q = 0; q < m->ng; q++) if (m->fill[q] > m->s) m->s = m->fill[q];
+    /* Slope scales: the shorter neighbouring section, as a power of two. */
+    ell[0] = L[0]; ell[nn - 1] = L[ns - 1];
+    for (int64_t k = 1; k + 1 < nn; k++) ell[k] = L[k - 1] < L[k] ? L[k - 1] : L[k];
+    for (int64_t k = 0; k < nn; k++) {
+        ell[k] = exp2(nearbyint(log2(ell[k])));      /* round half to even, as numpy */
+        m->inv_ell[k] = 1.0 / ell[k];
+    }
+    /* Term-list lengths: a child carries its parent's w and θ plus its own; parents of the
+     * right-hand children lie to their left and of the left-hand ones to their right. */
+    for (int64_t k = 0; k < nn; k++) { m->lenW[k] = m->wl[k] >= 0; m->lenT[k] = 1; }
+    for (int64_t k = 0; k < nn; k++)
+        if (parent[k] == k - 1 && k > 0) {
+            m->lenW[k] = m->lenW[k - 1] + m->lenT[k - 1] + (m->wl[k] >= 0);
+            m->lenT[k] = m->lenT[k - 1] + 1;
+        }
+    for (int64_t k = nn - 1; k >= 0; k--)
+        if (parent[k] == k + 1) {
+            m->lenW[k] = m->lenW[k + 1] + m->lenT[k + 1] + (m->wl[k] >= 0);
+            m->lenT[k] = m->lenT[k + 1] + 1;
+        }
+    m->M = 1;
+    for (int64_t k = 0; k < nn; k++)
+        if (parent[k] >= 0) {
+            if (m->lenW[k] > m->M) m->M = m->lenW[k];
+            if (m->lenT[k] > m->M) m->M = m->lenT[k];
+        }
+    int64_t M = m->M;
+    m->W = malloc(sizeof(ww_term) * nn * M);
+    m->T = malloc(sizeof(ww_term) * nn * M);
+    if (!m->W || !m->T) { rc = -2; goto out; }
+    for (int64_t k = 0; k < nn; k++) {
+        for (int64_t q = 0; q < M; q++) {
+            m->W[k * M + q] = (ww_term){0, -1, 0.0};
+            m->T[k * M + q] = (ww_term){0, -1, 0.0};
+        }
+        m->W[k * M] = (ww_term){k, m->wl[k], m->wl[k] >= 0 ? 1.0 : 0.0};
+        m->T[k * M] = (ww_term){k, m->tl[k], m->inv_ell[k]};
+    }
+    for (int pass = 0; pass < 2; pass++)
+        for (int64_t i = 0; i < nn; i++) {
+            int64_t k = pass == 0 ? i : nn - 1 - i, p = parent[k];
+            if (p < 0 || (pass == 0 ? p != k - 1 : p != k + 1)) continue;
+            double e = x[k] - x[p];
+            ww_term *w = m->W + k * M, *t = m->T + k * M;
+            const ww_term *pw = m->W + p * M, *pt = m->T + p * M;
+            int64_t n = 0;
+            for (int64_t q = 0; q < m->lenW[p]; q++) w[n++] = pw[q];
+            for (int64_t q = 0; q < m->lenT[p]; q++)
+                w[n++] = (ww_term){pt[q].node, pt[q].loc, pt[q].fac * e};
+            if (m->wl[k] >= 0) w[n++] = (ww_term){k, m->wl[k], 1.0};
+            for (int64_t q = n; q < M; q++) w[q] = (ww_term){0, -1, 0.0};
+            n = 0;
+            for (int64_t q = 0; q < m->lenT[p]; q++) t[n++] = pt[q];
+            t[n++] = (ww_term){k, m->tl[k], m->inv_ell[k]};
+            for (int64_t q = n; q < M; q++) t[q] = (ww_term){0, -1, 0.0};
+        }
+out:
+    free(shrt); free(merge); free(parent); free(reach); free(ell);
+    return rc;
+}
+
+/* The valid terms of dof d of section i (w1, θ1, w2, θ2): a child end enters by its own
+ * deformation unknowns only. */
+static int section_dof_terms(const ww_maps *m, int64_t i, int d, ww_term *out) {
+    int64_t node = d < 2 ? i : i + 1, M = m->M;
+    int own = (m->kind[i] == 1 && d >= 2) || (m->kind[i] == 2 && d < 2);
+    const ww_term *row = (d % 2 == 0 ? m->W : m->T) + node * M;
+    int n = 0;
+    if (own) {
+        if (d % 2 == 0) {
+            if (m->wl[node] >= 0) out[n++] = (ww_term){node, m->wl[node], 1.0};
+        } else {
+            out[n++] = (ww_term){node, m->tl[node], m->inv_ell[node]};
+        }
+        return n;
+    }
+    for (int64_t q = 0; q < M; q++) if (row[q].loc >= 0) out[n++] = row[q];
+    return n;
+}
+
+/* The valid terms of wheel w of vehicle v: w of its node, and e·θ if the wheel is off it. */
+static int wheel_terms(const ww_maps *m, int64_t node, double e, ww_term *out) {
+    int n = 0;
+    if (node < 0) return 0;
+    for (int64_t q = 0; q < m->M; q++)
+        if (m->W[node * m->M + q].loc >= 0) out[n++] = m->W[node * m->M + q];
+    if (e != 0.0)
+        for (int64_t q = 0; q < m->M; q++)
+            if (m->T[node * m->M + q].loc >= 0) {
+                ww_term t = m->T[node * m->M + q];
+                t.fac *= e;
+                out[n++] = t;
+            }
+    return n;
+}
+
+/* Entries of one (element, component): every kept pair of terms, written if e_* are given. */
+typedef struct {
+    int64_t *id, *comp, *g, *a, *b, *same, *flat, *flat0;
+    double *scale;
+} ww_entries;
+
+static int64_t pair_terms(const ww_maps *m, const int64_t *doff, const int64_t *eoff,
+                          int64_t dsize0, const ww_term *ra, int na, const ww_term *rb, int nb,
+                          int64_t el, int64_t comp, ww_entries *out, int64_t n) {
+    const int64_t s = m->s, d_size = m->ng * s * s;
+    for (int i = 0; i < na; i++)
+        for (int j = 0; j < nb; j++) {
+            int64_t ga = m->group[ra[i].node], gb = m->group[rb[j].node];
+            if (gb < ga) continue;
+            if (out) {
+                int64_t la = ra[i].loc, lb = rb[j].loc, same = ga == gb;
+                out->id[n] = el; out->comp[n] = comp; out->g[n] = ga; out->a[n] = la;
+                out->b[n] = lb; out->same[n] = same;
+                out->flat[n] = (same ? 0 : d_size) + (ga * s + la) * s + lb;
+                out->flat0[n] = same ? doff[ga] + la * m->fill[ga] + lb
+                                     : dsize0 + eoff[ga] + la * m->fill[ga + 1] + lb;
+                out->scale[n] = ra[i].fac * rb[j].fac;
+            }
+            n++;
+        }
+    return n;
+}
+
+/* sz: n_groups, M, block size, section entries, vehicle entries, padding, unknowns, short
+ * sections. ib / fb: the integer and float outputs, laid out as counting._index_compiled
+ * reads them (NULL: sizes only). */
+int ww_index_maps(int64_t nn, const double *x, const int64_t *support, const double *L,
+                  const double *span, int64_t nv, const int64_t *wn, const double *woff,
+                  double short_frac, int64_t max_run, int64_t *sz, int64_t *ib, double *fb) {
+    if (nn < 2) return -1;
+    ww_maps m;
+    int rc = maps_build(&m, nn, x, support, L, span, nv, wn, short_frac, max_run);
+    if (rc) { maps_free(&m); return rc; }
+    const int64_t ns = nn - 1, M = m.M, ng = m.ng, s = m.s;
+    int64_t *doff = malloc(sizeof(int64_t) * (ng + 1)), *eoff = malloc(sizeof(int64_t) * (ng + 1));
+    ww_term *ta = malloc(sizeof(ww_term) * 2 * M), *tb = malloc(sizeof(ww_term) * 2 * M);
+    if (!doff || !eoff || !ta || !tb) { rc = -2; goto out; }
+    int64_t dsize0 = 0, esz = 0;
+    for (int64_t g = 0; g < ng; g++) { doff[g] = dsize0; dsize0 += m.fill[g] * m.fill[g]; }
+    for (int64_t g = 0; g + 1 < ng; g++) { eoff[g] = esz; esz += m.fill[g] * m.fill[g + 1]; }
+    int64_t n_pad = 0, n_unk = 0, n_short = 0;
+    for (int64_t g = 0; g < ng; g++) { n_pad += s - m.fill[g]; n_unk += m.fill[g]; }
+    for (int64_t i = 0; i < ns; i++) n_short += m.kind[i] != 0;
+    /* Count, or write, the section and vehicle entries. */
+    ww_entries se, ve, *pse = NULL, *pve = NULL;
+    int64_t n_se = sz ? sz[3] : 0, n_ve = sz ? sz[4] : 0;
+    if (ib) {
+        int64_t *p = ib;
+        #define TAKE(arr, n) do { (arr) = p; p += (n); } while (0)
+        int64_t *kind_o, *group_o, *wl_o, *tl_o, *fill_o, *Wn, *Wl, *Tn, *Tl, *wtg, *wtl, *host,
+                *pad;
+        TAKE(kind_o, ns); TAKE(group_o, nn); TAKE(wl_o, nn); TAKE(tl_o, nn); TAKE(fill_o, ng);
+        TAKE(Wn, nn * M); TAKE(Wl, nn * M); TAKE(Tn, nn * M); TAKE(Tl, nn * M);
+        TAKE(se.id, n_se); TAKE(se.comp, n_se); TAKE(se.g, n_se); TAKE(se.a, n_se);
+        TAKE(se.b, n_se); TAKE(se.same, n_se); TAKE(se.flat, n_se); TAKE(se.flat0, n_se);
+        TAKE(ve.id, n_ve); TAKE(ve.comp, n_ve); TAKE(ve.g, n_ve); TAKE(ve.a, n_ve);
+        TAKE(ve.b, n_ve); TAKE(ve.same, n_ve); TAKE(ve.flat, n_ve); TAKE(ve.flat0, n_ve);
+        TAKE(wtg, nv * 2 * 2 * M); TAKE(wtl, nv * 2 * 2 * M); TAKE(host, nv); TAKE(pad, n_pad);
+        #undef TAKE
+        double *f = fb, *Wf, *Tf, *wtf;
+        Wf = f; f += nn * M; Tf = f; f += nn * M;
+        se.scale = f; f += n_se; ve.scale = f; f += n_ve; wtf = f;
+        memcpy(kind_o, m.kind, sizeof(int64_t) * ns);
+        memcpy(group_o, m.group, sizeof(int64_t) * nn);
+        memcpy(wl_o, m.wl, sizeof(int64_t) * nn); memcpy(tl_o, m.tl, sizeof(int64_t) * nn);
+        memcpy(fill_o, m.fill, sizeof(int64_t) * ng);
+        for (int64_t q = 0; q < nn * M; q++) {
+            Wn[q] = m.W[q].node; Wl[q] = m.W[q].loc; Wf[q] = m.W[q].fac;
+            Tn[q] = m.T[q].node; Tl[q] = m.T[q].loc; Tf[q] = m.T[q].fac;
+        }
+        for (int64_t v = 0; v < nv; v++) {
+            host[v] = -1;
+            for (int w = 0; w < 2; w++) {
+                int64_t node = wn[2 * v + w], nd = node < 0 ? 0 : node;
+                double e = woff[2 * v + w];
+                for (int64_t q = 0; q < 2 * M; q++) {
+                    const ww_term *t = q < M ? &m.W[nd * M + q] : &m.T[nd * M + q - M];
+                    int valid = node >= 0 && t->loc >= 0 && (q < M || e != 0.0);
+                    int64_t at = (v * 2 + w) * 2 * M + q;
+                    wtg[at] = valid ? m.group[t->node] : -1;
+                    wtl[at] = valid ? t->loc : 0;
+                    wtf[at] = valid ? (q < M ? t->fac : e * t->fac) : 0.0;
+                    if (wtg[at] > host[v]) host[v] = wtg[at];
+                }
+            }
+        }
+        int64_t n = 0;
+        for (int64_t g = 0; g < ng; g++)
+            for (int64_t q = m.fill[g]; q < s; q++) pad[n++] = (g * s + q) * s + q;
+        pse = &se; pve = &ve;
+    }
+    int64_t k_se = 0, k_ve = 0;
+    for (int64_t i = 0; i < ns; i++)
+        for (int c = 0; c < 16; c++) {
+            int na = section_dof_terms(&m, i, c / 4, ta), nb = section_dof_terms(&m, i, c % 4, tb);
+            k_se = pair_terms(&m, doff, eoff, dsize0, ta, na, tb, nb, i, c, pse, k_se);
+        }
+    for (int64_t v = 0; v < nv; v++)
+        for (int c = 0; c < 4; c++) {
+            int na = wheel_terms(&m, wn[2 * v + c / 2], woff[2 * v + c / 2], ta);
+            int nb = wheel_terms(&m, wn[2 * v + c % 2], woff[2 * v + c % 2], tb);
+            k_ve = pair_terms(&m, doff, eoff, dsize0, ta, na, tb, nb, v, c, pve, k_ve);
+        }
+    if (ib && (k_se != n_se || k_ve != n_ve)) { rc = -4; goto out; }
+    sz[0] = ng; sz[1] = M; sz[2] = s; sz[3] = k_se; sz[4] = k_ve; sz[5] = n_pad; sz[6] = n_unk;
+    sz[7] = n_short;
+out:
+    free(doff); free(eoff); free(ta); free(tb);
+    maps_free(&m);
+    return rc;
 }

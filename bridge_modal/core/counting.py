@@ -211,6 +211,19 @@ class CountingSystem:
         self.layout = layout
         self._c_args: list | None = None
         self.vehicle_poles_rad_s = np.zeros(0)
+        self._nv = len(layout.vehicles)
+        self._L = layout.section_length_m
+        self._EI = layout.section_flexural_rigidity
+        self._m = layout.section_mass_per_length
+        # The index maps: by the kernel when it is built (a third of the time), else by numpy
+        # (the reference; test_kernels checks that both give the same maps).
+        if _KERNEL is None or not self._index_compiled(layout):
+            self._index_numpy(layout)
+        if self._nv:
+            self._vehicle_classes(layout)
+
+    def _index_numpy(self, layout: Layout) -> None:
+        """The layout's index maps (everything that does not depend on ω), by numpy."""
         nn = layout.n_nodes
         L = layout.section_length_m
         ns = L.size
@@ -383,9 +396,6 @@ class CountingSystem:
         (self._sec_flat, self._sec_where, self._sec_scale, self._sec_id,
          self._sec_comp) = expand(sec_node, sec_loc, sec_fac, ra, ca)
         self._sec_kind = kind
-        self._L = L
-        self._EI = layout.section_flexural_rigidity
-        self._m = layout.section_mass_per_length
 
         # Padding of the numpy layout: unit diagonal on unused block positions.
         short_by = s - fill
@@ -394,35 +404,9 @@ class CountingSystem:
                                                                 short_by)
         self._pad_flat = ((g_pad * s + p_pad) * s + p_pad).astype(np.int64)
 
-        # Vehicles: rigid-ground modes for the closed-form condensation.
         wn = layout.wheel_node
-        nv = len(layout.vehicles)
-        self._nv = nv
+        nv = self._nv
         if nv:
-            # Once per vehicle class (traffic repeats a few classes many times).
-            classes: dict[tuple, int] = {}
-            reps = []                          # one vehicle of each class
-            for v in layout.vehicles:
-                if v.parameter_key not in classes:
-                    classes[v.parameter_key] = len(reps)
-                    reps.append(v)
-            which = np.array([classes[v.parameter_key] for v in layout.vehicles])
-            modes = [rigid_ground_modes(v) for v in reps]
-            lam2_class = np.array([lam2 for lam2, _ in modes])
-            om2 = lam2_class[which]
-            # mass-normalised modes at the two wheel DOFs
-            phi_all = np.array([phi for _, phi in modes])[which]
-            phi_c = phi_all[:, :2, :]
-            ka = np.array([(v.tyre_stiffness_1, v.tyre_stiffness_2) for v in reps])[which]
-            poles = np.sort(np.sqrt(np.clip(lam2_class, 0.0, None)).ravel())
-            self.vehicle_poles_rad_s = poles[np.concatenate(([True], np.diff(poles) > 0))]
-            #: Per vehicle in the model: ω² of its rigid-ground modes (rad²/s², (nv, 4)), the
-            #: mass-normalised shapes ((nv, 4, 4), columns) and the tyre stiffnesses (N/m).
-            self.vehicle_modes = (om2, phi_all, ka)
-            self._ka, self._om2 = ka, om2
-            # F carries det A = det M_vv · Π (ω_k² − ω²); the constant factor is dropped.
-            self._phiphi = phi_c[:, :, None, :] * phi_c[:, None, :, :]      # (nv, 2, 2, 4)
-            self._phi_wheels = phi_c                                          # (nv, 2, 4)
             # Each tyre acts on w + e·θ of its node (rigid arm, e = wheel offset), each of
             # which is a term list: the 2×2 condensed stiffness in wheel space spreads over
             # those terms.
@@ -447,6 +431,91 @@ class CountingSystem:
                                  np.ascontiguousarray(np.where(wheel_loc >= 0, wheel_fac, 0.0)))
             self._host_group = np.ascontiguousarray(tg.reshape(nv, -1).max(axis=1),
                                                     dtype=np.int64)
+
+
+    def _index_compiled(self, layout: Layout) -> bool:
+        """The same index maps as ``_index_numpy``, by the kernel (``ww_index_maps``); False
+        if it refused the layout (then numpy builds them)."""
+        nn, nv = layout.n_nodes, self._nv
+        ns = nn - 1
+        L = np.ascontiguousarray(self._L, dtype=float)
+        x = np.ascontiguousarray(layout.node_x_m, dtype=float)
+        sup = np.ascontiguousarray(layout.node_is_support, dtype=np.int64)
+        span = np.ascontiguousarray(np.array(layout.bridge.spans)[layout.section_span],
+                                    dtype=float)
+        wn = np.ascontiguousarray(layout.wheel_node, dtype=np.int64).reshape(nv, 2)
+        woff = np.ascontiguousarray(layout.wheel_offset_m, dtype=float).reshape(nv, 2)
+        sz = np.zeros(8, dtype=np.int64)
+        args = [nn, x.ctypes.data, sup.ctypes.data, L.ctypes.data, span.ctypes.data, nv,
+                wn.ctypes.data, woff.ctypes.data, SHORT_SECTION, MAX_SHORT_RUN, sz.ctypes.data]
+        if _KERNEL.index(*args, None, None) != 0:
+            return False
+        ng, M, s, n_se, n_ve, n_pad = (int(v) for v in sz[:6])
+        sizes_i = [ns, nn, nn, nn, ng] + [nn * M] * 4 + [n_se] * 8 + [n_ve] * 8 \
+            + [nv * 4 * M] * 2 + [nv, n_pad]
+        sizes_f = [nn * M] * 2 + [n_se, n_ve, nv * 4 * M]
+        ib = np.empty(sum(sizes_i), dtype=np.int64)
+        fb = np.empty(sum(sizes_f))
+        if _KERNEL.index(*args, ib.ctypes.data, fb.ctypes.data) != 0:
+            return False
+        cut_i = np.cumsum([0] + sizes_i)
+        cut_f = np.cumsum([0] + sizes_f)
+        ii = [ib[a:b] for a, b in zip(cut_i[:-1], cut_i[1:])]
+        ff = [fb[a:b] for a, b in zip(cut_f[:-1], cut_f[1:])]
+        kind, group, w_local, t_local, fill = ii[:5]
+        Wn, Wl, Tn, Tl = (a.reshape(nn, M) for a in ii[5:9])
+        Wf, Tf = (a.reshape(nn, M) for a in ff[:2])
+        self._sec_kind = kind
+        self.short_sections = int(sz[7])
+        self.n_groups, self.block_size, self.max_group_size = ng, s, s
+        self.n_unknowns = int(sz[6])
+        self._group, self._w_local, self._t_local = group, w_local, t_local
+        self._w_terms, self._t_terms = (Wn, Wl, Wf), (Tn, Tl, Tf)
+        self._group_sizes = fill
+        self._stride = ng * s * s + max(ng - 1, 0) * s * s
+        self._cond_index = (np.concatenate([[0], np.cumsum(fill)[:-1]]), group)
+        se_id, se_comp, se_g, se_a, se_b, se_same, se_flat, se_flat0 = ii[9:17]
+        self._sec_id, self._sec_comp, self._sec_flat = se_id, se_comp, se_flat
+        self._sec_where = [se_g, se_a, se_b, se_same]
+        self._sec_scale, self._sec_flat0 = ff[2], se_flat0
+        self._pad_flat = ii[-1]
+        if nv:
+            ve_id, ve_comp, ve_g, ve_a, ve_b, ve_same, ve_flat, ve_flat0 = ii[17:25]
+            self._veh_id, self._veh_comp, self._veh_flat = ve_id, ve_comp, ve_flat
+            self._veh_where = [ve_g, ve_a, ve_b, ve_same]
+            self._veh_scale, self._veh_flat0 = ff[3], ve_flat0
+            shape = (nv, 2, 2 * M)
+            self._wheel_terms = (ii[25].reshape(shape), ii[26].reshape(shape),
+                                 ff[4].reshape(shape))
+            self._host_group = ii[27]
+        return True
+
+    def _vehicle_classes(self, layout: Layout) -> None:
+        """Each vehicle's rigid-ground modes and tyre stiffnesses, for the condensation."""
+        # Once per vehicle class (traffic repeats a few classes many times).
+        classes: dict[tuple, int] = {}
+        reps = []                          # one vehicle of each class
+        for v in layout.vehicles:
+            if v.parameter_key not in classes:
+                classes[v.parameter_key] = len(reps)
+                reps.append(v)
+        which = np.array([classes[v.parameter_key] for v in layout.vehicles])
+        modes = [rigid_ground_modes(v) for v in reps]
+        lam2_class = np.array([lam2 for lam2, _ in modes])
+        om2 = lam2_class[which]
+        # mass-normalised modes at the two wheel DOFs
+        phi_all = np.array([phi for _, phi in modes])[which]
+        phi_c = phi_all[:, :2, :]
+        ka = np.array([(v.tyre_stiffness_1, v.tyre_stiffness_2) for v in reps])[which]
+        poles = np.sort(np.sqrt(np.clip(lam2_class, 0.0, None)).ravel())
+        self.vehicle_poles_rad_s = poles[np.concatenate(([True], np.diff(poles) > 0))]
+        #: Per vehicle in the model: ω² of its rigid-ground modes (rad²/s², (nv, 4)), the
+        #: mass-normalised shapes ((nv, 4, 4), columns) and the tyre stiffnesses (N/m).
+        self.vehicle_modes = (om2, phi_all, ka)
+        self._ka, self._om2 = ka, om2
+        # F carries det A = det M_vv · Π (ω_k² − ω²); the constant factor is dropped.
+        self._phiphi = phi_c[:, :, None, :] * phi_c[:, None, :, :]      # (nv, 2, 2, 4)
+        self._phi_wheels = phi_c                                          # (nv, 2, 4)
 
     def node_values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Physical node deflections w (m) and slopes θ (rad) from vectors of stored unknowns.
@@ -498,7 +567,8 @@ class CountingSystem:
                 tg, tl, tf = self._wheel_terms
                 veh = (self._nv, self._om2, self._phiphi, self._ka,
                        vg.size, self._veh_id, self._veh_comp, vg, va, vb, vs, self._veh_scale,
-                       self._kernel_flat(self._veh_where),
+                       self._veh_flat0 if hasattr(self, "_veh_flat0")
+                       else self._kernel_flat(self._veh_where),
                        tg.shape[-1], tg, tl, tf, self._host_group, np.ascontiguousarray(
                            np.transpose(self._phi_wheels, (0, 1, 2))))
             else:
@@ -507,7 +577,8 @@ class CountingSystem:
             gsize = self._group_sizes
             arrays = ((self._L.size, self._L, self._EI, mu4, self._sec_kind, short, _SERIES,
                        sg.size, self._sec_id, self._sec_comp, sg, sa, sb, ss, self._sec_scale,
-                       self._kernel_flat(self._sec_where))
+                       self._sec_flat0 if hasattr(self, "_sec_flat0")
+                       else self._kernel_flat(self._sec_where))
                       + veh + (self.n_groups, gsize, POLE_NEAR))
             keep = [np.ascontiguousarray(a) if isinstance(a, np.ndarray) else a for a in arrays]
             self._c_keep = keep
@@ -718,7 +789,7 @@ def _cyclic_reduction(D: np.ndarray, E: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 
 #: The kernel's calling convention (``ww_abi_version`` in ``_wwkernel.c``).
-ABI_VERSION = 5
+ABI_VERSION = 6
 _P, _I, _D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
 
 
@@ -759,6 +830,10 @@ def _load_kernel(lib: Path | None = None):
     fn = dll.ww_evaluate_layout
     fn.restype = ctypes.c_int
     fn.argtypes = [ctypes.POINTER(_Layout), _I, _P, _P, _P, _P, _I, _P, _P]
+    index = dll.ww_index_maps
+    index.restype = ctypes.c_int
+    index.argtypes = [_I, _P, _P, _P, _P, _I, _P, _P, _D, _I, _P, _P, _P]
+    fn.index = index
     roots = dll.ww_roots
     roots.restype = ctypes.c_int
     roots.argtypes = ([ctypes.POINTER(_Layout), _I] + [_P] * 8 + [_I, _P]

@@ -10,9 +10,10 @@
  * reduction: both are congruences, so the inertia is the same. The numpy path stays as the
  * reference; tests check that both agree.
  *
- * Besides the evaluation (ww_evaluate_layout): the root search of spectrum.find_roots, stages
- * 2 and 3, in one call (ww_roots); dF/dz of every section (ww_section_derivatives, for the
- * modes' kinetic energy); and mode shapes on a sample grid (ww_sample_shapes).
+ * Besides the evaluation (ww_evaluate_layout): the layout's index maps (ww_index_maps); the
+ * root search of spectrum.find_roots, stages 2 and 3, in one call (ww_roots); dF/dz of every
+ * section (ww_section_derivatives, for the modes' kinetic energy); and mode shapes on a
+ * sample grid (ww_sample_shapes).
  *
  * Plain C with pointer arguments, loaded through ctypes: no Python or numpy headers needed.
  */

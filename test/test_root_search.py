@@ -217,3 +217,20 @@ def test_compiled_roots_step_the_reference_count_cold_and_warm(scenario, dx):
             cs.evaluate_numpy(hi).count == start + mult)
         by_dense = (dense_count(lay, ds, lo) == start) & (dense_count(lay, ds, hi) == start + mult)
         assert np.all(by_numpy | by_dense), (om[~(by_numpy | by_dense)], r.problems)
+
+
+@pytest.mark.parametrize("name", ["mixed", "queue"])
+def test_the_kernel_mode_vectors_equal_the_general_path(name):
+    # Same roots, same random right-hand sides: the kernel's one-call path and the general
+    # numpy path (which handles repeated roots and decoupled vehicles too) give one vector.
+    sc = SCENARIOS[name]
+    lay = build_layout(sc)
+    r = solve(sc, modes=14)
+    om = r.omegas_rad_s
+    assert all(m.multiplicity == 1 for m in r.modes)
+    cs = CountingSystem(lay)
+    fast = condensed_null_vectors(cs, om, np.ones(om.size, int), np.random.default_rng(4))
+    cs.mode_vectors = lambda *a: None
+    slow = condensed_null_vectors(cs, om, np.ones(om.size, int), np.random.default_rng(4))
+    for a, b in zip(fast[:3], slow[:3]):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)

@@ -440,7 +440,7 @@ typedef struct {
 } ww_layout;
 
 /* Version of the calling convention; counting.py refuses a library with another. */
-int ww_abi_version(void) { return 6; }
+int ww_abi_version(void) { return 7; }
 
 /* dF_k/dz (z = λ⁴) of the six stiffness functions of a plain section (section.py,
  * stiffness_derivatives): the quotient rule on the series below SMALL_LAMBDA, the closed forms
@@ -1186,5 +1186,76 @@ int ww_index_maps(int64_t nn, const double *x, const int64_t *support, const dou
 out:
     free(doff); free(eoff); free(ta); free(tb);
     maps_free(&m);
+    return rc;
+}
+
+/* ---- Mode vectors at simple roots (mode_shapes.condensed_null_vectors, its common case) ---- *
+ *
+ * One inverse-iteration solve per root (rhs: one random vector each), the node deflections and
+ * slopes from the term lists, each vehicle's DOFs from its own equations (Y = Φ (Ω² − ω²)⁻¹
+ * Φᵀ diag(k_a) w_contact; 0 for a vehicle on supports only), the whole vector normalised.
+ * special[r] = 1 where the general path is needed instead: a decoupled vehicle at its own
+ * frequency, or a value that is not finite. out is (roots × (2 nodes + 4 vehicles)). */
+int ww_mode_vectors(const ww_layout *y, int64_t nr, const double *omegas, const double *rhs,
+                    int64_t nn, int64_t M, const int64_t *Wn, const int64_t *Wl,
+                    const double *Wf, const int64_t *Tn, const int64_t *Tl, const double *Tf,
+                    const int64_t *group, const int64_t *goff, int64_t nv, const int64_t *wn,
+                    const double *woff, const double *lam2, const double *phi,
+                    const double *ka, const int64_t *decoupled, double *out,
+                    int64_t *special) {
+    int64_t n_cond = 0;
+    for (int64_t g = 0; g < y->ng; g++) n_cond += y->gsize[g];
+    const int64_t width = 2 * nn + 4 * nv;
+    double *x = malloc(sizeof(double) * (nr * n_cond > 0 ? nr * n_cond : 1));
+    int64_t *cnt = malloc(sizeof(int64_t) * (nr > 0 ? nr : 1));
+    double *lf = malloc(sizeof(double) * (nr > 0 ? nr : 1));
+    double *sg = malloc(sizeof(double) * (nr > 0 ? nr : 1));
+    int rc = 0;
+    if (!x || !cnt || !lf || !sg) { rc = -2; goto out; }
+    if ((rc = ww_evaluate_layout(y, nr, omegas, cnt, lf, sg, 1, rhs, x))) goto out;
+    for (int64_t r = 0; r < nr; r++) {
+        double *xr = x + r * n_cond, *v = out + r * width, big = 0.0, w2 = omegas[r] * omegas[r];
+        special[r] = 0;
+        for (int64_t i = 0; i < n_cond; i++) if (fabs(xr[i]) > big) big = fabs(xr[i]);
+        for (int64_t i = 0; i < n_cond; i++) xr[i] /= big;   /* inverse iteration: huge */
+        for (int64_t k = 0; k < nn; k++) {
+            double a = 0.0, b = 0.0;
+            for (int64_t q = 0; q < M; q++) {
+                int64_t i = k * M + q;
+                if (Wl[i] >= 0) a += xr[goff[group[Wn[i]]] + Wl[i]] * Wf[i];
+                if (Tl[i] >= 0) b += xr[goff[group[Tn[i]]] + Tl[i]] * Tf[i];
+            }
+            v[k] = a;
+            v[nn + k] = b;
+        }
+        for (int64_t u = 0; u < nv; u++) {
+            double qk[4] = {0, 0, 0, 0};
+            for (int k = 0; k < 4; k++) {
+                double gap = lam2[4 * u + k] - w2;
+                if (decoupled[u]) {
+                    if (fabs(gap) <= 1e-8 * w2) special[r] = 1;
+                    continue;
+                }
+                for (int a = 0; a < 2; a++) {
+                    int64_t n = wn[2 * u + a];
+                    double wc = n >= 0 ? v[n] + woff[2 * u + a] * v[nn + n] : 0.0;
+                    qk[k] += phi[16 * u + 4 * a + k] * ka[2 * u + a] * wc;
+                }
+                qk[k] /= gap;
+            }
+            for (int i = 0; i < 4; i++) {
+                double yi = 0.0;
+                for (int k = 0; k < 4; k++) yi += phi[16 * u + 4 * i + k] * qk[k];
+                v[2 * nn + 4 * u + i] = yi;
+            }
+        }
+        double norm = 0.0;
+        for (int64_t i = 0; i < width; i++) norm += v[i] * v[i];
+        norm = sqrt(norm);
+        if (!isfinite(norm) || norm == 0.0) special[r] = 1;
+        else for (int64_t i = 0; i < width; i++) v[i] /= norm;
+    }
+out:
+    free(x); free(cnt); free(lf); free(sg);
     return rc;
 }

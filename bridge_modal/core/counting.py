@@ -661,6 +661,44 @@ class CountingSystem:
                             out.ctypes.data)
         return out
 
+    def mode_vectors(self, omegas: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+        """Normalised mode vectors ``[w (m), θ (rad), Y (vehicle DOFs)]`` at simple roots, by
+        the kernel (``ww_mode_vectors``): one inverse-iteration solve each with ``rhs``
+        (roots × n_unknowns). None without the kernel, or where the general path of
+        ``mode_shapes.condensed_null_vectors`` is needed (a vehicle on supports only at its
+        own frequency; a value that is not finite).
+
+        Returns:
+            (roots, 2·nodes + 4·vehicles).
+        """
+        if _KERNEL is None:
+            return None
+        lay, nv, nn = self.layout, self._nv, self.layout.n_nodes
+        w = np.ascontiguousarray(np.atleast_1d(np.asarray(omegas, dtype=float)))
+        rhs = np.ascontiguousarray(rhs, dtype=float)
+        Wn, Wl, Wf = (np.ascontiguousarray(a) for a in self._w_terms)
+        Tn, Tl, Tf = (np.ascontiguousarray(a) for a in self._t_terms)
+        goff, group = (np.ascontiguousarray(a, dtype=np.int64) for a in self._cond_index)
+        if nv:
+            wn = np.ascontiguousarray(lay.wheel_node, dtype=np.int64)
+            off = np.ascontiguousarray(lay.wheel_offset_m, dtype=float)
+            grounded = (wn < 0) | (lay.node_is_support[np.clip(wn, 0, None)] & (off == 0))
+            decoupled = np.ascontiguousarray(grounded.all(axis=1), dtype=np.int64)
+            lam2, phi, ka = (np.ascontiguousarray(a, dtype=float) for a in self.vehicle_modes)
+        else:
+            wn = decoupled = np.zeros(1, np.int64)
+            off = lam2 = phi = ka = np.zeros(1)
+        out = np.empty((w.size, 2 * nn + 4 * nv))
+        special = np.zeros(w.size, dtype=np.int64)
+        rc = _KERNEL.modes(ctypes.byref(self._c_arguments()), w.size, w.ctypes.data,
+                           rhs.ctypes.data, nn, Wn.shape[1],
+                           *[a.ctypes.data for a in (Wn, Wl, Wf, Tn, Tl, Tf, group, goff)],
+                           nv, *[a.ctypes.data for a in (wn, off, lam2, phi, ka, decoupled,
+                                                         out, special)])
+        if rc != 0:
+            raise RuntimeError(f"mode vectors in the counting kernel failed with code {rc}")
+        return None if special.any() else out
+
     def solve(self, omegas: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
         """Solve the condensed system K_eff(ω) x = rhs at each ω, or None without the kernel.
 
@@ -789,7 +827,7 @@ def _cyclic_reduction(D: np.ndarray, E: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 
 #: The kernel's calling convention (``ww_abi_version`` in ``_wwkernel.c``).
-ABI_VERSION = 6
+ABI_VERSION = 7
 _P, _I, _D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
 
 
@@ -830,6 +868,10 @@ def _load_kernel(lib: Path | None = None):
     fn = dll.ww_evaluate_layout
     fn.restype = ctypes.c_int
     fn.argtypes = [ctypes.POINTER(_Layout), _I, _P, _P, _P, _P, _I, _P, _P]
+    modes = dll.ww_mode_vectors
+    modes.restype = ctypes.c_int
+    modes.argtypes = [ctypes.POINTER(_Layout), _I, _P, _P, _I, _I] + [_P] * 8 + [_I] + [_P] * 8
+    fn.modes = modes
     index = dll.ww_index_maps
     index.restype = ctypes.c_int
     index.argtypes = [_I, _P, _P, _P, _P, _I, _P, _P, _D, _I, _P, _P, _P]

@@ -86,10 +86,16 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     n_cond = cs.n_unknowns
     nrhs = int(multiplicity.max()) + 1 if multiplicity.max() > 1 else 1
     rhs = rng.standard_normal((starts.size, n_cond, nrhs))
+    nv = len(layout.vehicles)
+    nn = layout.n_nodes
+    if nrhs == 1:
+        # Simple roots, the common case: the kernel does all of what follows in one call.
+        V = cs.mode_vectors(omegas[starts], rhs[:, :, 0])
+        if V is not None:
+            return V[:, :nn], V[:, nn:2 * nn], V[:, 2 * nn:].reshape(V.shape[0], nv, 4), []
     x = cs.solve(omegas[starts], rhs)
     if x is None:
         return None
-    nv = len(layout.vehicles)
     wn, off = layout.wheel_node, layout.wheel_offset_m
     if nv:
         lam2, phi, ka = cs.vehicle_modes        # (nv, 4), (nv, 4, 4), (nv, 2)
@@ -99,7 +105,6 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     # the solution is huge (that is the point of inverse iteration): rescale it first.
     with np.errstate(all="ignore"):
         x = x / np.max(np.abs(x), axis=1, keepdims=True)
-    nn = layout.n_nodes
     w, th = cs.node_values(np.swapaxes(x, 1, 2))                             # (d, r, nodes)
     w, th = np.swapaxes(w, 1, 2), np.swapaxes(th, 1, 2)                      # (d, nodes, r)
     if nv:

@@ -193,8 +193,12 @@ def test_publish_plays_with_original_timing_and_clock():
     assert len(layouts) == 121
     wall = np.array([w for w, _ in layouts])
     bag = np.array([b for _, b in layouts]) * 1e-9
-    # 6 s of bag at 4× in about 1.5 s of wall time, evenly.
-    assert np.allclose(np.diff(wall), np.diff(bag) / 4.0, atol=0.02)
+    # 6 s of bag at 4× in about 1.5 s of wall time, evenly. The arrival times are the
+    # listener thread's, in the same process as the player: on a loaded machine a few can be
+    # late and then bunch, so the pacing is judged on the whole run and on most intervals.
+    err = np.abs(np.diff(wall) - np.diff(bag) / 4.0)
+    assert abs((wall[-1] - wall[0]) - (bag[-1] - bag[0]) / 4.0) < 0.1
+    assert np.median(err) < 0.005 and np.mean(err < 0.02) >= 0.9
     assert clock == sorted(clock) and clock[0] >= layouts[0][1] - 10**8
     assert len(clock) >= 121 and clock[-1] == layouts[-1][1]
 

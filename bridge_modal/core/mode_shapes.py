@@ -126,7 +126,8 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     flat = np.concatenate([w, th, y.reshape(starts.size, nv * 4, nrhs)], axis=1)  # (d, n, r)
     if not np.all(np.isfinite(flat[~hits.any(axis=(1, 2))])):
         return None
-    simple = flat[:, :, 0] / np.linalg.norm(flat[:, :, 0], axis=1, keepdims=True)
+    with np.errstate(all="ignore"):           # special roots' rows are not used
+        simple = flat[:, :, 0] / np.linalg.norm(flat[:, :, 0], axis=1, keepdims=True)
     special = (multiplicity[starts] > 1) | hits.any(axis=(1, 2))
     rows = []
     for k, i in enumerate(starts):

@@ -198,40 +198,57 @@ static void work_free(ww_work *ws) {
     memset(ws, 0, sizeof *ws);
 }
 
-/* Make *buf hold at least n elements of size bytes (capacity in *cap); 0 on success. */
-static int reserve(void **buf, int64_t *cap, int64_t n, size_t size) {
-    if (n <= *cap && *buf) return 0;
-    int64_t c = n > 2 * *cap ? n : 2 * *cap;
-    if (c < 1) c = 1;
-    free(*buf);
-    *buf = malloc(size * c);
-    *cap = *buf ? c : 0;
-    return *buf ? 0 : -2;
+/* Make *buf hold at least need elements of size bytes, keeping its contents (capacity in
+ * *cap, doubled as needed); 0 on success. */
+static int grow(void **buf, int64_t *cap, int64_t need, size_t size) {
+    if (need <= *cap && *buf) return 0;
+    int64_t c = *cap > 0 ? *cap : 1;
+    while (c < need) c *= 2;
+    void *grown = realloc(*buf, size * c);
+    if (!grown) return -2;
+    *buf = grown;
+    *cap = c;
+    return 0;
 }
 
-static int evaluate_ws(
-    ww_work *ws, int64_t nb, const double *omegas,
-    int64_t ns, const double *L, const double *EI, const double *mu4,
-    const int64_t *sec_kind, const double *short_series, const double *series,
-    int64_t n_se, const int64_t *se_sec, const int64_t *se_comp, const int64_t *se_g,
-    const int64_t *se_a, const int64_t *se_b, const int64_t *se_same, const double *se_scale,
-    const int64_t *se_flat0,
-    int64_t nv, const double *om2, const double *phiphi, const double *ka,
-    int64_t n_ve, const int64_t *ve_veh, const int64_t *ve_comp, const int64_t *ve_g,
-    const int64_t *ve_a, const int64_t *ve_b, const int64_t *ve_same, const double *ve_scale,
-    const int64_t *ve_flat0,
-    int64_t n_terms, const int64_t *wt_g, const int64_t *wt_l, const double *wt_f,
-    const int64_t *host, const double *phi_w,
-    int64_t ng, const int64_t *gsize, double pole_near,
-    int64_t *count, double *logf, double *signf,
-    int64_t nrhs, const double *rhs, double *x) {
+/* A layout's static arguments in one struct, built once per layout on the Python side
+ * (counting.CountingSystem._c_arguments, class _Layout: the same fields in the same order,
+ * each 8 bytes, no padding). */
+typedef struct {
+    int64_t ns; const double *L, *EI, *mu4; const int64_t *sec_kind;
+    const double *short_series, *series;
+    int64_t n_se; const int64_t *se_sec, *se_comp, *se_g, *se_a, *se_b, *se_same;
+    const double *se_scale; const int64_t *se_flat0;
+    int64_t nv; const double *om2, *phiphi, *ka;
+    int64_t n_ve; const int64_t *ve_veh, *ve_comp, *ve_g, *ve_a, *ve_b, *ve_same;
+    const double *ve_scale; const int64_t *ve_flat0;
+    int64_t n_terms; const int64_t *wt_g, *wt_l; const double *wt_f; const int64_t *host;
+    const double *phi_w;
+    int64_t ng; const int64_t *gsize; double pole_near;
+} ww_layout;
+
+static int evaluate_ws(ww_work *ws, const ww_layout *lay, int64_t nb, const double *omegas,
+                       int64_t *count, double *logf, double *signf, int64_t nrhs,
+                       const double *rhs, double *x) {
+    const int64_t ns = lay->ns, n_se = lay->n_se, nv = lay->nv, n_ve = lay->n_ve;
+    const int64_t n_terms = lay->n_terms, ng = lay->ng;
+    const double *L = lay->L, *EI = lay->EI, *mu4 = lay->mu4, *short_series = lay->short_series;
+    const double *series = lay->series, *se_scale = lay->se_scale, *om2 = lay->om2;
+    const double *phiphi = lay->phiphi, *ka = lay->ka, *ve_scale = lay->ve_scale, *wt_f = lay->wt_f;
+    const double *phi_w = lay->phi_w, pole_near = lay->pole_near;
+    const int64_t *sec_kind = lay->sec_kind, *se_sec = lay->se_sec, *se_comp = lay->se_comp;
+    const int64_t *se_g = lay->se_g, *se_a = lay->se_a, *se_b = lay->se_b, *se_same = lay->se_same;
+    const int64_t *se_flat0 = lay->se_flat0, *ve_veh = lay->ve_veh, *ve_comp = lay->ve_comp;
+    const int64_t *ve_g = lay->ve_g, *ve_a = lay->ve_a, *ve_b = lay->ve_b, *ve_same = lay->ve_same;
+    const int64_t *ve_flat0 = lay->ve_flat0, *wt_g = lay->wt_g, *wt_l = lay->wt_l;
+    const int64_t *host = lay->host, *gsize = lay->gsize;
     /* Static layout (what rhs and x use) and the per-ω one, which adds the explicit vehicle
      * modes at the end of their host group. */
-    if (reserve((void **)&ws->fill, &ws->cap_fill, 5 * ng + 1, sizeof(int64_t))
-        || reserve((void **)&ws->run, &ws->cap_run, ng + 1, sizeof(int64_t))
-        || reserve((void **)&ws->near, &ws->cap_nv, 4 * nv + 1, 1)
-        || reserve((void **)&ws->ksec, &ws->cap_ns, 16 * ns + 1, sizeof(double))
-        || reserve((void **)&ws->keff, &ws->cap_keff, 4 * nv + 1, sizeof(double)))
+    if (grow((void **)&ws->fill, &ws->cap_fill, 5 * ng + 1, sizeof(int64_t))
+        || grow((void **)&ws->run, &ws->cap_run, ng + 1, sizeof(int64_t))
+        || grow((void **)&ws->near, &ws->cap_nv, 4 * nv + 1, 1)
+        || grow((void **)&ws->ksec, &ws->cap_ns, 16 * ns + 1, sizeof(double))
+        || grow((void **)&ws->keff, &ws->cap_keff, 4 * nv + 1, sizeof(double)))
         return -2;
     double *keff = ws->keff;
     int64_t *fill = ws->fill;
@@ -278,9 +295,9 @@ static int evaluate_ws(
         }
         const int64_t cap_s = ws->cap_s;
         int64_t stride = dsize + esize;
-        if (reserve((void **)&ws->store, &ws->cap_store, stride, sizeof(double))
-            || reserve((void **)&ws->Wall, &ws->cap_w, dsize, sizeof(double))
-            || (nrhs > 0 && reserve((void **)&ws->y, &ws->cap_y, ncw * nrhs, sizeof(double)))) {
+        if (grow((void **)&ws->store, &ws->cap_store, stride, sizeof(double))
+            || grow((void **)&ws->Wall, &ws->cap_w, dsize, sizeof(double))
+            || (nrhs > 0 && grow((void **)&ws->y, &ws->cap_y, ncw * nrhs, sizeof(double)))) {
             rc = -2;
             goto done;
         }
@@ -423,21 +440,6 @@ done:
     return rc;
 }
 
-/* The layout's static arguments in one struct, built once per layout on the Python side
- * (counting.CountingSystem._c_layout), so that a call passes three pointers instead of ~50
- * arguments: the fields are ww_evaluate's, in its order, each 8 bytes (no padding). */
-typedef struct {
-    int64_t ns; const double *L, *EI, *mu4; const int64_t *sec_kind;
-    const double *short_series, *series;
-    int64_t n_se; const int64_t *se_sec, *se_comp, *se_g, *se_a, *se_b, *se_same;
-    const double *se_scale; const int64_t *se_flat0;
-    int64_t nv; const double *om2, *phiphi, *ka;
-    int64_t n_ve; const int64_t *ve_veh, *ve_comp, *ve_g, *ve_a, *ve_b, *ve_same;
-    const double *ve_scale; const int64_t *ve_flat0;
-    int64_t n_terms; const int64_t *wt_g, *wt_l; const double *wt_f; const int64_t *host;
-    const double *phi_w;
-    int64_t ng; const int64_t *gsize; double pole_near;
-} ww_layout;
 
 /* Version of the calling convention; counting.py refuses a library with another. */
 int ww_abi_version(void) { return 7; }
@@ -481,23 +483,12 @@ int ww_section_derivatives(const ww_layout *y, int64_t nb, const double *omegas,
     return 0;
 }
 
-static int evaluate_layout_ws(ww_work *ws, const ww_layout *y, int64_t nb,
-                              const double *omegas, int64_t *count, double *logf, double *signf,
-                              int64_t nrhs, const double *rhs, double *x) {
-    return evaluate_ws(ws, nb, omegas, y->ns, y->L, y->EI, y->mu4, y->sec_kind, y->short_series,
-                       y->series, y->n_se, y->se_sec, y->se_comp, y->se_g, y->se_a, y->se_b,
-                       y->se_same, y->se_scale, y->se_flat0, y->nv, y->om2, y->phiphi, y->ka,
-                       y->n_ve, y->ve_veh, y->ve_comp, y->ve_g, y->ve_a, y->ve_b, y->ve_same,
-                       y->ve_scale, y->ve_flat0, y->n_terms, y->wt_g, y->wt_l, y->wt_f, y->host, y->phi_w,
-                       y->ng, y->gsize, y->pole_near, count, logf, signf, nrhs, rhs, x);
-}
-
 int ww_evaluate_layout(const ww_layout *y, int64_t nb, const double *omegas, int64_t *count,
                        double *logf, double *signf, int64_t nrhs, const double *rhs,
                        double *x) {
     ww_work ws;
     memset(&ws, 0, sizeof ws);
-    int rc = evaluate_layout_ws(&ws, y, nb, omegas, count, logf, signf, nrhs, rhs, x);
+    int rc = evaluate_ws(&ws, y, nb, omegas, count, logf, signf, nrhs, rhs, x);
     work_free(&ws);
     return rc;
 }
@@ -505,9 +496,9 @@ int ww_evaluate_layout(const ww_layout *y, int64_t nb, const double *omegas, int
 /* ---- Roots: isolation and polish in one call (spectrum.find_roots, stages 2 and 3) -------- *
  *
  * Given count-proved brackets, every root inside them: a bracket holding several roots is
- * bisected on the count until each piece holds one (or it is narrower than mult_tol and holds a
- * repeated root); a one-root bracket is polished by secant steps on F (the first slope from a
- * point close by), safeguarded by the bracket. The count decides which end every new point
+ * split on the count until each piece holds one (or it is narrower than mult_tol and holds a
+ * repeated root); a one-root piece is polished by secant steps on F, safeguarded by the
+ * bracket. The count decides which end every new point
  * replaces, so the bracket stays proved at every step, whatever F does: sign F = (-1)^J here,
  * both coming from the same pivots. A root is done when the bracket around it is at most
  * 2·tol wide (relative): once the secant's predicted error is far below tol, one or two points
@@ -525,7 +516,7 @@ typedef struct {
 static int eval_point(ww_search *c, double x, ww_point *p) {
     p->x = x;
     c->evals++;
-    return evaluate_layout_ws(&c->ws, c->y, 1, &x, &p->j, &p->lf, &p->s, 0, NULL, NULL);
+    return evaluate_ws(&c->ws, c->y, 1, &x, &p->j, &p->lf, &p->s, 0, NULL, NULL);
 }
 
 /* The other roots' estimates that the polish divides out (Ehrlich–Aberth): in a cluster of
@@ -671,11 +662,11 @@ static int polish_one(ww_search *c, ww_point a, ww_point b, int64_t ja, double g
     return 0;
 }
 
-typedef struct { ww_point a, b; double guess; } ww_bracket;
+typedef struct { ww_point a, b; } ww_bracket;
 
 /* A piece of a bracket that needs no more splitting: one root to polish (fixed = 0), or a root
  * whose value is already decided (fixed = 1: a repeated root, an end where F vanishes, ω = 0). */
-typedef struct { ww_bracket br; int64_t m; int fixed; double value; } ww_piece;
+typedef struct { ww_bracket br; int64_t m; int fixed; double value, guess; } ww_piece;
 
 /* The first of the ascending guesses strictly inside (a, b), or NaN. */
 static double guess_inside(const double *g, int64_t n, double a, double b) {
@@ -687,21 +678,11 @@ static double guess_inside(const double *g, int64_t n, double a, double b) {
     return lo < n && g[lo] < b ? g[lo] : NAN;
 }
 
-static int grow(void **buf, int64_t *cap, int64_t need, size_t size) {
-    if (need <= *cap) return 0;
-    int64_t c = *cap;
-    while (c < need) c *= 2;
-    void *grown = realloc(*buf, size * c);
-    if (!grown) return -2;
-    *buf = grown;
-    *cap = c;
-    return 0;
-}
-
 /* Every root in the brackets (ascending, disjoint), each bracket given with its ends'
  * evaluations, and the guesses (ascending; a warm start's previous roots), each piece
- * starting from the first guess inside it; brackets and pieces whose J(lo) >= j_stop are skipped. First every bracket
- * is split until each piece holds one root (or a repeated one); then the pieces are polished
+ * starting from the first guess inside it; brackets and pieces whose J(lo) >= j_stop are
+ * skipped. First every bracket is split until each piece holds one root (or a repeated
+ * one); then the pieces are polished
  * in ascending order, each with the roots found below it and the estimates above it (the
  * guess inside each piece, else its midpoint) divided out of F. Writes each distinct root,
  * its multiplicity and the top of its bracket (ω and J there); stats = evaluations, roots
@@ -725,7 +706,7 @@ int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi
     for (int64_t k = 0; k < nbr && rc == 0; k++) {
         int64_t sp = 0;
         stack[sp++] = (ww_bracket){(ww_point){lo[k], llo[k], slo[k], jlo[k]},
-                                   (ww_point){hi[k], lhi[k], shi[k], jhi[k]}, NAN};
+                                   (ww_point){hi[k], lhi[k], shi[k], jhi[k]}};
         while (sp > 0 && rc == 0) {
             ww_bracket br = stack[--sp];
             int64_t m = br.b.j - br.a.j;
@@ -756,8 +737,8 @@ int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi
             if (!split) {
                 if ((rc = grow((void **)&piece, &piece_cap, n_pieces + 1, sizeof(ww_piece))))
                     break;
-                br.guess = guess_inside(guess, n_guess, br.a.x, br.b.x);
-                piece[n_pieces++] = (ww_piece){br, m, fixed, value};
+                piece[n_pieces++] = (ww_piece){br, m, fixed, value,
+                                               guess_inside(guess, n_guess, br.a.x, br.b.x)};
                 continue;
             }
             /* Split into as many equal pieces as the bracket holds roots (at most
@@ -774,11 +755,11 @@ int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi
                     c.non_monotone = 1;
                     mid.j = mid.j < br.a.j ? br.a.j : upper.j;
                 }
-                stack[sp++] = (ww_bracket){mid, upper, NAN};
+                stack[sp++] = (ww_bracket){mid, upper};
                 upper = mid;
             }
             if (rc) break;
-            stack[sp++] = (ww_bracket){br.a, upper, NAN};
+            stack[sp++] = (ww_bracket){br.a, upper};
         }
     }
     /* ---- polish ---- */
@@ -792,10 +773,10 @@ int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi
                 near[nd++] = root[i];
             for (int64_t i = k + 1; i < n_pieces && i <= k + DEFLATE_MAX; i++) {
                 const ww_bracket *up = &piece[i].br;
-                near[nd++] = isfinite(up->guess) ? up->guess
+                near[nd++] = isfinite(piece[i].guess) ? piece[i].guess
                              : piece[i].fixed ? piece[i].value : 0.5 * (up->a.x + up->b.x);
             }
-            rc = polish_one(&c, pc->br.a, pc->br.b, pc->br.a.j, pc->br.guess,
+            rc = polish_one(&c, pc->br.a, pc->br.b, pc->br.a.j, pc->guess,
                             (ww_deflate){near, nd}, tol, &r);
             if (rc) break;
         }

@@ -431,7 +431,8 @@ class CountingSystem:
                                  np.ascontiguousarray(np.where(wheel_loc >= 0, wheel_fac, 0.0)))
             self._host_group = np.ascontiguousarray(tg.reshape(nv, -1).max(axis=1),
                                                     dtype=np.int64)
-
+            self._veh_flat0 = self._kernel_flat(self._veh_where)
+        self._sec_flat0 = self._kernel_flat(self._sec_where)
 
     def _index_compiled(self, layout: Layout) -> bool:
         """The same index maps as ``_index_numpy``, by the kernel (``ww_index_maps``); False
@@ -567,8 +568,7 @@ class CountingSystem:
                 tg, tl, tf = self._wheel_terms
                 veh = (self._nv, self._om2, self._phiphi, self._ka,
                        vg.size, self._veh_id, self._veh_comp, vg, va, vb, vs, self._veh_scale,
-                       self._veh_flat0 if hasattr(self, "_veh_flat0")
-                       else self._kernel_flat(self._veh_where),
+                       self._veh_flat0,
                        tg.shape[-1], tg, tl, tf, self._host_group, np.ascontiguousarray(
                            np.transpose(self._phi_wheels, (0, 1, 2))))
             else:
@@ -577,8 +577,7 @@ class CountingSystem:
             gsize = self._group_sizes
             arrays = ((self._L.size, self._L, self._EI, mu4, self._sec_kind, short, _SERIES,
                        sg.size, self._sec_id, self._sec_comp, sg, sa, sb, ss, self._sec_scale,
-                       self._sec_flat0 if hasattr(self, "_sec_flat0")
-                       else self._kernel_flat(self._sec_where))
+                       self._sec_flat0)
                       + veh + (self.n_groups, gsize, POLE_NEAR))
             keep = [np.ascontiguousarray(a) if isinstance(a, np.ndarray) else a for a in arrays]
             self._c_keep = keep
@@ -661,6 +660,15 @@ class CountingSystem:
                             out.ctypes.data)
         return out
 
+    @property
+    def decoupled_vehicles(self) -> np.ndarray:
+        """Per vehicle: it touches the deck only over supports (each wheel off the deck or on
+        a support node), so its own modes do not move the deck (bool, (vehicles,))."""
+        lay = self.layout
+        wn, off = lay.wheel_node, lay.wheel_offset_m
+        grounded = (wn < 0) | (lay.node_is_support[np.clip(wn, 0, None)] & (off == 0))
+        return grounded.all(axis=1)
+
     def mode_vectors(self, omegas: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
         """Normalised mode vectors ``[w (m), θ (rad), Y (vehicle DOFs)]`` at simple roots, by
         the kernel (``ww_mode_vectors``): one inverse-iteration solve each with ``rhs``
@@ -682,8 +690,7 @@ class CountingSystem:
         if nv:
             wn = np.ascontiguousarray(lay.wheel_node, dtype=np.int64)
             off = np.ascontiguousarray(lay.wheel_offset_m, dtype=float)
-            grounded = (wn < 0) | (lay.node_is_support[np.clip(wn, 0, None)] & (off == 0))
-            decoupled = np.ascontiguousarray(grounded.all(axis=1), dtype=np.int64)
+            decoupled = np.ascontiguousarray(self.decoupled_vehicles, dtype=np.int64)
             lam2, phi, ka = (np.ascontiguousarray(a, dtype=float) for a in self.vehicle_modes)
         else:
             wn = decoupled = np.zeros(1, np.int64)

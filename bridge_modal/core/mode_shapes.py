@@ -99,8 +99,7 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     wn, off = layout.wheel_node, layout.wheel_offset_m
     if nv:
         lam2, phi, ka = cs.vehicle_modes        # (nv, 4), (nv, 4, 4), (nv, 2)
-        grounded = (wn < 0) | (layout.node_is_support[np.clip(wn, 0, None)] & (off == 0))
-        decoupled = grounded.all(axis=1)
+        decoupled = cs.decoupled_vehicles
     # All distinct roots and right-hand sides at once: x is (roots, n_cond, nrhs). At a root
     # the solution is huge (that is the point of inverse iteration): rescale it first.
     with np.errstate(all="ignore"):

@@ -26,6 +26,7 @@ secant between those probes; a root the probes do not confirm is bisected on J.
 The result says how far the proof reaches: J at the top bracket equals the number of roots
 returned.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -205,8 +206,7 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
             if g.size:
                 pts.add(np.concatenate([[g[0] * 0.8], np.sqrt(g[:-1] * g[1:])]))
         else:
-            pts.add(_grid(omega_max, max(8, 2 * int(pts.j[-1]))) if isolate is None
-                    else _grid(omega_max, 8))
+            pts.add(_grid(omega_max, max(8, 2 * int(pts.j[-1])) if isolate is None else 8))
         top_w = omega_max
     else:
         assert n_modes is not None
@@ -293,9 +293,16 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         limit, count = float(hi[last]), int(jhi[last])
     else:
         limit, count = float(top_w), int(pts.j[np.searchsorted(pts.w, top_w)])
-    verified = count == omegas.size and not pts.non_monotone
-    if pts.non_monotone:
+    return _result(pts, omegas, mult, limit, count, problems, pts.non_monotone)
+
+
+def _result(pts: _Points, omegas: np.ndarray, mult: np.ndarray, limit: float, count: int,
+            problems: list[str], non_monotone: bool, complete: bool = True) -> RootSet:
+    """The RootSet: verified if the count at ``limit`` equals the roots returned, the count
+    never decreased, and every root found was returned."""
+    if non_monotone:
         problems.append("the eigenvalue count decreased somewhere: ill-conditioned layout")
+    verified = count == omegas.size and not non_monotone and complete
     return RootSet(omegas, mult, verified, limit, count, pts.n_evals, problems)
 
 
@@ -344,11 +351,8 @@ def _isolate_compiled(pts: _Points, isolate: Callable[..., Isolated], n_modes: i
         limit, count = float(out.top_rad_s[-1]), int(out.count_at_top[-1])
     else:
         limit, count = float(top_w), int(pts.j[np.searchsorted(pts.w, top_w)])
-    non_monotone = pts.non_monotone or out.non_monotone
-    if non_monotone:
-        problems.append("the eigenvalue count decreased somewhere: ill-conditioned layout")
-    verified = count == omegas.size and not non_monotone and not out.beyond_capacity
-    return RootSet(omegas, mult, verified, limit, count, pts.n_evals, problems)
+    return _result(pts, omegas, mult, limit, count, problems,
+                   pts.non_monotone or out.non_monotone, complete=not out.beyond_capacity)
 
 
 def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,

@@ -26,7 +26,6 @@ from bridge_modal.core.counting import CountingSystem  # noqa: E402
 from bridge_modal.core.layout import build_layout  # noqa: E402
 from bridge_modal.core.mode_shapes import exact_modes  # noqa: E402
 from bridge_modal.core.spectrum import find_roots  # noqa: E402
-from bridge_modal.core.tracking import track  # noqa: E402
 from bridge_modal.io.node_config import load_monitor_settings  # noqa: E402
 from bridge_modal.monitoring import Predictor, TrafficState  # noqa: E402
 from bridge_modal.solver import solve  # noqa: E402
@@ -72,7 +71,7 @@ def main() -> int:
         t.append(time.perf_counter())
         modes, _ = exact_modes(lay, cs, roots.omegas, roots.multiplicity, predictor.SAMPLES)
         t.append(time.perf_counter())
-        track(settings.bridge, predictor._bare_modes, modes)
+        predictor._tracker.match(modes)
         t.append(time.perf_counter())
         for name, a, b in zip(parts, t[:-1], t[1:]):
             parts[name].append(b - a)
@@ -83,7 +82,7 @@ def main() -> int:
         t0 = time.perf_counter()
         r = solve(scenarios[k], max_frequency_hz=top, n_samples=predictor.SAMPLES)
         cold.append(time.perf_counter() - t0)
-        f = track(settings.bridge, predictor._bare_modes, r.modes).frequencies_hz
+        f = predictor._tracker.match(r.modes).frequencies_hz
         diff = max(diff, float(np.max(np.abs(np.sort(f) / np.array(answers[k]) - 1))))
         t0 = time.perf_counter()
         solve(scenarios[k], max_frequency_hz=top, method="fe", max_element_length_m=0.5,

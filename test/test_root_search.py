@@ -234,3 +234,75 @@ def test_the_kernel_mode_vectors_equal_the_general_path(name):
     slow = condensed_null_vectors(cs, om, np.ones(om.size, int), np.random.default_rng(4))
     for a, b in zip(fast[:3], slow[:3]):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+
+
+MODE_SET_CASES = dict(SCENARIOS, **{
+    # A wheel 2 mm from a support (a short section, Hermite sampling there) and a vehicle
+    # with one wheel off the deck.
+    "short and off": Scenario(anchor_bridge(), (half_car("s", 19.998), half_car("o", -2.0),
+                                                half_car("m", 12.0))),
+    "bare": Scenario(anchor_bridge()),
+})
+
+
+@pytest.mark.parametrize("name", MODE_SET_CASES)
+def test_the_kernel_mode_set_equals_the_uncondensed_solution(name):
+    # The one-call modes (vectors, energies, samples, scale) against null vectors of the
+    # uncondensed banded system, energies and samples by numpy: independent paths.
+    from bridge_modal.core.mode_shapes import _general_modes, start_vectors
+    sc = MODE_SET_CASES[name]
+    lay = build_layout(sc)
+    cs = CountingSystem(lay)
+    r = solve(sc, modes=12)
+    om = r.omegas_rad_s
+    assert all(m.multiplicity == 1 for m in r.modes)
+    x = np.linspace(0.0, lay.node_x_m[-1], 157)
+    got = cs.mode_set(om, start_vectors(om.size * cs.n_unknowns).reshape(om.size, -1), x)
+    assert got is not None
+    defl, veh, frac, _ = got
+    d0, v0, f0, _ = _general_modes(lay, None, om, np.ones(om.size, int), x)
+    # On a symmetric deck a mode's largest translation is reached twice, ±: which one is +1
+    # is round-off. Match the sign, then check the scale on its own below.
+    flip = np.where(np.einsum("ks,ks->k", defl, d0) < 0, -1.0, 1.0)
+    d0, v0 = d0 * flip[:, None], v0 * flip[:, None, None]
+    assert defl.shape == (12, 157) and veh.shape == (12, len(lay.vehicles), 4)
+    np.testing.assert_allclose(defl, d0, atol=1e-7)
+    np.testing.assert_allclose(veh, v0, atol=1e-7)
+    np.testing.assert_allclose(frac, f0, rtol=1e-8)
+    # The scale: the largest translation is +1 in every mode.
+    trans = np.concatenate([defl, veh[:, :, :3].reshape(om.size, -1)], axis=1)
+    np.testing.assert_allclose(trans.max(axis=1), 1.0, rtol=1e-12)
+    assert np.all(np.abs(trans).max(axis=1) <= 1.0 + 1e-12)
+
+
+def test_the_kernel_mode_set_refuses_points_out_of_order():
+    cs = CountingSystem(build_layout(SCENARIOS["mixed"]))
+    om = solve(SCENARIOS["mixed"], modes=2).omegas_rad_s
+    with pytest.raises(RuntimeError, match="code -3"):
+        cs.mode_set(om, np.ones((2, cs.n_unknowns)), np.array([0.0, 5.0, 4.0]))
+
+
+def test_start_vectors_are_the_seeded_stream():
+    from bridge_modal.core.mode_shapes import START_SEED, start_vectors
+    for n in (7, 5000, 9000):
+        np.testing.assert_array_equal(start_vectors(n),
+                                      np.random.default_rng(START_SEED).standard_normal(n))
+
+
+def test_a_root_on_an_exactly_singular_point_is_solved_beside_it():
+    # The polish can land on an ω where a pivot is exactly 0 (F = 0, sign 0): no solve exists
+    # there. The kernel solves at ω·(1 + 1e-13) and says so, as the banded path does; the
+    # shape itself is checked against that path in the test above ("bare", 12 modes).
+    from bridge_modal.core.mode_shapes import start_vectors
+    sc = MODE_SET_CASES["bare"]
+    cs = CountingSystem(build_layout(sc))
+    r = solve(sc, modes=12)
+    om = r.omegas_rad_s
+    singular = cs.evaluate(om).sign_f == 0
+    assert singular.sum() == 1          # the precondition: this root is such a point
+    got = cs.mode_set(om, start_vectors(om.size * cs.n_unknowns).reshape(om.size, -1),
+                      np.linspace(0.0, 60.0, 31))
+    assert got is not None and np.all(np.isfinite(got[0]))
+    assert got[3] == [f"K(ω) exactly singular at ω = {om[singular][0]:.12g} rad/s; "
+                      "solved at ω·(1 + 1e-13)"]
+    assert list(r.problems) == got[3]

@@ -12,8 +12,9 @@
  *
  * Besides the evaluation (ww_evaluate_layout): the layout's index maps (ww_index_maps); the
  * root search of spectrum.find_roots, stages 2 and 3, in one call (ww_roots); dF/dz of every
- * section (ww_section_derivatives, for the modes' kinetic energy); and mode shapes on a
- * sample grid (ww_sample_shapes).
+ * section (ww_section_derivatives, for the modes' kinetic energy); mode shapes on a sample
+ * grid (ww_sample_shapes); mode vectors at simple roots (ww_mode_vectors) and the modes as
+ * the solver reports them, energies, samples and scale included (ww_mode_set).
  *
  * Plain C with pointer arguments, loaded through ctypes: no Python or numpy headers needed.
  */
@@ -442,7 +443,7 @@ done:
 
 
 /* Version of the calling convention; counting.py refuses a library with another. */
-int ww_abi_version(void) { return 7; }
+int ww_abi_version(void) { return 8; }
 
 /* dF_k/dz (z = λ⁴) of the six stiffness functions of a plain section (section.py,
  * stiffness_derivatives): the quotient rule on the series below SMALL_LAMBDA, the closed forms
@@ -825,6 +826,17 @@ static void section_shape_coefficients(double beta, double L, const double e4[4]
     }
 }
 
+/* The deflection at local coordinate x (m) of a section of length l with end values e4 and,
+ * where βl ≥ 1e-3, the coefficients c of section_shape_coefficients. */
+static double shape_value(double b, double l, double x, const double e4[4], const double c[4]) {
+    if (b * l < 1e-3) {
+        double r = x / l, r2 = r * r, r3 = r2 * r;
+        return e4[0] * (1 - 3 * r2 + 2 * r3) + e4[1] * l * (r - 2 * r2 + r3)
+               + e4[2] * (3 * r2 - 2 * r3) + e4[3] * l * (r3 - r2);
+    }
+    return c[0] * sin(b * x) + c[1] * cos(b * x) + c[2] * exp(-b * x) + c[3] * exp(-b * (l - x));
+}
+
 /* out (modes × samples): the deflection of each mode at each sample, which lies at local
  * coordinate xs[j] (m) in held section at[j]; beta (modes × held), L (held), ends (modes ×
  * held × 4: w1, θ1, w2, θ2 in m and rad). */
@@ -841,17 +853,8 @@ int ww_sample_shapes(int64_t nm, int64_t nh, const double *beta, const double *L
         }
         for (int64_t j = 0; j < nx; j++) {
             int64_t h = at[j];
-            double b = beta[m * nh + h], l = L[h], x = xs[j];
-            const double *e4 = ends + (m * nh + h) * 4;
-            if (b * l < 1e-3) {
-                double r = x / l, r2 = r * r, r3 = r2 * r;
-                out[m * nx + j] = e4[0] * (1 - 3 * r2 + 2 * r3) + e4[1] * l * (r - 2 * r2 + r3)
-                                  + e4[2] * (3 * r2 - 2 * r3) + e4[3] * l * (r3 - r2);
-            } else {
-                const double *c = coef + 4 * h;
-                out[m * nx + j] = c[0] * sin(b * x) + c[1] * cos(b * x) + c[2] * exp(-b * x)
-                                  + c[3] * exp(-b * (l - x));
-            }
+            out[m * nx + j] = shape_value(beta[m * nh + h], L[h], xs[j],
+                                          ends + (m * nh + h) * 4, coef + 4 * h);
         }
     }
     free(coef);
@@ -1172,18 +1175,30 @@ out:
 
 /* ---- Mode vectors at simple roots (mode_shapes.condensed_null_vectors, its common case) ---- *
  *
- * One inverse-iteration solve per root (rhs: one random vector each), the node deflections and
+ * What a layout's modes need besides ww_layout, in one struct (counting.py, class _Shapes: the
+ * same fields in the same order, each 8 bytes): every node's w and θ as term lists (nn × M:
+ * node, local index, factor), the group of each node and each group's offset in the compact
+ * unknowns, the wheels' nodes and offsets, each vehicle's rigid-ground ω² (nv × 4), shapes
+ * (nv × 4 × 4) and tyre stiffnesses (nv × 2), which vehicles are decoupled (on supports only),
+ * the node positions (m), the sections' masses per length (kg/m) and each vehicle's masses
+ * (nv × 4: wheel 1, wheel 2, body in kg, pitch inertia in kg m²). */
+typedef struct {
+    int64_t nn, M; const int64_t *Wn, *Wl; const double *Wf;
+    const int64_t *Tn, *Tl; const double *Tf; const int64_t *group, *goff;
+    int64_t nv; const int64_t *wn; const double *woff, *lam2, *phi, *ka;
+    const int64_t *decoupled; const double *node_x, *mpl, *vmass;
+} ww_shapes;
+
+/* One inverse-iteration solve per root (rhs: one random vector each), the node deflections and
  * slopes from the term lists, each vehicle's DOFs from its own equations (Y = Φ (Ω² − ω²)⁻¹
  * Φᵀ diag(k_a) w_contact; 0 for a vehicle on supports only), the whole vector normalised.
  * special[r] = 1 where the general path is needed instead: a decoupled vehicle at its own
- * frequency, or a value that is not finite. out is (roots × (2 nodes + 4 vehicles)). */
-int ww_mode_vectors(const ww_layout *y, int64_t nr, const double *omegas, const double *rhs,
-                    int64_t nn, int64_t M, const int64_t *Wn, const int64_t *Wl,
-                    const double *Wf, const int64_t *Tn, const int64_t *Tl, const double *Tf,
-                    const int64_t *group, const int64_t *goff, int64_t nv, const int64_t *wn,
-                    const double *woff, const double *lam2, const double *phi,
-                    const double *ka, const int64_t *decoupled, double *out,
-                    int64_t *special) {
+ * frequency, or a value that is not finite; -1 or -2 where the root was an exactly singular
+ * point and the solve was made at ω·(1 + 1e-13) or ω·(1 + 1e-11). out is (roots × (2 nodes +
+ * 4 vehicles)). */
+int ww_mode_vectors(const ww_layout *y, const ww_shapes *t, int64_t nr, const double *omegas,
+                    const double *rhs, double *out, int64_t *special) {
+    const int64_t nn = t->nn, M = t->M, nv = t->nv;
     int64_t n_cond = 0;
     for (int64_t g = 0; g < y->ng; g++) n_cond += y->gsize[g];
     const int64_t width = 2 * nn + 4 * nv;
@@ -1195,38 +1210,54 @@ int ww_mode_vectors(const ww_layout *y, int64_t nr, const double *omegas, const 
     if (!x || !cnt || !lf || !sg) { rc = -2; goto out; }
     if ((rc = ww_evaluate_layout(y, nr, omegas, cnt, lf, sg, 1, rhs, x))) goto out;
     for (int64_t r = 0; r < nr; r++) {
-        double *xr = x + r * n_cond, *v = out + r * width, big = 0.0, w2 = omegas[r] * omegas[r];
+        double *xr = x + r * n_cond, *v = out + r * width, big, w2 = omegas[r] * omegas[r];
         special[r] = 0;
-        for (int64_t i = 0; i < n_cond; i++) if (fabs(xr[i]) > big) big = fabs(xr[i]);
+        /* A root polished onto an exactly zero pivot (F = 0 there) has no solve: solve just
+         * beside it, as mode_shapes.null_vectors does (the shape moves by ~ the nudge). */
+        for (int level = 0;; level++) {
+            big = 0.0;
+            for (int64_t i = 0; i < n_cond; i++)
+                big = fabs(xr[i]) > big || isnan(xr[i]) ? fabs(xr[i]) : big;
+            if (isfinite(big) && big > 0.0) { special[r] = -level; break; }
+            if (level == 2) { special[r] = 1; break; }
+            double wn = omegas[r] * (1.0 + (level == 0 ? 1e-13 : 1e-11));
+            if ((rc = ww_evaluate_layout(y, 1, &wn, cnt, lf, sg, 1, rhs + r * n_cond, xr)))
+                goto out;
+        }
+        if (special[r] > 0) {
+            for (int64_t i = 0; i < width; i++) v[i] = NAN;
+            continue;
+        }
         for (int64_t i = 0; i < n_cond; i++) xr[i] /= big;   /* inverse iteration: huge */
         for (int64_t k = 0; k < nn; k++) {
             double a = 0.0, b = 0.0;
             for (int64_t q = 0; q < M; q++) {
                 int64_t i = k * M + q;
-                if (Wl[i] >= 0) a += xr[goff[group[Wn[i]]] + Wl[i]] * Wf[i];
-                if (Tl[i] >= 0) b += xr[goff[group[Tn[i]]] + Tl[i]] * Tf[i];
+                if (t->Wl[i] >= 0) a += xr[t->goff[t->group[t->Wn[i]]] + t->Wl[i]] * t->Wf[i];
+                if (t->Tl[i] >= 0) b += xr[t->goff[t->group[t->Tn[i]]] + t->Tl[i]] * t->Tf[i];
             }
             v[k] = a;
             v[nn + k] = b;
         }
         for (int64_t u = 0; u < nv; u++) {
+            const double *phi = t->phi + 16 * u;
             double qk[4] = {0, 0, 0, 0};
             for (int k = 0; k < 4; k++) {
-                double gap = lam2[4 * u + k] - w2;
-                if (decoupled[u]) {
+                double gap = t->lam2[4 * u + k] - w2;
+                if (t->decoupled[u]) {
                     if (fabs(gap) <= 1e-8 * w2) special[r] = 1;
                     continue;
                 }
                 for (int a = 0; a < 2; a++) {
-                    int64_t n = wn[2 * u + a];
-                    double wc = n >= 0 ? v[n] + woff[2 * u + a] * v[nn + n] : 0.0;
-                    qk[k] += phi[16 * u + 4 * a + k] * ka[2 * u + a] * wc;
+                    int64_t n = t->wn[2 * u + a];
+                    double wc = n >= 0 ? v[n] + t->woff[2 * u + a] * v[nn + n] : 0.0;
+                    qk[k] += phi[4 * a + k] * t->ka[2 * u + a] * wc;
                 }
                 qk[k] /= gap;
             }
             for (int i = 0; i < 4; i++) {
                 double yi = 0.0;
-                for (int k = 0; k < 4; k++) yi += phi[16 * u + 4 * i + k] * qk[k];
+                for (int k = 0; k < 4; k++) yi += phi[4 * i + k] * qk[k];
                 v[2 * nn + 4 * u + i] = yi;
             }
         }
@@ -1238,5 +1269,61 @@ int ww_mode_vectors(const ww_layout *y, int64_t nr, const double *omegas, const 
     }
 out:
     free(x); free(cnt); free(lf); free(sg);
+    return rc;
+}
+
+/* ---- Modes as the solver reports them (mode_shapes.exact_modes, simple roots) ------------ *
+ *
+ * On top of ww_mode_vectors: each mode's deck kinetic energy ∫ m φ² dx = −Σ m L d̃ᵀ(dKn/dz)d̃
+ * from its node values (mode_shapes.deck_kinetic_energy), the vehicles' Σ m Y², the deflection
+ * at the deck points xs (m, ascending: each in the section that holds it, the last section for
+ * the far end), and the scale that makes the largest translation (deck sample, else vehicle
+ * Y_t1, Y_t2, Y_b, first of equals) +1. Out: defl (roots × nx), vdofs (roots × nv × 4, same
+ * scale), fraction (roots: deck share of the kinetic energy), special as in ww_mode_vectors
+ * (those roots' outputs are not written). Returns -3 if xs is not ascending. */
+int ww_mode_set(const ww_layout *y, const ww_shapes *t, int64_t nr, const double *omegas,
+                const double *rhs, int64_t nx, const double *xs, double *defl, double *vdofs,
+                double *fraction, int64_t *special) {
+    const int64_t nn = t->nn, nv = t->nv, ns = y->ns, width = 2 * nn + 4 * nv;
+    for (int64_t j = 1; j < nx; j++) if (!(xs[j] >= xs[j - 1])) return -3;
+    double *vec = malloc(sizeof(double) * (nr * width > 0 ? nr * width : 1));
+    if (!vec) return -2;
+    int rc = ww_mode_vectors(y, t, nr, omegas, rhs, vec, special);
+    for (int64_t r = 0; r < nr && rc == 0; r++) {
+        if (special[r] > 0) continue;
+        const double *w = vec + r * width, *th = w + nn, *Y = w + 2 * nn;
+        double sq = sqrt(fabs(omegas[r])), tb = 0.0, tv = 0.0, dF[6];
+        for (int64_t i = 0; i < ns; i++) {
+            double L = y->L[i], w1 = w[i], w2 = w[i + 1], u1 = th[i] * L, u2 = th[i + 1] * L;
+            section_derivatives(L * sq * y->mu4[i], y->series, dF);
+            double q = dF[0] * (w1 * w1 + w2 * w2) + dF[2] * (u1 * u1 + u2 * u2)
+                       + 2.0 * (dF[1] * (w1 * u1 - w2 * u2) - dF[3] * w1 * w2
+                                + dF[4] * (w1 * u2 - u1 * w2) + dF[5] * u1 * u2);
+            tb -= q * t->mpl[i] * L;
+        }
+        for (int64_t i = 0; i < 4 * nv; i++) tv += t->vmass[i] * Y[i] * Y[i];
+        fraction[r] = tb / (tb + tv);
+        double *d = defl + r * nx, coef[4], e4[4];
+        int64_t sec = 0, have = -1;
+        for (int64_t j = 0; j < nx; j++) {
+            while (sec + 1 < ns && t->node_x[sec + 1] <= xs[j]) sec++;
+            double l = y->L[sec], b = fmax(sq * y->mu4[sec], 1e-300);
+            if (have != sec) {
+                e4[0] = w[sec]; e4[1] = th[sec]; e4[2] = w[sec + 1]; e4[3] = th[sec + 1];
+                if (b * l >= 1e-3) section_shape_coefficients(b, l, e4, coef);
+                have = sec;
+            }
+            d[j] = shape_value(b, l, xs[j] - t->node_x[sec], e4, coef);
+        }
+        double peak = 0.0, big = -1.0;
+        for (int64_t j = 0; j < nx; j++) if (fabs(d[j]) > big) { big = fabs(d[j]); peak = d[j]; }
+        for (int64_t u = 0; u < nv; u++)
+            for (int k = 0; k < 3; k++)
+                if (fabs(Y[4 * u + k]) > big) { big = fabs(Y[4 * u + k]); peak = Y[4 * u + k]; }
+        if (peak == 0.0) peak = 1.0;
+        for (int64_t j = 0; j < nx; j++) d[j] /= peak;
+        for (int64_t i = 0; i < 4 * nv; i++) vdofs[r * 4 * nv + i] = Y[i] / peak;
+    }
+    free(vec);
     return rc;
 }

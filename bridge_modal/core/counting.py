@@ -192,6 +192,54 @@ def _node_groups(wheel_node: np.ndarray, no_cut: np.ndarray) -> np.ndarray:
     return np.cumsum(cut)
 
 
+def _nudge_notes(omegas: np.ndarray, special: np.ndarray) -> list[str]:
+    """The notes ``mode_shapes.null_vectors`` writes, for the kernel's solves beside a root
+    that was an exactly singular point (``special`` −1, −2)."""
+    return [f"K(ω) exactly singular at ω = {w:.12g} rad/s; solved at ω·(1 + {nudge:g})"
+            for w, code in zip(omegas, special) if code < 0
+            for nudge in [1e-13 if code == -1 else 1e-11]]
+
+
+@dataclass(frozen=True)
+class _ClassTables:
+    """Per vehicle class (rows): rigid-ground ω² (rad²/s², (k, 4)), mass-normalised shapes
+    ((k, 4, 4)), tyre stiffnesses (N/m, (k, 2)), masses (kg, kg·m², (k, 4)), the products of
+    the shapes at the wheels ((k, 2, 2, 4)), and the distinct poles (rad/s, ascending)."""
+
+    om2: np.ndarray
+    phi: np.ndarray
+    ka: np.ndarray
+    mass: np.ndarray
+    phiphi: np.ndarray
+    poles: np.ndarray
+
+
+_CLASS_TABLES: dict[tuple, _ClassTables] = {}
+
+
+def _class_tables(keys: tuple, reps: list) -> _ClassTables:
+    """The tables of the classes ``keys`` (their parameter keys, in order; ``reps`` one vehicle
+    of each), cached: consecutive layouts of the same traffic share them."""
+    tab = _CLASS_TABLES.get(keys)
+    if tab is None:
+        modes = [rigid_ground_modes(v) for v in reps]
+        om2 = np.array([lam2 for lam2, _ in modes])
+        phi = np.array([ph for _, ph in modes])
+        ka = np.array([(v.tyre_stiffness_1, v.tyre_stiffness_2) for v in reps])
+        mass = np.array([(v.wheel_mass_1, v.wheel_mass_2, v.body_mass, v.body_pitch_inertia)
+                         for v in reps])
+        phi_c = phi[:, :2, :]
+        poles = np.sort(np.sqrt(np.clip(om2, 0.0, None)).ravel())
+        poles = poles[np.concatenate(([True], np.diff(poles) > 0))]
+        tab = _ClassTables(om2, phi, ka, mass, phi_c[:, :, None, :] * phi_c[:, None, :, :], poles)
+        for a in (tab.om2, tab.phi, tab.ka, tab.mass, tab.phiphi, tab.poles):
+            a.setflags(write=False)
+        if len(_CLASS_TABLES) >= 256:      # bounded: a long run meets many class sets
+            _CLASS_TABLES.clear()
+        _CLASS_TABLES[keys] = tab
+    return tab
+
+
 class CountingSystem:
     """The condensed, block-tridiagonal form of one layout, ready to be evaluated at batches of ω.
 
@@ -210,6 +258,7 @@ class CountingSystem:
     def __init__(self, layout: Layout):
         self.layout = layout
         self._c_args: list | None = None
+        self._c_shapes = None
         self.vehicle_poles_rad_s = np.zeros(0)
         self._nv = len(layout.vehicles)
         self._L = layout.section_length_m
@@ -492,31 +541,30 @@ class CountingSystem:
         return True
 
     def _vehicle_classes(self, layout: Layout) -> None:
-        """Each vehicle's rigid-ground modes and tyre stiffnesses, for the condensation."""
-        # Once per vehicle class (traffic repeats a few classes many times).
-        classes: dict[tuple, int] = {}
+        """Each vehicle's rigid-ground modes, tyre stiffnesses and masses, for the
+        condensation (per class: traffic repeats a few classes many times)."""
+        index: dict[tuple, int] = {}
         reps = []                          # one vehicle of each class
+        which = []
         for v in layout.vehicles:
-            if v.parameter_key not in classes:
-                classes[v.parameter_key] = len(reps)
+            k = index.get(v.parameter_key)
+            if k is None:
+                k = index[v.parameter_key] = len(reps)
                 reps.append(v)
-        which = np.array([classes[v.parameter_key] for v in layout.vehicles])
-        modes = [rigid_ground_modes(v) for v in reps]
-        lam2_class = np.array([lam2 for lam2, _ in modes])
-        om2 = lam2_class[which]
-        # mass-normalised modes at the two wheel DOFs
-        phi_all = np.array([phi for _, phi in modes])[which]
-        phi_c = phi_all[:, :2, :]
-        ka = np.array([(v.tyre_stiffness_1, v.tyre_stiffness_2) for v in reps])[which]
-        poles = np.sort(np.sqrt(np.clip(lam2_class, 0.0, None)).ravel())
-        self.vehicle_poles_rad_s = poles[np.concatenate(([True], np.diff(poles) > 0))]
+            which.append(k)
+        tab = _class_tables(tuple(index), reps)
+        which = np.array(which)
+        self.vehicle_poles_rad_s = tab.poles
+        om2, phi_all, ka = tab.om2[which], tab.phi[which], tab.ka[which]
         #: Per vehicle in the model: ω² of its rigid-ground modes (rad²/s², (nv, 4)), the
         #: mass-normalised shapes ((nv, 4, 4), columns) and the tyre stiffnesses (N/m).
         self.vehicle_modes = (om2, phi_all, ka)
+        #: Per vehicle: wheel masses, body mass (kg) and pitch inertia (kg·m²), (nv, 4).
+        self.vehicle_masses = tab.mass[which]
         self._ka, self._om2 = ka, om2
         # F carries det A = det M_vv · Π (ω_k² − ω²); the constant factor is dropped.
-        self._phiphi = phi_c[:, :, None, :] * phi_c[:, None, :, :]      # (nv, 2, 2, 4)
-        self._phi_wheels = phi_c                                          # (nv, 2, 4)
+        self._phiphi = tab.phiphi[which]                                  # (nv, 2, 2, 4)
+        self._phi_wheels = phi_all[:, :2, :]                              # (nv, 2, 4)
 
     def node_values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Physical node deflections w (m) and slopes θ (rad) from vectors of stored unknowns.
@@ -669,6 +717,30 @@ class CountingSystem:
         grounded = (wn < 0) | (lay.node_is_support[np.clip(wn, 0, None)] & (off == 0))
         return grounded.all(axis=1)
 
+    def _shape_arguments(self) -> "_Shapes":
+        """The ``ww_shapes`` struct of this layout (built once; its arrays kept alive here)."""
+        if self._c_shapes is None:
+            lay, nv = self.layout, self._nv
+            Wn, Wl, Wf = self._w_terms
+            Tn, Tl, Tf = self._t_terms
+            goff, group = self._cond_index
+            if nv:
+                lam2, phi, ka = self.vehicle_modes
+                veh = (lay.wheel_node, lay.wheel_offset_m, lam2, phi, ka,
+                       self.decoupled_vehicles.astype(np.int64))
+                vmass = self.vehicle_masses
+            else:
+                ei, ed = np.zeros(1, np.int64), np.zeros(1)
+                veh, vmass = (ei, ed, ed, ed, ed, ei), ed
+            fields = ((lay.n_nodes, Wn.shape[1], Wn, Wl, Wf, Tn, Tl, Tf, group, goff, nv) + veh
+                      + (lay.node_x_m, self._m, vmass))
+            keep = [np.ascontiguousarray(a, dtype=np.int64 if a.dtype.kind in "biu" else float)
+                    if isinstance(a, np.ndarray) else a for a in fields]
+            self._c_shapes_keep = keep
+            self._c_shapes = _Shapes(*[a.ctypes.data if isinstance(a, np.ndarray) else a
+                                       for a in keep])
+        return self._c_shapes
+
     def mode_vectors(self, omegas: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
         """Normalised mode vectors ``[w (m), θ (rad), Y (vehicle DOFs)]`` at simple roots, by
         the kernel (``ww_mode_vectors``): one inverse-iteration solve each with ``rhs``
@@ -677,34 +749,51 @@ class CountingSystem:
         own frequency; a value that is not finite).
 
         Returns:
-            (roots, 2·nodes + 4·vehicles).
+            ((roots, 2·nodes + 4·vehicles), notes on roots solved beside an exactly singular
+            point).
         """
         if _KERNEL is None:
             return None
-        lay, nv, nn = self.layout, self._nv, self.layout.n_nodes
         w = np.ascontiguousarray(np.atleast_1d(np.asarray(omegas, dtype=float)))
         rhs = np.ascontiguousarray(rhs, dtype=float)
-        Wn, Wl, Wf = (np.ascontiguousarray(a) for a in self._w_terms)
-        Tn, Tl, Tf = (np.ascontiguousarray(a) for a in self._t_terms)
-        goff, group = (np.ascontiguousarray(a, dtype=np.int64) for a in self._cond_index)
-        if nv:
-            wn = np.ascontiguousarray(lay.wheel_node, dtype=np.int64)
-            off = np.ascontiguousarray(lay.wheel_offset_m, dtype=float)
-            decoupled = np.ascontiguousarray(self.decoupled_vehicles, dtype=np.int64)
-            lam2, phi, ka = (np.ascontiguousarray(a, dtype=float) for a in self.vehicle_modes)
-        else:
-            wn = decoupled = np.zeros(1, np.int64)
-            off = lam2 = phi = ka = np.zeros(1)
-        out = np.empty((w.size, 2 * nn + 4 * nv))
+        out = np.empty((w.size, 2 * self.layout.n_nodes + 4 * self._nv))
         special = np.zeros(w.size, dtype=np.int64)
-        rc = _KERNEL.modes(ctypes.byref(self._c_arguments()), w.size, w.ctypes.data,
-                           rhs.ctypes.data, nn, Wn.shape[1],
-                           *[a.ctypes.data for a in (Wn, Wl, Wf, Tn, Tl, Tf, group, goff)],
-                           nv, *[a.ctypes.data for a in (wn, off, lam2, phi, ka, decoupled,
-                                                         out, special)])
+        rc = _KERNEL.modes(ctypes.byref(self._c_arguments()), ctypes.byref(self._shape_arguments()),
+                           w.size, w.ctypes.data, rhs.ctypes.data, out.ctypes.data,
+                           special.ctypes.data)
         if rc != 0:
             raise RuntimeError(f"mode vectors in the counting kernel failed with code {rc}")
-        return None if special.any() else out
+        return None if (special > 0).any() else (out, _nudge_notes(w, special))
+
+    def mode_set(self, omegas: np.ndarray, rhs: np.ndarray, x_m: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The modes at simple roots as ``mode_shapes.exact_modes`` reports them, by the kernel
+        in one call (``ww_mode_set``): the mode vectors of :meth:`mode_vectors`, the deflection
+        at the deck points ``x_m`` (m, ascending), the vehicles' DOFs, both scaled so that the
+        largest translation is +1, and the deck's share of the kinetic energy. None where
+        :meth:`mode_vectors` would be.
+
+        Returns:
+            ``(deflection (roots, points) in m, vehicle DOFs (roots, vehicles, 4) in m and rad,
+            bridge energy fraction (roots,), notes)``.
+        """
+        if _KERNEL is None:
+            return None
+        w = np.ascontiguousarray(np.atleast_1d(np.asarray(omegas, dtype=float)))
+        rhs = np.ascontiguousarray(rhs, dtype=float)
+        xs = np.ascontiguousarray(x_m, dtype=float)
+        defl = np.empty((w.size, xs.size))
+        vdofs = np.empty((w.size, self._nv, 4))
+        fraction = np.empty(w.size)
+        special = np.zeros(w.size, dtype=np.int64)
+        rc = _KERNEL.mode_set(ctypes.byref(self._c_arguments()),
+                              ctypes.byref(self._shape_arguments()), w.size, w.ctypes.data,
+                              rhs.ctypes.data, xs.size, xs.ctypes.data, defl.ctypes.data,
+                              vdofs.ctypes.data, fraction.ctypes.data, special.ctypes.data)
+        if rc != 0:
+            raise RuntimeError(f"mode set in the counting kernel failed with code {rc}")
+        return None if (special > 0).any() else (defl, vdofs, fraction,
+                                                  _nudge_notes(w, special))
 
     def solve(self, omegas: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
         """Solve the condensed system K_eff(ω) x = rhs at each ω, or None without the kernel.
@@ -834,7 +923,7 @@ def _cyclic_reduction(D: np.ndarray, E: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 
 #: The kernel's calling convention (``ww_abi_version`` in ``_wwkernel.c``).
-ABI_VERSION = 7
+ABI_VERSION = 8
 _P, _I, _D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
 
 
@@ -852,6 +941,16 @@ class _Layout(ctypes.Structure):
         ("n_terms", _I), ("wt_g", _P), ("wt_l", _P), ("wt_f", _P), ("host", _P),
         ("phi_w", _P),
         ("ng", _I), ("gsize", _P), ("pole_near", _D)]
+
+
+class _Shapes(ctypes.Structure):
+    """``ww_shapes`` of ``_wwkernel.c``: what a layout's modes need, field for field."""
+
+    _fields_ = [
+        ("nn", _I), ("M", _I), ("Wn", _P), ("Wl", _P), ("Wf", _P), ("Tn", _P), ("Tl", _P),
+        ("Tf", _P), ("group", _P), ("goff", _P),
+        ("nv", _I), ("wn", _P), ("woff", _P), ("lam2", _P), ("phi", _P), ("ka", _P),
+        ("decoupled", _P), ("node_x", _P), ("mpl", _P), ("vmass", _P)]
 
 
 def _load_kernel(lib: Path | None = None):
@@ -877,8 +976,13 @@ def _load_kernel(lib: Path | None = None):
     fn.argtypes = [ctypes.POINTER(_Layout), _I, _P, _P, _P, _P, _I, _P, _P]
     modes = dll.ww_mode_vectors
     modes.restype = ctypes.c_int
-    modes.argtypes = [ctypes.POINTER(_Layout), _I, _P, _P, _I, _I] + [_P] * 8 + [_I] + [_P] * 8
+    modes.argtypes = [ctypes.POINTER(_Layout), ctypes.POINTER(_Shapes), _I, _P, _P, _P, _P]
     fn.modes = modes
+    mode_set = dll.ww_mode_set
+    mode_set.restype = ctypes.c_int
+    mode_set.argtypes = [ctypes.POINTER(_Layout), ctypes.POINTER(_Shapes), _I, _P, _P, _I,
+                         _P, _P, _P, _P, _P]
+    fn.mode_set = mode_set
     index = dll.ww_index_maps
     index.restype = ctypes.c_int
     index.argtypes = [_I, _P, _P, _P, _P, _I, _P, _P, _D, _I, _P, _P, _P]

@@ -90,9 +90,10 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     nn = layout.n_nodes
     if nrhs == 1:
         # Simple roots, the common case: the kernel does all of what follows in one call.
-        V = cs.mode_vectors(omegas[starts], rhs[:, :, 0])
-        if V is not None:
-            return V[:, :nn], V[:, nn:2 * nn], V[:, 2 * nn:].reshape(V.shape[0], nv, 4), []
+        got = cs.mode_vectors(omegas[starts], rhs[:, :, 0])
+        if got is not None:
+            V, notes = got
+            return V[:, :nn], V[:, nn:2 * nn], V[:, 2 * nn:].reshape(V.shape[0], nv, 4), notes
     x = cs.solve(omegas[starts], rhs)
     if x is None:
         return None
@@ -213,6 +214,24 @@ def deck_kinetic_energy(w: np.ndarray, th: np.ndarray, dF: np.ndarray, L: np.nda
     return -(q @ (mpl * L))
 
 
+#: Seed of the right-hand sides of inverse iteration: fixed, so that shapes (of repeated roots
+#: above all) are reproducible.
+START_SEED = 20240531
+_START_POOL = np.zeros(0)
+
+
+def start_vectors(n: int) -> np.ndarray:
+    """The first ``n`` draws of the standard normal stream seeded with :data:`START_SEED`
+    (what ``np.random.default_rng(START_SEED).standard_normal(n)`` gives), from a pool kept
+    between calls: a generator costs more to build than a node's whole mode solve."""
+    global _START_POOL
+    if _START_POOL.size < n:
+        _START_POOL = np.random.default_rng(START_SEED).standard_normal(max(n, 2 * _START_POOL.size,
+                                                                            4096))
+        _START_POOL.setflags(write=False)
+    return _START_POOL[:n]
+
+
 def exact_modes(layout: Layout, cs: CountingSystem | None, omegas: np.ndarray,
                 multiplicity: np.ndarray, n_samples: int = 201) -> tuple[list[Mode], list[str]]:
     """Modes (shapes, vehicle amplitudes, energy fractions) at the given roots (rad/s).
@@ -225,9 +244,46 @@ def exact_modes(layout: Layout, cs: CountingSystem | None, omegas: np.ndarray,
         multiplicity: multiplicity of each entry.
         n_samples: deck points at which the deflection is sampled (uniform, both ends included).
     """
-    rng = np.random.default_rng(20240531)   # fixed: shapes of repeated roots are reproducible
     if omegas.size == 0:
         return [], []
+    x = np.linspace(0.0, layout.node_x_m[-1], n_samples)
+    got = None
+    if cs is not None and int(multiplicity.max()) == 1:
+        # Simple roots, the common case: the kernel does everything below in one call, with
+        # the right-hand sides the general path would draw.
+        got = cs.mode_set(omegas, start_vectors(omegas.size * cs.n_unknowns).reshape(
+            omegas.size, cs.n_unknowns), x)
+    if got is not None:
+        defl, veh, fraction, problems = got
+    else:
+        defl, veh, fraction, problems = _general_modes(layout, cs, omegas, multiplicity, x)
+    ids = tuple(v.id for v in layout.vehicles)
+    modes = []
+    for k in range(omegas.size):
+        om = float(omegas[k])
+        frac = float(fraction[k])
+        modes.append(Mode(
+            omega_rad_s=om,
+            frequency_hz=om / (2.0 * np.pi),
+            bridge_energy_fraction=frac,
+            kind="bridge" if frac >= BRIDGE_DOMINATED_FRACTION else "vehicle",
+            x_m=x,
+            deflection=defl[k],
+            vehicle_ids=ids,
+            vehicle_dofs=veh[k],
+            multiplicity=int(multiplicity[k]),
+        ))
+    return modes, problems
+
+
+def _general_modes(layout: Layout, cs: CountingSystem | None, omegas: np.ndarray,
+                   multiplicity: np.ndarray, x: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """What ``CountingSystem.mode_set`` gives (deflection at ``x``, vehicle DOFs, energy
+    fraction) for any roots, repeated ones and decoupled vehicles included, and without the
+    kernel: null vectors of the condensed system, else of the uncondensed banded one; then
+    the energies, the sampled shapes and the scale here."""
+    rng = np.random.default_rng(START_SEED)
     got = condensed_null_vectors(cs, omegas, multiplicity, rng) if cs is not None else None
     if got is not None:
         w, th, veh, problems = got
@@ -253,7 +309,6 @@ def exact_modes(layout: Layout, cs: CountingSystem | None, omegas: np.ndarray,
     fraction = t_bridge / (t_bridge + t_veh)
 
     # Deflection on the sample grid, from the exact shape of the sections that hold samples.
-    x = np.linspace(0.0, layout.node_x_m[-1], n_samples)
     sec = np.clip(np.searchsorted(layout.node_x_m, x, side="right") - 1, 0, L.size - 1)
     xs = x - layout.node_x_m[sec]
     held, at = np.unique(sec, return_inverse=True)
@@ -267,23 +322,4 @@ def exact_modes(layout: Layout, cs: CountingSystem | None, omegas: np.ndarray,
     trans = np.concatenate([defl, veh[:, :, :3].reshape(nm, -1)], axis=1)
     peak = trans[np.arange(nm), np.argmax(np.abs(trans), axis=1)]
     peak = np.where(peak == 0.0, 1.0, peak)
-    defl = defl / peak[:, None]
-    veh = veh / peak[:, None, None]
-
-    ids = tuple(v.id for v in layout.vehicles)
-    modes = []
-    for k in range(nm):
-        om = float(omegas[k])
-        frac = float(fraction[k])
-        modes.append(Mode(
-            omega_rad_s=om,
-            frequency_hz=om / (2.0 * np.pi),
-            bridge_energy_fraction=frac,
-            kind="bridge" if frac >= BRIDGE_DOMINATED_FRACTION else "vehicle",
-            x_m=x,
-            deflection=defl[k],
-            vehicle_ids=ids,
-            vehicle_dofs=veh[k],
-            multiplicity=int(multiplicity[k]),
-        ))
-    return modes, problems
+    return defl / peak[:, None], veh / peak[:, None, None], fraction, problems

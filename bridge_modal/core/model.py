@@ -178,8 +178,13 @@ class Vehicle:
         return _PARAMETERS_OF(self)
 
     def moved_to(self, x: float) -> "Vehicle":
-        """The same vehicle with wheel 1 at ``x`` (m)."""
-        return Vehicle(id=self.id, x=x, **self.parameters())
+        """The same vehicle with wheel 1 at ``x`` (m). Only ``x`` is checked (the parameters
+        were, when this vehicle was made), and the copy shares the parameter key: traffic
+        moves the same vehicles layout after layout."""
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        object.__setattr__(new, "x", _finite(f"vehicle {self.id!r}: x", x))
+        return new
 
 
 @dataclass(frozen=True)

@@ -82,6 +82,22 @@ class RootSet:
     problems: list[str] = field(default_factory=list)
 
 
+def _off_poles(omegas: np.ndarray, avoid: np.ndarray | None) -> np.ndarray:
+    """``omegas`` (rad/s) with those within POLE_CLEARANCE of a pole in ``avoid`` (sorted)
+    moved that far from it. Bracketing points are ours to choose: keep them off the vehicles'
+    rigid-ground frequencies, where the condensed vehicle stiffness is nearly singular and
+    the elimination loses digits."""
+    omegas = np.asarray(omegas, dtype=float)
+    if avoid is None or avoid.size == 0 or omegas.size == 0:
+        return omegas
+    i = np.clip(np.searchsorted(avoid, omegas), 1, avoid.size) - 1
+    for pole in (avoid[i], avoid[np.minimum(i + 1, avoid.size - 1)]):
+        close = np.abs(omegas - pole) < POLE_CLEARANCE * pole
+        side = np.where(omegas >= pole, 1.0, -1.0)
+        omegas = np.where(close, pole * (1.0 + side * POLE_CLEARANCE), omegas)
+    return omegas
+
+
 class _Points:
     """Evaluated trial points, kept sorted by ω."""
 
@@ -100,16 +116,8 @@ class _Points:
         """Evaluate ``omegas`` (rad/s; moved off the poles if ``keep_off_poles``) and
         ``exact`` (taken as given) in one batch."""
         omegas = np.asarray(omegas, dtype=float)
-        if keep_off_poles and self._avoid is not None and self._avoid.size:
-            # Initial bracketing points are ours to choose: keep them off the vehicles'
-            # rigid-ground frequencies, where the condensed vehicle stiffness is nearly
-            # singular and the elimination loses digits.
-            i = np.clip(np.searchsorted(self._avoid, omegas), 1, self._avoid.size) - 1
-            near = [self._avoid[i], self._avoid[np.minimum(i + 1, self._avoid.size - 1)]]
-            for pole in near:
-                close = np.abs(omegas - pole) < POLE_CLEARANCE * pole
-                side = np.where(omegas >= pole, 1.0, -1.0)
-                omegas = np.where(close, pole * (1.0 + side * POLE_CLEARANCE), omegas)
+        if keep_off_poles:
+            omegas = _off_poles(omegas, self._avoid)
         if exact is not None:
             omegas = np.concatenate([omegas, np.asarray(exact, dtype=float)])
         omegas = np.unique(omegas)
@@ -171,7 +179,7 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
     """
     if sum(a is not None for a in (n_modes, omega_max, windows)) != 1:
         raise ValueError("give exactly one of n_modes, omega_max and windows")
-    pts = _Points(evaluate, None if avoid is None else np.asarray(avoid, dtype=float))
+    avoid_arr = None if avoid is None else np.sort(np.asarray(avoid, dtype=float))
     problems: list[str] = []
 
     # ---- 1. bracket -----------------------------------------------------------------------
@@ -189,6 +197,10 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
                                  & (guess_arr[:, None] < win[None, :, 1]), axis=1)]
             if g.size > 1:
                 between = np.sqrt(g[:-1] * g[1:])
+        if isolate is not None:
+            return _windows_compiled(evaluate, isolate, win, between, guess_arr, avoid_arr)
+    pts = _Points(evaluate, avoid_arr)
+    if windows is not None:
         pts.add(between, exact=win.ravel())       # the proof needs J exactly at the ends
         inside = sum(int(pts.j[pts.w == b][0] - pts.j[pts.w == a][0]) for a, b in win)
         if inside > MAX_ROOTS:
@@ -317,6 +329,60 @@ def _proved_limit(pts: _Points, win: np.ndarray | None, omega_max: float | None
     return float(omega_max), int(pts.j[np.searchsorted(pts.w, omega_max)])
 
 
+def _isolated_roots(out: Isolated) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Roots (repeated ones repeated), their multiplicities and the notes of an isolation."""
+    problems: list[str] = []
+    if out.fallbacks:
+        problems.append(f"{out.fallbacks} root(s) finished by bisection on the count alone (F "
+                        "too noisy for the secant to converge, or a bracket at round-off)")
+    if out.at_zero:
+        problems.append(f"{out.at_zero} root(s) at ω = 0: the count holds a mode with ω² ≤ 0 "
+                        "(a mechanism, or a vehicle singular to round-off)")
+    if out.beyond_capacity:
+        problems.append(f"{out.beyond_capacity} root(s) found but not returned")
+    return (np.repeat(out.omegas, out.multiplicity),
+            np.repeat(out.multiplicity, out.multiplicity), problems)
+
+
+def _windows_compiled(evaluate: Evaluator, isolate: Callable[..., Isolated], win: np.ndarray,
+                      between: np.ndarray, guess_arr: np.ndarray | None,
+                      avoid: np.ndarray | None) -> RootSet:
+    """Every root inside the windows ``win`` (rad/s, sorted, disjoint) when the kernel
+    isolates: one batch at the window ends (taken exactly: the proof needs J there) and at
+    ``between`` (points between the guesses, kept off the poles ``avoid``), then ``isolate``
+    on every stretch of a window where the count steps. The same brackets and proof as the
+    general path, without its bookkeeping (this is the node's re-solve)."""
+    between = _off_poles(between, avoid)
+    pos = np.unique(np.concatenate([win.ravel(), between]))
+    pos = pos[pos > 0]
+    ev = evaluate(pos)
+    # ω = 0 heads the points as in _Points (J = 0; F is not used there).
+    w = np.concatenate([[0.0], pos])
+    j = np.concatenate([[0], ev.count])
+    logf = np.concatenate([[np.nan], ev.log_abs_f])
+    sign = np.concatenate([[0.0], ev.sign_f])
+    ia, ib = np.searchsorted(w, win[:, 0]), np.searchsorted(w, win[:, 1])
+    inside = int(np.sum(j[ib] - j[ia]))
+    if inside > MAX_ROOTS:
+        raise BridgeModalError(f"windows_hz: they hold {inside} modes; at most {MAX_ROOTS} "
+                               "in one solve")
+    in_window = np.zeros(w.size - 1, dtype=bool)
+    for a, b in zip(ia, ib):
+        in_window[a:b] = True
+    k = np.flatnonzero(in_window & (j[1:] > j[:-1]))
+    out = isolate(Evaluation(w[k], j[k], logf[k], sign[k]),
+                  Evaluation(w[k + 1], j[k + 1], logf[k + 1], sign[k + 1]),
+                  guess_arr if guess_arr is not None else np.zeros(0), 2 ** 62,
+                  VERIFY_TOLERANCE, MULTIPLE_ROOT_TOLERANCE)
+    omegas, mult, problems = _isolated_roots(out)
+    non_monotone = bool(np.any(np.diff(j) < 0)) or out.non_monotone
+    if non_monotone:
+        problems.append("the eigenvalue count decreased somewhere: ill-conditioned layout")
+    verified = inside == omegas.size and not non_monotone and not out.beyond_capacity
+    return RootSet(omegas, mult, verified, float(win[-1, 1]), inside,
+                   int(pos.size) + out.evaluations, problems)
+
+
 def _isolate_compiled(pts: _Points, isolate: Callable[..., Isolated], n_modes: int | None,
                       win: np.ndarray | None, omega_max: float | None, top_w: float,
                       guess_arr: np.ndarray | None, wanted: Callable, in_scope: Callable
@@ -334,17 +400,7 @@ def _isolate_compiled(pts: _Points, isolate: Callable[..., Isolated], n_modes: i
                   n_modes if n_modes is not None else 2 ** 62, VERIFY_TOLERANCE,
                   MULTIPLE_ROOT_TOLERANCE)
     pts.n_evals += out.evaluations
-    omegas = np.repeat(out.omegas, out.multiplicity)
-    mult = np.repeat(out.multiplicity, out.multiplicity)
-    problems: list[str] = []
-    if out.fallbacks:
-        problems.append(f"{out.fallbacks} root(s) finished by bisection on the count alone (F "
-                        "too noisy for the secant to converge, or a bracket at round-off)")
-    if out.at_zero:
-        problems.append(f"{out.at_zero} root(s) at ω = 0: the count holds a mode with ω² ≤ 0 "
-                        "(a mechanism, or a vehicle singular to round-off)")
-    if out.beyond_capacity:
-        problems.append(f"{out.beyond_capacity} root(s) found but not returned")
+    omegas, mult, problems = _isolated_roots(out)
     if win is not None or omega_max is not None:
         limit, count = _proved_limit(pts, win, omega_max)
     elif out.omegas.size:

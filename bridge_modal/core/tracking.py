@@ -65,41 +65,58 @@ def deck_mass_weights(bridge: Bridge, x_m: np.ndarray) -> np.ndarray:
     return w * np.asarray(bridge.mass_per_length)[span]
 
 
+class Tracker:
+    """Tracking against one set of bare modes: what depends on them alone (mass weights,
+    mass-orthonormal shapes, close pairs) is computed once, for a monitor that matches every
+    layout against the same bare bridge."""
+
+    def __init__(self, bridge: Bridge, bare: Sequence[Mode]):
+        self.bare = tuple(bare)
+        self._nb = len(self.bare)
+        if self._nb == 0:
+            return
+        x = self.bare[0].x_m
+        mw = deck_mass_weights(bridge, x)
+        B = np.array([m.deflection for m in self.bare])             # (nb, S)
+        # Mass-orthonormal bare shapes, weighted for the cosines.
+        self._bw = B / np.sqrt(np.einsum("ks,s,ks->k", B, mw, B))[:, None] * mw
+        self._mw = mw
+        groups = _close_groups(np.array([m.frequency_hz for m in self.bare]))
+        self._pairs = [g for g in groups if len(g) > 1]
+
+    def match(self, loaded: Sequence[Mode]) -> TrackedModes:
+        """Match each bare mode to the loaded mode that carries most of its shape (see the
+        module doc); ``loaded`` sampled at the bare modes' deck points."""
+        nb, nl = self._nb, len(loaded)
+        if nb == 0 or nl == 0:
+            return TrackedModes(np.full(nb, np.nan), np.zeros(nb), np.full(nb, -1))
+        L = np.array([m.deflection for m in loaded])           # (nl, S)
+        if L.shape[1] != self._bw.shape[1]:
+            raise ValueError("bare and loaded modes are sampled at different deck points")
+        norm2 = np.einsum("js,s,js->j", L, self._mw, L)
+        c2 = (self._bw @ L.T) ** 2 / np.maximum(norm2, 1e-300)[None, :]   # (nb, nl) cos²
+        for g in self._pairs:
+            # A near-repeated bare pair is scored by its subspace: a load may rotate it.
+            c2[g] = c2[g].sum(axis=0)
+        share = np.array([m.bridge_energy_fraction for m in loaded])
+        w = c2 * share[None, :]
+        idx = np.full(nb, -1)
+        score = np.zeros(nb)
+        used = np.zeros(nl, bool)
+        for flat in np.argsort(-w, axis=None):
+            k, j = divmod(int(flat), nl)
+            if w[k, j] < MIN_SCORE:
+                break
+            if idx[k] < 0 and not used[j]:
+                idx[k], score[k], used[j] = j, w[k, j], True
+        freqs = np.array([loaded[j].frequency_hz if j >= 0 else np.nan for j in idx])
+        return TrackedModes(freqs, score, idx)
+
+
 def track(bridge: Bridge, bare: Sequence[Mode], loaded: Sequence[Mode]) -> TrackedModes:
     """Match each bare mode to the loaded mode that carries most of its shape (see module
     doc). Both must be sampled at the same deck points (same ``n_samples``)."""
-    nb, nl = len(bare), len(loaded)
-    if nb == 0 or nl == 0:
-        return TrackedModes(np.full(nb, np.nan), np.zeros(nb), np.full(nb, -1))
-    x = bare[0].x_m
-    mw = deck_mass_weights(bridge, x)
-    B = np.array([m.deflection for m in bare])             # (nb, S)
-    L = np.array([m.deflection for m in loaded])           # (nl, S)
-    if L.shape[1] != B.shape[1]:
-        raise ValueError("bare and loaded modes are sampled at different deck points")
-    # Mass-orthonormal bare shapes; a near-repeated bare pair is scored by its subspace.
-    Bn = B / np.sqrt(np.einsum("ks,s,ks->k", B, mw, B))[:, None]
-    Ln = L / np.sqrt(np.maximum(np.einsum("js,s,js->j", L, mw, L), 1e-300))[:, None]
-    c2 = (Bn * mw) @ Ln.T                                   # (nb, nl) cosines
-    c2 = c2 ** 2
-    f_bare = np.array([m.frequency_hz for m in bare])
-    groups = _close_groups(f_bare)
-    for g in groups:
-        if len(g) > 1:
-            c2[g] = c2[g].sum(axis=0)
-    share = np.array([m.bridge_energy_fraction for m in loaded])
-    w = c2 * share[None, :]
-    idx = np.full(nb, -1)
-    score = np.zeros(nb)
-    used = np.zeros(nl, bool)
-    for flat in np.argsort(-w, axis=None):
-        k, j = divmod(int(flat), nl)
-        if w[k, j] < MIN_SCORE:
-            break
-        if idx[k] < 0 and not used[j]:
-            idx[k], score[k], used[j] = j, w[k, j], True
-    freqs = np.array([loaded[j].frequency_hz if j >= 0 else np.nan for j in idx])
-    return TrackedModes(freqs, score, idx)
+    return Tracker(bridge, bare).match(loaded)
 
 
 def _close_groups(f: np.ndarray, rel: float = 1e-3) -> list[list[int]]:

@@ -30,7 +30,7 @@ import numpy as np
 from bridge_modal.core.indices import traffic_compensated, viinf_percent
 from bridge_modal.core.model import VEHICLE_PARAMETER_KEYS, Bridge, Scenario, Vehicle
 from bridge_modal.core.results import ModalResult
-from bridge_modal.core.tracking import track
+from bridge_modal.core.tracking import Tracker
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.identified import parse_identified
 from bridge_modal.io.plausible import check_bridge, check_vehicle
@@ -217,6 +217,7 @@ class TrafficState:
     _pruned_at: float = -math.inf
     defaulted: set[str] = field(default_factory=set)
     _new_defaults: dict[str, float] = field(default_factory=dict)
+    _templates: dict[str, tuple[dict, Vehicle]] = field(default_factory=dict)
 
     def update_parameters(self, vid: str, values: Mapping[str, str],
                           stamp_s: float | None = None) -> None:
@@ -255,6 +256,7 @@ class TrafficState:
         for v in old:
             del self._seen[v]
             self.params.pop(v, None)
+            self._templates.pop(v, None)
             self.defaulted.discard(v)
             self._new_defaults.pop(v, None)
 
@@ -292,7 +294,11 @@ class TrafficState:
                 if vid not in self.defaulted:
                     self.defaulted.add(vid)
                     self._new_defaults[vid] = -math.inf if stamp_s is None else stamp_s
-            vehicles.append(Vehicle(id=vid, x=float(x), **params))
+            # One validated vehicle per id and parameter set, moved for each layout.
+            made = self._templates.get(vid)
+            if made is None or made[0] is not params:
+                made = self._templates[vid] = (params, Vehicle(id=vid, x=0.0, **params))
+            vehicles.append(made[1].moved_to(float(x)))
         return Scenario(self.bridge, tuple(vehicles))
 
     def changed(self, scenario: Scenario) -> bool:
@@ -422,6 +428,7 @@ class Predictor:
         self.modes = modes
         bare = solve(Scenario(bridge), modes=modes, n_samples=self.SAMPLES)
         self._bare_modes = bare.modes
+        self._tracker = Tracker(bridge, bare.modes)
         self.bare_hz = tuple(float(f) for f in bare.frequencies_hz)
         # Windows around the bare frequencies, merged where they overlap.
         wins: list[list[float]] = []
@@ -442,7 +449,7 @@ class Predictor:
                          for p in x_m])
 
     def _answer(self, result: ModalResult) -> tuple[float, ...] | None:
-        t = track(self.bridge, self._bare_modes, result.modes)
+        t = self._tracker.match(result.modes)
         if not (result.count_verified and t.complete):
             return None
         self._last = result

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from bridge_modal import BridgeModalError
+from bridge_modal.core.model import Vehicle
 from bridge_modal.monitoring import (SolveSchedule, TrafficState, compare, parse_parameters,
                                      validate_measured)
 from conftest import ANCHOR_VEHICLE, anchor_bridge
@@ -59,6 +60,13 @@ def test_change_detection():
     t.update_parameters("A", {**{k: repr(v) for k, v in ANCHOR_VEHICLE.items()},
                               "body_mass": "25000"})
     assert t.changed(t.scenario(["A"], [10.0]))
+    # Each layout's vehicle is the announced one at the reported place, new parameters
+    # included, and a bad position is refused naming the vehicle.
+    v = t.scenario(["A"], [12.5]).vehicles[0]
+    assert (v.x, v.body_mass, v.wheelbase) == (12.5, 25000.0, ANCHOR_VEHICLE["wheelbase"])
+    assert v == Vehicle(id="A", x=12.5, **{**ANCHOR_VEHICLE, "body_mass": 25000.0})
+    with pytest.raises(BridgeModalError, match="vehicle 'A': x: must be finite"):
+        t.scenario(["A"], [float("nan")])
 
 
 @pytest.mark.parametrize("values, needle", [

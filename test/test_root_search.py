@@ -291,18 +291,21 @@ def test_start_vectors_are_the_seeded_stream():
 
 def test_a_root_on_an_exactly_singular_point_is_solved_beside_it():
     # The polish can land on an ω where a pivot is exactly 0 (F = 0, sign 0): no solve exists
-    # there. The kernel solves at ω·(1 + 1e-13) and says so, as the banded path does; the
-    # shape itself is checked against that path in the test above ("bare", 12 modes).
-    from bridge_modal.core.mode_shapes import start_vectors
+    # there. The kernel solves at ω·(1 + 1e-13) and says so, as the banded path does.
+    from bridge_modal.core.mode_shapes import _general_modes, start_vectors
     sc = MODE_SET_CASES["bare"]
-    cs = CountingSystem(build_layout(sc))
-    r = solve(sc, modes=12)
-    om = r.omegas_rad_s
-    singular = cs.evaluate(om).sign_f == 0
-    assert singular.sum() == 1          # the precondition: this root is such a point
-    got = cs.mode_set(om, start_vectors(om.size * cs.n_unknowns).reshape(om.size, -1),
-                      np.linspace(0.0, 60.0, 31))
+    lay = build_layout(sc)
+    cs = CountingSystem(lay)
+    om = solve(sc, modes=12).omegas_rad_s
+    near = om[11] + np.arange(-3000, 3001) * np.spacing(om[11])
+    zero = near[cs.evaluate(near).sign_f == 0]
+    assert zero.size                    # the count meets an exactly zero pivot by this root
+    om[11] = zero[0]
+    x = np.linspace(0.0, 100.0, 51)
+    got = cs.mode_set(om, start_vectors(om.size * cs.n_unknowns).reshape(om.size, -1), x)
     assert got is not None and np.all(np.isfinite(got[0]))
-    assert got[3] == [f"K(ω) exactly singular at ω = {om[singular][0]:.12g} rad/s; "
+    assert got[3] == [f"K(ω) exactly singular at ω = {zero[0]:.12g} rad/s; "
                       "solved at ω·(1 + 1e-13)"]
-    assert list(r.problems) == got[3]
+    d0 = _general_modes(lay, None, om, np.ones(om.size, int), x)[0]
+    flip = np.where(np.einsum("ks,ks->k", got[0], d0) < 0, -1.0, 1.0)
+    np.testing.assert_allclose(got[0], d0 * flip[:, None], atol=1e-7)

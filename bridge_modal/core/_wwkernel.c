@@ -563,7 +563,16 @@ static int take(ww_search *c, const ww_point *p, ww_point *a, ww_point *b, int64
 
 #define POLISH_MAX 100
 #define SPLIT_MAX 8
-#define DEFLATE_MAX 8
+/* Roots divided out of F on each side of a piece. Cars of one class pile dozens of body modes
+ * up just below their rigid-ground frequency; undivided, such a pile 1e-4 away curves F across a
+ * piece like one root of high multiplicity, and the secant crawls (8 per side: 8–12 steps per
+ * root on 20 × 40 m with 100 vehicles; 64: 3–4). */
+#define DEFLATE_MAX 64
+/* A piece narrower than this (relative) is narrow: regula falsi on its ends, with the other
+ * pieces divided out, is a better start than a warm guess (the roots of a pile move by more
+ * than their gaps when the traffic moves), and its far end gives the first slope. */
+#define NARROW_PIECE 1e-5
+#define ESTIMATE_SWEEPS 2
 
 /* One root in [a, b] (J(a) = ja, J(b) = ja + 1); guess inside or NaN. */
 static int polish_one(ww_search *c, ww_point a, ww_point b, int64_t ja, double guess,
@@ -681,11 +690,11 @@ static double guess_inside(const double *g, int64_t n, double a, double b) {
 
 /* Every root in the brackets (ascending, disjoint), each bracket given with its ends'
  * evaluations, and the guesses (ascending; a warm start's previous roots), each piece
- * starting from the first guess inside it; brackets and pieces whose J(lo) >= j_stop are
- * skipped. First every bracket is split until each piece holds one root (or a repeated
- * one); then the pieces are polished
- * in ascending order, each with the roots found below it and the estimates above it (the
- * guess inside each piece, else its midpoint) divided out of F. Writes each distinct root,
+ * starting from the first guess inside it (a wide piece; a narrow one starts cold);
+ * brackets and pieces whose J(lo) >= j_stop are skipped. First every bracket is split until
+ * each piece holds one root (or a repeated one); then the pieces are polished in ascending
+ * order, each with the roots found below it and the estimates above it (see "estimates"
+ * below) divided out of F, up to DEFLATE_MAX on each side. Writes each distinct root,
  * its multiplicity and the top of its bracket (ω and J there); stats = evaluations, roots
  * finished by bisection alone, whether the count ever decreased, roots beyond capacity,
  * roots at ω = 0. Returns -3 after max_evals evaluations. */
@@ -763,8 +772,33 @@ int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi
             stack[sp++] = (ww_bracket){br.a, upper};
         }
     }
-    /* ---- polish ---- */
+    /* ---- estimates of every piece's root, for the deflation lists ---- *
+     * A narrow piece: regula falsi on its ends with the other pieces' estimates divided out
+     * (two sweeps, no evaluation). A wide one: its guess, else its midpoint. In a pile of
+     * roots a midpoint is as far off as the gaps, and a warm guess often farther. */
+    double *est = malloc(sizeof(double) * (n_pieces > 0 ? n_pieces : 1));
     double near[2 * DEFLATE_MAX];
+    if (!est) rc = -2;
+    for (int64_t k = 0; k < n_pieces && rc == 0; k++) {
+        const ww_piece *pc = &piece[k];
+        est[k] = pc->fixed ? pc->value : isfinite(pc->guess) ? pc->guess
+                 : 0.5 * (pc->br.a.x + pc->br.b.x);
+    }
+    for (int sweep = 0; sweep < ESTIMATE_SWEEPS && rc == 0; sweep++)
+        for (int64_t k = 0; k < n_pieces; k++) {
+            const ww_piece *pc = &piece[k];
+            if (pc->fixed || pc->br.b.x - pc->br.a.x > NARROW_PIECE * pc->br.b.x
+                || pc->br.a.x <= 0.0 || !isfinite(pc->br.a.lf) || !isfinite(pc->br.b.lf))
+                continue;
+            int nd = 0;
+            for (int64_t i = k < DEFLATE_MAX ? 0 : k - DEFLATE_MAX;
+                 i < n_pieces && i <= k + DEFLATE_MAX; i++)
+                if (i != k) near[nd++] = est[i];
+            double rho = f_ratio(&pc->br.b, &pc->br.a, (ww_deflate){near, nd});  /* G(a)/G(b) */
+            double x = pc->br.b.x - (pc->br.b.x - pc->br.a.x) / (1.0 - rho);
+            if (isfinite(x) && x > pc->br.a.x && x < pc->br.b.x) est[k] = x;
+        }
+    /* ---- polish ---- */
     for (int64_t k = 0; k < n_pieces && rc == 0; k++) {
         const ww_piece *pc = &piece[k];
         double r = pc->value;
@@ -772,12 +806,11 @@ int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi
             int nd = 0;
             for (int64_t i = n - DEFLATE_MAX < 0 ? 0 : n - DEFLATE_MAX; i < n; i++)
                 near[nd++] = root[i];
-            for (int64_t i = k + 1; i < n_pieces && i <= k + DEFLATE_MAX; i++) {
-                const ww_bracket *up = &piece[i].br;
-                near[nd++] = isfinite(piece[i].guess) ? piece[i].guess
-                             : piece[i].fixed ? piece[i].value : 0.5 * (up->a.x + up->b.x);
-            }
-            rc = polish_one(&c, pc->br.a, pc->br.b, pc->br.a.j, pc->guess,
+            for (int64_t i = k + 1; i < n_pieces && i <= k + DEFLATE_MAX; i++)
+                near[nd++] = est[i];
+            /* A narrow piece starts as a cold one (see NARROW_PIECE). */
+            double start = pc->br.b.x - pc->br.a.x > NARROW_PIECE * pc->br.b.x ? pc->guess : NAN;
+            rc = polish_one(&c, pc->br.a, pc->br.b, pc->br.a.j, start,
                             (ww_deflate){near, nd}, tol, &r);
             if (rc) break;
         }
@@ -790,6 +823,7 @@ int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi
     }
     free(stack);
     free(piece);
+    free(est);
     work_free(&c.ws);
     *n_out = n;
     stats[0] = c.evals; stats[1] = c.fallback; stats[2] = c.non_monotone; stats[3] = c.failed;

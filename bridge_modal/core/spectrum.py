@@ -218,7 +218,8 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
             if g.size:
                 pts.add(np.concatenate([[g[0] * 0.8], np.sqrt(g[:-1] * g[1:])]))
         else:
-            pts.add(_grid(omega_max, max(8, 2 * int(pts.j[-1])) if isolate is None else 8))
+            if isolate is None:
+                pts.add(_grid(omega_max, max(8, 2 * int(pts.j[-1]))))
         top_w = omega_max
     else:
         assert n_modes is not None
@@ -231,10 +232,10 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
             if pts.w[-1] > 1e12 * omega_scale:
                 raise RuntimeError("count does not grow: no roots found")
         top_w = pts.w[np.argmax(pts.j >= n_modes)]
-        if guess_arr is None:
-            # The compiled isolation splits a bracket into as many pieces as it holds roots,
-            # one evaluation at a time: a coarse grid is enough to start it.
-            pts.add(_grid(top_w, max(8, 2 * n_modes) if isolate is None else 8))
+        if guess_arr is None and isolate is None:
+            # (The compiled isolation splits a bracket into as many pieces as it holds roots,
+            # one evaluation at a time: the doubling points are start enough for it.)
+            pts.add(_grid(top_w, max(8, 2 * n_modes)))
 
     def wanted(jlo: np.ndarray) -> np.ndarray:
         return jlo < n_modes if n_modes is not None else np.ones(jlo.shape, bool)

@@ -234,6 +234,7 @@ def test_the_kernel_mode_vectors_equal_the_general_path(name):
     slow = condensed_null_vectors(cs, om, np.ones(om.size, int), np.random.default_rng(4))
     for a, b in zip(fast[:3], slow[:3]):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+    assert fast[3] == slow[3]           # a root on an exactly singular point: the same note
 
 
 MODE_SET_CASES = dict(SCENARIOS, **{

@@ -97,6 +97,17 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     x = cs.solve(omegas[starts], rhs)
     if x is None:
         return None
+    notes: list[str] = []
+    for k in np.flatnonzero(~np.all(np.isfinite(x), axis=(1, 2))):
+        # A root polished onto an exactly zero pivot (F = 0 there) has no solve: solve just
+        # beside it, as null_vectors and the kernel do.
+        for nudge in (1e-13, 1e-11):
+            xk = cs.solve(omegas[starts[k]:starts[k] + 1] * (1.0 + nudge), rhs[k:k + 1])[0]
+            if np.all(np.isfinite(xk)):
+                x[k] = xk
+                notes.append(f"K(ω) exactly singular at ω = {omegas[starts[k]]:.12g} rad/s; "
+                             f"solved at ω·(1 + {nudge:g})")
+                break
     wn, off = layout.wheel_node, layout.wheel_offset_m
     if nv:
         lam2, phi, ka = cs.vehicle_modes        # (nv, 4), (nv, 4, 4), (nv, 2)
@@ -153,7 +164,7 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
             _, _, vt = np.linalg.svd(cand, full_matrices=False)
             rows.extend(vt[:m - len(own)])
     V = np.array(rows)
-    return V[:, :nn], V[:, nn:2 * nn], V[:, 2 * nn:].reshape(V.shape[0], nv, 4), []
+    return V[:, :nn], V[:, nn:2 * nn], V[:, 2 * nn:].reshape(V.shape[0], nv, 4), notes
 
 
 def _section_coefficients(ends: np.ndarray, beta: np.ndarray, L: np.ndarray) -> np.ndarray:

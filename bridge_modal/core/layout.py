@@ -103,55 +103,45 @@ def build_layout(scenario: Scenario, merge_tolerance_m: float | None = None) -> 
            else float(merge_tolerance_m))
     edge = 1e-12 * length          # on the deck: within round-off of the abutments
 
-    included: list[Vehicle] = []
-    left_out: list[LeftOutVehicle] = []
-    wheel_x: list[tuple[float | None, float | None]] = []
-    for v in scenario.vehicles:
-        xs = []
-        for x in (v.x, v.x2):
-            on = -edge <= x <= length + edge
-            xs.append(min(max(x, 0.0), length) if on else None)
-        if xs[0] is None and xs[1] is None:
-            left_out.append(LeftOutVehicle(v.id, "no wheel on the deck"))
-            continue
-        included.append(v)
-        wheel_x.append((xs[0], xs[1]))
+    vehicles = scenario.vehicles
+    x1 = np.array([v.x for v in vehicles], dtype=float)
+    x2 = x1 + np.array([v.wheelbase for v in vehicles], dtype=float)
+    on = np.stack([(x1 >= -edge) & (x1 <= length + edge),
+                   (x2 >= -edge) & (x2 <= length + edge)], axis=-1).reshape(-1, 2)
+    keep = on.any(axis=1)
+    included: list[Vehicle] = [v for v, k in zip(vehicles, keep) if k]
+    left_out = [LeftOutVehicle(v.id, "no wheel on the deck")
+                for v, k in zip(vehicles, keep) if not k]
+    on = on[keep]
+    wheel_x = np.clip(np.stack([x1, x2], axis=-1).reshape(-1, 2)[keep], 0.0, length)
 
-    # Candidate node positions: supports first so that a merged group keeps the support's x.
-    cand_x = list(supports)
-    cand_support = [True] * len(supports)
-    for xs in wheel_x:
-        for x in xs:
-            if x is not None:
-                cand_x.append(x)
-                cand_support.append(False)
-    order = np.lexsort((~np.array(cand_support), np.array(cand_x)))
-    node_of_candidate = np.empty(len(cand_x), dtype=np.int64)
+    # Candidate node positions: supports first so that a merged group keeps the support's x;
+    # then the wheels on the deck, vehicle by vehicle.
+    cand_x = np.concatenate([supports, wheel_x[on]])
+    cand_support = np.zeros(cand_x.size, dtype=bool)
+    cand_support[:supports.size] = True
+    order = np.lexsort((~cand_support, cand_x))
+    node_of_candidate = np.empty(cand_x.size, dtype=np.int64)
     node_x: list[float] = []
     node_support: list[bool] = []
     head_x = -np.inf
-    for idx in order:
-        x = cand_x[idx]
-        if node_x and x - head_x <= tol and not (cand_support[idx] and node_support[-1]):
+    xs_sorted, sup_sorted = cand_x[order].tolist(), cand_support[order].tolist()
+    for idx, x, sup in zip(order.tolist(), xs_sorted, sup_sorted):
+        if node_x and x - head_x <= tol and not (sup and node_support[-1]):
             # Joins the previous node; a support arriving later becomes the node's position.
-            if cand_support[idx]:
+            if sup:
                 node_x[-1] = head_x = x
                 node_support[-1] = True
         else:
             head_x = x
             node_x.append(x)
-            node_support.append(cand_support[idx])
+            node_support.append(sup)
         node_of_candidate[idx] = len(node_x) - 1
 
     wheel_node = np.full((len(included), 2), -1, dtype=np.int64)
     wheel_offset = np.zeros((len(included), 2))
-    k = len(supports)
-    for i, xs in enumerate(wheel_x):
-        for j, x in enumerate(xs):
-            if x is not None:
-                wheel_node[i, j] = node_of_candidate[k]
-                wheel_offset[i, j] = x - node_x[node_of_candidate[k]]
-                k += 1
+    wheel_node[on] = node_of_candidate[supports.size:]
+    wheel_offset[on] = wheel_x[on] - np.array(node_x)[wheel_node[on]]
 
     nx = np.array(node_x)
     lengths = np.diff(nx)

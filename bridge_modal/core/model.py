@@ -181,6 +181,7 @@ class Vehicle:
         """The same vehicle with wheel 1 at ``x`` (m). Only ``x`` is checked (the parameters
         were, when this vehicle was made), and the copy shares the parameter key: traffic
         moves the same vehicles layout after layout."""
+        self.parameter_key              # cached here first, so that every copy shares it
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
         object.__setattr__(new, "x", _finite(f"vehicle {self.id!r}: x", x))

@@ -496,8 +496,8 @@ class CountingSystem:
         wn = np.ascontiguousarray(layout.wheel_node, dtype=np.int64).reshape(nv, 2)
         woff = np.ascontiguousarray(layout.wheel_offset_m, dtype=float).reshape(nv, 2)
         sz = np.zeros(8, dtype=np.int64)
-        args = [nn, x.ctypes.data, sup.ctypes.data, L.ctypes.data, span.ctypes.data, nv,
-                wn.ctypes.data, woff.ctypes.data, SHORT_SECTION, MAX_SHORT_RUN, sz.ctypes.data]
+        args = [nn, _addr(x), _addr(sup), _addr(L), _addr(span), nv,
+                _addr(wn), _addr(woff), SHORT_SECTION, MAX_SHORT_RUN, _addr(sz)]
         if _KERNEL.index(*args, None, None) != 0:
             return False
         ng, M, s, n_se, n_ve, n_pad = (int(v) for v in sz[:6])
@@ -506,7 +506,7 @@ class CountingSystem:
         sizes_f = [nn * M] * 2 + [n_se, n_ve, nv * 4 * M]
         ib = np.empty(sum(sizes_i), dtype=np.int64)
         fb = np.empty(sum(sizes_f))
-        if _KERNEL.index(*args, ib.ctypes.data, fb.ctypes.data) != 0:
+        if _KERNEL.index(*args, _addr(ib), _addr(fb)) != 0:
             return False
         cut_i = np.cumsum([0] + sizes_i)
         cut_f = np.cumsum([0] + sizes_f)
@@ -631,7 +631,7 @@ class CountingSystem:
             self._c_keep = keep
             # Plain addresses (the arrays are kept alive in _c_keep): ndarray.ctypes.data_as
             # builds reference cycles that pile up until a full garbage collection.
-            self._c_args = _Layout(*[a.ctypes.data if isinstance(a, np.ndarray) else a
+            self._c_args = _Layout(*[_addr(a) if isinstance(a, np.ndarray) else a
                                      for a in keep])
         return self._c_args
 
@@ -646,9 +646,9 @@ class CountingSystem:
             rhs = np.ascontiguousarray(rhs, dtype=float)
             nrhs = rhs.shape[-1]
             x = np.empty_like(rhs)
-            rhs_p, x_p = rhs.ctypes.data, x.ctypes.data
-        rc = _KERNEL(ctypes.byref(self._c_arguments()), nb, w.ctypes.data, count.ctypes.data,
-                     logf.ctypes.data, signf.ctypes.data, nrhs, rhs_p, x_p)
+            rhs_p, x_p = _addr(rhs), _addr(x)
+        rc = _KERNEL(ctypes.byref(self._c_arguments()), nb, _addr(w), _addr(count),
+                     _addr(logf), _addr(signf), nrhs, rhs_p, x_p)
         if rc != 0:
             raise RuntimeError(f"counting kernel failed with code {rc}")
         return Evaluation(w, count, logf, signf), x
@@ -685,11 +685,11 @@ class CountingSystem:
             (hi.count, np.int64), (lo.log_abs_f, float), (lo.sign_f, float),
             (hi.log_abs_f, float), (hi.sign_f, float), (guesses, float))]
         rc = _KERNEL.roots(ctypes.byref(self._c_arguments()), n,
-                           *[a.ctypes.data for a in arrays[:8]], arrays[8].size,
-                           arrays[8].ctypes.data, int(min(j_stop, 2 ** 62)),
+                           *[_addr(a) for a in arrays[:8]], arrays[8].size,
+                           _addr(arrays[8]), int(min(j_stop, 2 ** 62)),
                            tol, multiple_tol, 1000 + 400 * cap, cap,
-                           root.ctypes.data, mult.ctypes.data, top.ctypes.data,
-                           jtop.ctypes.data, n_out.ctypes.data, stats.ctypes.data)
+                           _addr(root), _addr(mult), _addr(top),
+                           _addr(jtop), _addr(n_out), _addr(stats))
         if rc != 0:
             raise RuntimeError(f"root search in the counting kernel failed with code {rc}")
         k = int(n_out[0])
@@ -704,8 +704,8 @@ class CountingSystem:
             lam = frequency_parameter(w[:, None], self._L, self._EI, self._m)
             return stiffness_derivatives(lam)
         out = np.empty((w.size, self._L.size, 6))
-        _KERNEL.derivatives(ctypes.byref(self._c_arguments()), w.size, w.ctypes.data,
-                            out.ctypes.data)
+        _KERNEL.derivatives(ctypes.byref(self._c_arguments()), w.size, _addr(w),
+                            _addr(out))
         return out
 
     @property
@@ -737,7 +737,7 @@ class CountingSystem:
             keep = [np.ascontiguousarray(a, dtype=np.int64 if a.dtype.kind in "biu" else float)
                     if isinstance(a, np.ndarray) else a for a in fields]
             self._c_shapes_keep = keep
-            self._c_shapes = _Shapes(*[a.ctypes.data if isinstance(a, np.ndarray) else a
+            self._c_shapes = _Shapes(*[_addr(a) if isinstance(a, np.ndarray) else a
                                        for a in keep])
         return self._c_shapes
 
@@ -759,8 +759,8 @@ class CountingSystem:
         out = np.empty((w.size, 2 * self.layout.n_nodes + 4 * self._nv))
         special = np.zeros(w.size, dtype=np.int64)
         rc = _KERNEL.modes(ctypes.byref(self._c_arguments()), ctypes.byref(self._shape_arguments()),
-                           w.size, w.ctypes.data, rhs.ctypes.data, out.ctypes.data,
-                           special.ctypes.data)
+                           w.size, _addr(w), _addr(rhs), _addr(out),
+                           _addr(special))
         if rc != 0:
             raise RuntimeError(f"mode vectors in the counting kernel failed with code {rc}")
         return None if (special > 0).any() else (out, _nudge_notes(w, special))
@@ -787,9 +787,9 @@ class CountingSystem:
         fraction = np.empty(w.size)
         special = np.zeros(w.size, dtype=np.int64)
         rc = _KERNEL.mode_set(ctypes.byref(self._c_arguments()),
-                              ctypes.byref(self._shape_arguments()), w.size, w.ctypes.data,
-                              rhs.ctypes.data, xs.size, xs.ctypes.data, defl.ctypes.data,
-                              vdofs.ctypes.data, fraction.ctypes.data, special.ctypes.data)
+                              ctypes.byref(self._shape_arguments()), w.size, _addr(w),
+                              _addr(rhs), xs.size, _addr(xs), _addr(defl),
+                              _addr(vdofs), _addr(fraction), _addr(special))
         if rc != 0:
             raise RuntimeError(f"mode set in the counting kernel failed with code {rc}")
         return None if (special > 0).any() else (defl, vdofs, fraction,
@@ -883,8 +883,8 @@ def sample_shapes(beta: np.ndarray, L: np.ndarray, ends: np.ndarray, at: np.ndar
     xs = np.ascontiguousarray(xs, dtype=float)
     nm, nh = beta.shape
     out = np.empty((nm, xs.size))
-    rc = _KERNEL.sample(nm, nh, beta.ctypes.data, L.ctypes.data, ends.ctypes.data, xs.size,
-                        at.ctypes.data, xs.ctypes.data, out.ctypes.data)
+    rc = _KERNEL.sample(nm, nh, _addr(beta), _addr(L), _addr(ends), xs.size,
+                        _addr(at), _addr(xs), _addr(out))
     if rc != 0:
         raise RuntimeError(f"shape sampling in the counting kernel failed with code {rc}")
     return out
@@ -920,6 +920,16 @@ def _cyclic_reduction(D: np.ndarray, E: np.ndarray) -> tuple[np.ndarray, np.ndar
     logdet = np.log(np.abs(P)).sum(axis=1)
     sign = np.prod(np.sign(P), axis=1)
     return neg, logdet, sign
+
+
+def _addr(a: np.ndarray) -> int:
+    """The address of a C-contiguous array's data, for the kernel's pointer arguments.
+    ``a.ctypes.data`` builds an object per call (~1.2 µs; a node re-solve passes ~100
+    pointers); a ctypes view of a writable buffer costs a third of that."""
+    try:
+        return ctypes.addressof(ctypes.c_char.from_buffer(a))
+    except (TypeError, ValueError, BufferError):     # read-only, or empty
+        return a.ctypes.data
 
 
 #: The kernel's calling convention (``ww_abi_version`` in ``_wwkernel.c``).

@@ -195,9 +195,13 @@ def _node_groups(wheel_node: np.ndarray, no_cut: np.ndarray) -> np.ndarray:
 def _nudge_notes(omegas: np.ndarray, special: np.ndarray) -> list[str]:
     """The notes ``mode_shapes.null_vectors`` writes, for the kernel's solves beside a root
     that was an exactly singular point (``special`` −1, −2)."""
-    return [f"K(ω) exactly singular at ω = {w:.12g} rad/s; solved at ω·(1 + {nudge:g})"
-            for w, code in zip(omegas, special) if code < 0
-            for nudge in [1e-13 if code == -1 else 1e-11]]
+    notes = []
+    for w, code in zip(omegas, special):
+        if code < 0:
+            nudge = 1e-13 if code == -1 else 1e-11
+            notes.append(f"K(ω) exactly singular at ω = {w:.12g} rad/s; "
+                         f"solved at ω·(1 + {nudge:g})")
+    return notes
 
 
 @dataclass(frozen=True)

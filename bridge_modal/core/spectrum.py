@@ -217,9 +217,8 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
             g = guess_arr[guess_arr < omega_max]
             if g.size:
                 pts.add(np.concatenate([[g[0] * 0.8], np.sqrt(g[:-1] * g[1:])]))
-        else:
-            if isolate is None:
-                pts.add(_grid(omega_max, max(8, 2 * int(pts.j[-1]))))
+        elif isolate is None:            # (the compiled isolation splits [0, ω_max] itself)
+            pts.add(_grid(omega_max, max(8, 2 * int(pts.j[-1]))))
         top_w = omega_max
     else:
         assert n_modes is not None

@@ -1228,7 +1228,8 @@ typedef struct {
  * Φᵀ diag(k_a) w_contact; 0 for a vehicle on supports only), the whole vector normalised.
  * special[r] = 1 where the general path is needed instead: a decoupled vehicle at its own
  * frequency, or a value that is not finite; -1 or -2 where the root was an exactly singular
- * point and the solve was made at ω·(1 + 1e-13) or ω·(1 + 1e-11). out is (roots × (2 nodes +
+ * point and the solve was made at ω·(1 + 1e-13) or ω·(1 + 1e-11) (counting.SINGULAR_NUDGES,
+ * in that order). out is (roots × (2 nodes +
  * 4 vehicles)). */
 int ww_mode_vectors(const ww_layout *y, const ww_shapes *t, int64_t nr, const double *omegas,
                     const double *rhs, double *out, int64_t *special) {

@@ -192,16 +192,20 @@ def _node_groups(wheel_node: np.ndarray, no_cut: np.ndarray) -> np.ndarray:
     return np.cumsum(cut)
 
 
+#: Relative shifts of ω tried, in turn, where a root is an exactly singular point (a pivot
+#: exactly 0): the mode is solved for beside it (the kernel's ww_mode_vectors, -1 and -2).
+SINGULAR_NUDGES = (1e-13, 1e-11)
+
+
+def singular_note(omega: float, nudge: float) -> str:
+    """The note for a mode solved at ω·(1 + nudge) beside an exactly singular root (rad/s)."""
+    return f"K(ω) exactly singular at ω = {omega:.12g} rad/s; solved at ω·(1 + {nudge:g})"
+
+
 def _nudge_notes(omegas: np.ndarray, special: np.ndarray) -> list[str]:
-    """The notes ``mode_shapes.null_vectors`` writes, for the kernel's solves beside a root
-    that was an exactly singular point (``special`` −1, −2)."""
-    notes = []
-    for w, code in zip(omegas, special):
-        if code < 0:
-            nudge = 1e-13 if code == -1 else 1e-11
-            notes.append(f"K(ω) exactly singular at ω = {w:.12g} rad/s; "
-                         f"solved at ω·(1 + {nudge:g})")
-    return notes
+    """The notes for the kernel's solves beside exactly singular roots (``special`` −1, −2)."""
+    return [singular_note(w, SINGULAR_NUDGES[-code - 1]) for w, code in zip(omegas, special)
+            if code < 0]
 
 
 @dataclass(frozen=True)
@@ -621,8 +625,7 @@ class CountingSystem:
                 veh = (self._nv, self._om2, self._phiphi, self._ka,
                        vg.size, self._veh_id, self._veh_comp, vg, va, vb, vs, self._veh_scale,
                        self._veh_flat0,
-                       tg.shape[-1], tg, tl, tf, self._host_group, np.ascontiguousarray(
-                           np.transpose(self._phi_wheels, (0, 1, 2))))
+                       tg.shape[-1], tg, tl, tf, self._host_group, self._phi_wheels)
             else:
                 ei, ed = np.zeros(1, np.int64), np.zeros(1)
                 veh = (0, ed, ed, ed, 0, ei, ei, ei, ei, ei, ei, ed, ei, 0, ei, ei, ed, ei, ed)

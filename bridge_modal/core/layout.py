@@ -141,9 +141,9 @@ def build_layout(scenario: Scenario, merge_tolerance_m: float | None = None) -> 
     wheel_node = np.full((len(included), 2), -1, dtype=np.int64)
     wheel_offset = np.zeros((len(included), 2))
     wheel_node[on] = node_of_candidate[supports.size:]
-    wheel_offset[on] = wheel_x[on] - np.array(node_x)[wheel_node[on]]
-
     nx = np.array(node_x)
+    wheel_offset[on] = wheel_x[on] - nx[wheel_node[on]]
+
     lengths = np.diff(nx)
     mids = 0.5 * (nx[:-1] + nx[1:])
     span = np.clip(np.searchsorted(supports, mids, side="right") - 1, 0, len(bridge.spans) - 1)

@@ -20,7 +20,8 @@ import numpy as np
 from scipy.linalg import lapack
 
 from bridge_modal.core.assembly import DynamicStiffness
-from bridge_modal.core.counting import CountingSystem, sample_shapes
+from bridge_modal.core.counting import (SINGULAR_NUDGES, CountingSystem, sample_shapes,
+                                        singular_note)
 from bridge_modal.core.layout import Layout
 from bridge_modal.core.results import BRIDGE_DOMINATED_FRACTION, Mode
 from bridge_modal.core.section import stiffness_derivatives
@@ -44,15 +45,14 @@ def null_vectors(ds: DynamicStiffness, omegas: np.ndarray, multiplicity: np.ndar
         # repeated root takes one extra right-hand side, and an SVD picks its k directions.
         rhs = rng.standard_normal((ds.n, m + 1 if m > 1 else 1))
         band, nudge = bands[k].T, 0.0
-        for nudge in (0.0, 1e-13, 1e-11):
+        for nudge in (0.0,) + SINGULAR_NUDGES:
             if nudge:
                 band = ds.evaluate(np.array([distinct[k] * (1.0 + nudge)]))[0][0].T
             _, _, x, info = lapack.dgbsv(b, b, np.array(band, order="F"), rhs)
             if info == 0 and np.all(np.isfinite(x)):
                 break
         if nudge:
-            notes.append(f"K(ω) exactly singular at ω = {distinct[k]:.12g} rad/s; "
-                         f"solved at ω·(1 + {nudge:g})")
+            notes.append(singular_note(distinct[k], nudge))
         x = x * ds.dofs.scale[:, None]
         if m == 1:
             rows.append(x[:, 0] / np.linalg.norm(x[:, 0]))
@@ -79,7 +79,8 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     mode is its rigid-ground mode and the deck is still.
 
     Returns ``(w, θ, Y, notes)`` with shapes (modes, nodes), (modes, nodes), (modes, vehicles, 4),
-    or None when the kernel is not available.
+    or None when the kernel is not available. This is the general path: ``exact_modes`` takes
+    simple roots to ``CountingSystem.mode_set`` first, which does all of it in one call.
     """
     layout = cs.layout
     starts = _distinct(omegas)
@@ -88,12 +89,6 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     rhs = rng.standard_normal((starts.size, n_cond, nrhs))
     nv = len(layout.vehicles)
     nn = layout.n_nodes
-    if nrhs == 1:
-        # Simple roots, the common case: the kernel does all of what follows in one call.
-        got = cs.mode_vectors(omegas[starts], rhs[:, :, 0])
-        if got is not None:
-            V, notes = got
-            return V[:, :nn], V[:, nn:2 * nn], V[:, 2 * nn:].reshape(V.shape[0], nv, 4), notes
     x = cs.solve(omegas[starts], rhs)
     if x is None:
         return None
@@ -101,12 +96,11 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     for k in np.flatnonzero(~np.all(np.isfinite(x), axis=(1, 2))):
         # A root polished onto an exactly zero pivot (F = 0 there) has no solve: solve just
         # beside it, as null_vectors and the kernel do.
-        for nudge in (1e-13, 1e-11):
+        for nudge in SINGULAR_NUDGES:
             xk = cs.solve(omegas[starts[k]:starts[k] + 1] * (1.0 + nudge), rhs[k:k + 1])[0]
             if np.all(np.isfinite(xk)):
                 x[k] = xk
-                notes.append(f"K(ω) exactly singular at ω = {omegas[starts[k]]:.12g} rad/s; "
-                             f"solved at ω·(1 + {nudge:g})")
+                notes.append(singular_note(omegas[starts[k]], nudge))
                 break
     wn, off = layout.wheel_node, layout.wheel_offset_m
     if nv:

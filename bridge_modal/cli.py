@@ -5,8 +5,13 @@
 ``bridge-modal replay BAG --publish [--rate R] [--loop] [--clock] [--topic T ...]``
 ``bridge-modal report BAG [--config CONFIG] [--png FILE] [--csv FILE]`` (a recorded node run)
 ``bridge-modal recover IN.mcap OUT.mcap``
-``bridge-modal identify FILE [--rate HZ] [--f-min HZ] [--f-max HZ] [--json]`` (operational modal
-analysis of a .npy/.csv (samples × channels) or of a bag's sensor_msgs/Imu topics)
+``bridge-modal identify FILE [--rate HZ] [--f-min HZ] [--f-max HZ] [--config CONFIG |
+--scenario FILE] [--positions X,…] [--plot PNG] [--json]`` (operational modal analysis of a
+.npy/.csv/.mat (samples × channels) or of a bag's sensor_msgs/Imu topics; model-guided with a
+bridge)
+``bridge-modal monitor BAG… --config CONFIG [--identifier-config ICFG] [--positions X,…]
+[--baseline FILE] --out DIR`` (identifier and monitor offline on a recording: windows.csv,
+outputs.mcap, monitor.png)
 ``bridge-modal simulate RUN --out DIR [--plot] [--overwrite]`` (the digital twin: a bag of
 accelerations, temperature and traffic)
 ``bridge-modal baseline fit INPUT… --out FILE [--model temperature|factor|mean]`` and
@@ -25,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from typing import Sequence
 
@@ -47,6 +53,17 @@ def _positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
     return value
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        out = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers separated by commas, got "
+                                         f"{text!r}") from None
+    if not all(math.isfinite(v) for v in out):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return out
 
 
 def _positive_float(text: str) -> float:
@@ -140,7 +157,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--f-max", type=_positive_float, help="highest frequency, Hz "
                                                          "(default 0.4 × rate)")
     p.add_argument("--max-order", type=_positive_int, default=60, help="highest model order")
+    model = p.add_mutually_exclusive_group()
+    model.add_argument("--config", help="monitor node config: its bridge and modes guide the "
+                                        "identification")
+    model.add_argument("--scenario", help="scenario file: its bridge guides the identification")
+    p.add_argument("--modes", type=_positive_int, help="bare modes that guide (default: the "
+                                                       "config's, or 5)")
+    p.add_argument("--positions", type=_floats, metavar="X1,X2,…",
+                   help="sensor positions along the deck, m from its left end, one per channel "
+                        "(a bag's metadata may hold them)")
+    p.add_argument("--plot", metavar="PNG", help="stabilisation diagram and identified shapes")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+
+    p = sub.add_parser("monitor", help="identifier and monitor offline on a recording of "
+                                       "accelerations and traffic: a verdict per window and mode")
+    p.add_argument("bags", nargs="+", metavar="BAG", help="MCAP bag(s) of one recording")
+    p.add_argument("--config", required=True, help="monitor node config (--params-file YAML)")
+    p.add_argument("--identifier-config", help="identifier node config (default: the "
+                                               "recording's sensors, rate and metadata)")
+    p.add_argument("--positions", type=_floats, metavar="X1,X2,…",
+                   help="sensor positions, m from the deck's left end, in the sensors' name "
+                        "order (without --identifier-config, when the bag does not hold them)")
+    p.add_argument("--window-s", type=_positive_float,
+                   help="identification window, s (without --identifier-config; default 600, "
+                        "or a third of a shorter recording)")
+    p.add_argument("--baseline", help="baseline file: levels from its per-mode limits")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace windows.csv, outputs.mcap and monitor.png in --out")
 
     p = sub.add_parser("baseline", help="healthy baseline and alarms: fit from windows of "
                                         "healthy operation, check new windows against it")
@@ -428,25 +472,155 @@ def _cmd_recover(args: argparse.Namespace) -> int:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
-    from bridge_modal.oma import identify
-    from bridge_modal.io.accelerations import load_accelerations
+    from bridge_modal.io.accelerations import load_accelerations, recorded_positions
+    from bridge_modal.oma import identify_with_diagram
     acc, rate, channels = load_accelerations(args.file, args.rate)
     opts = {"f_min_hz": args.f_min, "max_order": args.max_order}
     if args.f_max is not None:
         opts["f_max_hz"] = args.f_max
-    modes = identify(acc, rate, **opts)
+    positions = args.positions
+    if positions is None:
+        positions = recorded_positions(args.file, channels)
+    if positions is not None and len(positions) != acc.shape[1]:
+        raise BridgeModalError(f"--positions: expected {acc.shape[1]} values (one per "
+                               f"channel), got {len(positions)}")
+    guide, bare = None, None
+    if args.config or args.scenario:
+        guide, bare = _guide(args, positions)
+    modes, diagram = identify_with_diagram(acc, rate, guide=guide, **opts)
+    if args.plot:
+        from bridge_modal.oma.plot import plot_identification
+        plot_identification(acc, rate, diagram, modes, args.plot, positions=positions,
+                            title=f"{args.file}" + (" (model-guided)" if guide else ""))
     if args.json:
         print(json.dumps({"file": args.file, "sample_rate_hz": rate, "channels": channels,
-                          "samples": int(acc.shape[0]),
+                          "samples": int(acc.shape[0]), "positions_m": positions,
+                          "model_guided": guide is not None,
+                          "bare_hz": None if bare is None else list(bare),
                           "modes": [m.as_dict() for m in modes]}))
         return 0
     print(f"{args.file}: {acc.shape[0]} samples of {acc.shape[1]} channel(s) at {rate:g} Hz, "
-          f"{len(modes)} mode(s)")
-    print(f"{'#':>3}  {'f (Hz)':>10}  {'std (Hz)':>9}  {'damping':>8}  {'MPC':>5}  poles")
+          f"{len(modes)} mode(s)" + (", model-guided" if guide else ""))
+    print(f"{'#':>3}  {'f (Hz)':>10}  {'std (Hz)':>9}  {'damping':>8}  {'MPC':>5}  "
+          f"{'support':>7}  {'bare':>4}  {'MAC':>5}")
     for k, m in enumerate(modes, 1):
-        print(f"{k:>3}  {m.frequency_hz:>10.4f}  {m.frequency_std_hz:>9.4f}  "
-              f"{m.damping_ratio:>8.4f}  {m.mpc:>5.3f}  {m.n_poles}")
+        std = "—" if math.isnan(m.frequency_std_hz) else f"{m.frequency_std_hz:.4f}"
+        mac = "" if math.isnan(m.mac) else f"{m.mac:.3f}"
+        print(f"{k:>3}  {m.frequency_hz:>10.4f}  {std:>9}  {m.damping_ratio:>8.4f}  "
+              f"{m.mpc:>5.3f}  {m.support:>7.2f}  {m.bare_mode or '':>4}  {mac:>5}")
+    reasons = sorted({m.frequency_std_reason for m in modes if m.frequency_std_reason})
+    for r in reasons:
+        print(f"std —: {r}")
+    if args.plot:
+        print(f"wrote {args.plot}")
     return 0
+
+
+def _guide(args: argparse.Namespace, positions):
+    """The bare model's guide of ``identify`` (--config or --scenario) and its frequencies."""
+    from bridge_modal.monitoring.identifier import IdentifierSettings, WindowIdentifier
+    if args.config:
+        from bridge_modal.io.node_config import load_monitor_settings
+        st = load_monitor_settings(args.config)
+        bridge, modes = st.bridge, args.modes or st.modes
+    else:
+        from bridge_modal.io.scenario import load_scenario
+        bridge, modes = load_scenario(args.scenario).bridge, args.modes or 5
+    if positions is None:
+        raise BridgeModalError("--positions: needed with a model (where the channels stand, "
+                               "m from the deck's left end)")
+    ident = WindowIdentifier(IdentifierSettings({
+        "sensors": [f"c{j}" for j in range(len(positions))],
+        "sensor_positions_m": list(positions), "bridge.spans": list(bridge.spans),
+        "bridge.flexural_rigidity": list(bridge.flexural_rigidity),
+        "bridge.mass_per_length": list(bridge.mass_per_length), "modes": modes}))
+    return ident.guide(positions), ident.bare_hz
+
+
+def _cmd_monitor(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from bridge_modal.io.node_config import load_identifier_settings, load_monitor_settings
+    from bridge_modal.offline_monitor import (identifier_from_recording, monitor_recording,
+                                              plot_run, write_windows_csv)
+    from bridge_modal.replay import count_messages
+
+    settings = load_monitor_settings(args.config)
+    if args.baseline:
+        import copy
+        from dataclasses import replace
+        if not Path(args.baseline).is_file():
+            raise BridgeModalError(f"--baseline: no such file {args.baseline!r}")
+        settings = copy.copy(settings)
+        settings.health = replace(settings.health, baseline_file=args.baseline)
+    for b in args.bags:
+        if not Path(b).is_file():
+            raise BridgeModalError(f"bag: no such file {b!r}")
+    if args.identifier_config:
+        if args.positions is not None or args.window_s is not None:
+            raise BridgeModalError("--positions/--window-s: the identifier config sets them")
+        ident = load_identifier_settings(args.identifier_config)
+    else:
+        ident = identifier_from_recording(args.bags, settings, positions_m=args.positions,
+                                          window_s=args.window_s)
+    out = Path(args.out)
+    files = [out / "windows.csv", out / "outputs.mcap", out / "monitor.png"]
+    there = [f for f in files if f.exists() or f.is_symlink()]
+    if there and not args.overwrite:
+        raise BridgeModalError(f"--out {args.out!r}: {there[0].name} exists; give --overwrite "
+                               "to replace it, or choose another folder")
+    out.mkdir(parents=True, exist_ok=True)
+    for f in there:
+        f.unlink()
+    total = sum(count_messages(b) or 0 for b in args.bags) or None
+    t0 = time.perf_counter()
+    with _progress(total, "monitor") as bar:
+        def stream(messages):
+            for m in messages:
+                bar.update(1)
+                yield m
+        run = monitor_recording(args.bags, settings, ident, outputs=files[1], progress=stream)
+    elapsed = time.perf_counter() - t0
+    for bag in args.bags:
+        _warn_damaged(bag, run.damaged, "judged")
+    if not run.rows:
+        raise BridgeModalError(f"monitor: no identification window completed (the recording "
+                               f"is shorter than one {ident.window_s:g} s window; give "
+                               f"--window-s)")
+    write_windows_csv(run.rows, files[0])
+    plot_run(run, files[2], title=f"{', '.join(Path(b).name for b in args.bags)} "
+                                  f"(bridge-modal monitor)")
+    _monitor_summary(run, ident, settings, elapsed)
+    print(f"wrote {files[0]}, {files[1]}, {files[2]}")
+    return 0
+
+
+def _monitor_summary(run, ident, settings, elapsed: float) -> None:
+    print(f"{run.messages} messages; {run.windows} window(s) of {ident.window_s:g} s "
+          f"({ident.overlap:.0%} overlap) from {len(ident.sensors)} sensor(s) at "
+          f"{ident.fs:g} Hz, model-guided by {settings.modes} bare mode(s); {elapsed:.1f} s")
+    print(f"{'mode':>4}  {'bare (Hz)':>9}  {'found':>9}  {'OK':>4}  {'WARN':>4}  {'ERROR':>5}  "
+          f"{'STALE':>5}  {'median error (%)':>16}")
+    for k in sorted({r.mode for r in run.rows}):
+        rs = [r for r in run.rows if r.mode == k]
+        found = [r for r in rs if not math.isnan(r.identified_hz)]
+        errs = sorted(r.error_percent for r in found if not math.isnan(r.error_percent))
+        med = f"{errs[len(errs) // 2]:+.2f}" if errs else "—"
+        n = {lv: sum(r.level == lv for r in rs) for lv in ("OK", "WARN", "ERROR", "STALE")}
+        print(f"{k:>4}  {rs[0].bare_hz:>9.4f}  {len(found):>4} / {len(rs):<3}  {n['OK']:>4}  "
+              f"{n['WARN']:>4}  {n['ERROR']:>5}  {n['STALE']:>5}  {med:>16}")
+    c = run.level_counts()
+    graded = c["OK"] + c["WARN"] + c["ERROR"]
+    if graded:
+        print(f"graded window-modes: {graded}; ERROR {c['ERROR']} ({c['ERROR'] / graded:.1%}), "
+              f"WARN {c['WARN']} ({c['WARN'] / graded:.1%})")
+    for ev in run.events:
+        print(f"event at {ev.start_s:g} s: {ev.text}")
+    for text in (run.failed + run.skipped + run.problems)[:5]:
+        print(f"problem: {text}")
+    for topic, n in run.skipped_topics.items():
+        print(f"left out: {n} message(s) of the recording's own {topic}")
 
 
 def _baseline_inputs(args: argparse.Namespace):
@@ -597,6 +771,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "recover": _cmd_recover, "vehicle-frequencies": _cmd_vehicle_frequencies,
                 "modes": _cmd_modes, "sweep": _cmd_sweep,
                 "simulate": _cmd_simulate, "identify": _cmd_identify,
+                "monitor": _cmd_monitor,
                 "baseline": _cmd_baseline}[args.command](args)
     except BridgeModalError as exc:
         sys.stderr.write(f"bridge-modal: error: {exc}\n")

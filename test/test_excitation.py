@@ -76,7 +76,11 @@ def test_flowing_traffic_is_identified_near_the_excitation_weighted_prediction()
     exact = loaded_frequencies(run, t, 3)                # the exact solver, second by second
     profile = excitation_profile(resp.acceleration_m_s2, 50.0, f_min_hz=2.0,
                                  f_max_hz=20.0)[:600]
-    modes = oma.identify(resp.acceleration_m_s2, 50.0, f_min_hz=2.0, f_max_hz=20.0)
+    # The classic single-band SSI: the claim is about the weighting. (On this run a paper
+    # truck splits mode 1 into 4.02 and 4.50 Hz; the sub-band default finds each weakly and,
+    # without a model, reports neither.)
+    modes = oma.identify(resp.acceleration_m_s2, 50.0, f_min_hz=2.0, f_max_hz=20.0,
+                         bands="single")
     for k in range(3):
         time_mean = float(exact[:, k].mean())
         weighted = float(np.sum(profile * exact[:, k]) / np.sum(profile))

@@ -23,21 +23,27 @@ def grade(measured, age=0.0):
 
 
 def test_levels_by_deviation():
-    assert grade([4.02, 6.09, 8.4]) == ["OK", "WARN", "ERROR"]
+    assert grade([4.02, 6.09, 8.3]) == ["OK", "WARN", "ERROR"]
 
 
 def test_each_measurement_matches_one_mode_and_far_ones_do_not_match():
-    # 6.01 is nearest to mode 2 only; nothing is within 15 % of 8.0.
-    st = compare(PRED, BARE, np.array([4.0, 6.01, 12.0]), 0.0, warn_percent=1.0,
+    # 6.01 is nearest to mode 2 only; nothing is within 5 % of 8.0 (8.5 is 6.25 % off).
+    st = compare(PRED, BARE, np.array([4.0, 6.01, 8.5]), 0.0, warn_percent=1.0,
                  error_percent=3.0, timeout_s=10.0)
     assert [s.measured_hz for s in st[:2]] == [4.0, 6.01]
-    assert math.isnan(st[2].measured_hz) and st[2].level == "WARN"
+    assert [s.reason for s in st[:2]] == ["", ""]
+    # Not identified in a fresh measurement: STALE with the reason, never WARN.
+    assert math.isnan(st[2].measured_hz) and st[2].level == "STALE"
+    assert st[2].reason == "not identified (no measured frequency within 5 %)"
 
 
 def test_stale_when_old_or_missing():
     assert grade([4.0, 6.0, 8.0], age=11.0) == ["STALE"] * 3
     assert [s.level for s in compare(PRED, BARE, None, math.inf, warn_percent=1.0,
                                      error_percent=3.0, timeout_s=10.0)] == ["STALE"] * 3
+    assert {s.reason for s in compare(PRED, BARE, np.array([4.0]), 11.0, warn_percent=1.0,
+                                      error_percent=3.0, timeout_s=10.0)} == {
+        "no recent measurement"}
 
 
 def test_compensated_and_shift():

@@ -154,4 +154,5 @@ def test_replay_chooses_the_counterpart_by_shape_and_does_not_grade_a_split_mode
     assert m1.deviation_percent == pytest.approx(1.0, rel=1e-6)
     assert m1.level == ("ERROR" if settings.error <= 1.0 else
                         "WARN" if settings.warn <= 1.0 else "OK")
-    assert m2.note == "split" and m2.level == "OK" and math.isnan(m2.measured_hz)
+    assert m2.note == "split" and m2.level == "STALE" and math.isnan(m2.measured_hz)
+    assert m2.reason.startswith("ambiguous")

@@ -1,5 +1,12 @@
-"""Acceleration records from files: ``.npy`` / ``.csv`` arrays (samples × channels) and the
-``sensor_msgs/Imu`` topics of an MCAP bag (what ``bridge-modal identify`` reads)."""
+"""Acceleration records from files: ``.npy`` / ``.csv`` arrays (samples × channels), MATLAB
+``.mat`` files and the ``sensor_msgs/Imu`` topics of an MCAP bag (what ``bridge-modal
+identify`` reads).
+
+A ``.mat`` file (MATLAB v5–v7.2, via scipy) holds one two-dimensional numeric array — or
+several, one of them named ``acc``, ``data``, ``y`` or ``x`` — taken as samples × channels, or
+transposed when it has more columns than rows (MATLAB code often stores channels × samples);
+a scalar named ``fs``, ``Fs``, ``sample_rate`` or ``rate`` gives the sample rate (Hz) when
+``--rate`` is not given."""
 
 from __future__ import annotations
 
@@ -34,6 +41,9 @@ def load_accelerations(path: str | Path, rate_hz: float | None
             raise BridgeModalError(f"--rate: {rate_hz:g} Hz disagrees with the bag's stamps "
                                    f"({rate:g} Hz)")
         return acc, rate, names
+    if suffix == ".mat":
+        acc, rate = _load_mat(p, rate_hz)
+        return acc, rate, [f"channel {j}" for j in range(acc.shape[1])]
     if rate_hz is None:
         raise BridgeModalError(f"--rate: required for a {suffix or 'plain'} file")
     try:
@@ -42,8 +52,8 @@ def load_accelerations(path: str | Path, rate_hz: float | None
         elif suffix == ".csv":
             acc = np.loadtxt(p, delimiter=",", ndmin=2)
         else:
-            raise BridgeModalError(f"{p}: unknown file type {suffix!r} (use .npy, .csv or "
-                                   ".mcap)")
+            raise BridgeModalError(f"{p}: unknown file type {suffix!r} (use .npy, .csv, .mat "
+                                   "or .mcap)")
     except ValueError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise BridgeModalError(f"{p}: not a numeric table: {first}") from None
@@ -56,3 +66,56 @@ def load_accelerations(path: str | Path, rate_hz: float | None
         raise BridgeModalError(f"{p}: expected a (samples, channels) table, got shape "
                                f"{acc.shape}")
     return acc, float(rate_hz), [f"channel {j}" for j in range(acc.shape[1])]
+
+
+_MAT_NAMES = ("acc", "data", "y", "x")
+_MAT_RATES = ("fs", "Fs", "sample_rate", "rate")
+
+
+def _load_mat(p: Path, rate_hz: float | None) -> tuple[np.ndarray, float]:
+    import scipy.io
+    try:
+        data = scipy.io.loadmat(p)
+    except NotImplementedError:
+        raise BridgeModalError(f"{p}: a MATLAB v7.3 (HDF5) file; save it with -v7 or as .npy"
+                               ) from None
+    except (ValueError, OSError, TypeError) as exc:
+        raise BridgeModalError(f"{p}: not a readable .mat file ({exc})") from None
+    arrays = {k: v for k, v in data.items() if not k.startswith("__") and
+              isinstance(v, np.ndarray) and v.ndim == 2 and min(v.shape) >= 1 and
+              max(v.shape) >= 100 and np.issubdtype(v.dtype, np.number)}
+    if not arrays:
+        raise BridgeModalError(f"{p}: no two-dimensional numeric array of 100 samples or more")
+    named = [k for k in _MAT_NAMES if k in arrays]
+    if len(arrays) > 1 and not named:
+        raise BridgeModalError(f"{p}: several arrays ({', '.join(sorted(arrays))}); name the "
+                               f"accelerations one of {', '.join(_MAT_NAMES)}")
+    acc = np.asarray(arrays[named[0] if named else next(iter(arrays))], dtype=float)
+    if acc.shape[1] > acc.shape[0]:
+        acc = acc.T
+    rate = rate_hz
+    if rate is None:
+        for k in _MAT_RATES:
+            v = data.get(k)
+            if isinstance(v, np.ndarray) and v.size == 1 and np.issubdtype(v.dtype, np.number):
+                rate = float(v.ravel()[0])
+                break
+        if rate is None:
+            raise BridgeModalError(f"--rate: required ({p} holds no scalar "
+                                   f"{'/'.join(_MAT_RATES)})")
+        if not (np.isfinite(rate) and rate > 0):
+            raise BridgeModalError(f"{p}: sample rate {rate!r} is not a positive number")
+    return acc, float(rate)
+
+
+def recorded_positions(path: str | Path, channels: list[str]) -> list[float] | None:
+    """Where the channels of a bag stand (m from the deck's left end), from its
+    ``bridge_modal`` metadata (a twin bag's ``sensors``); None when not recorded."""
+    if Path(path).suffix.lower() != ".mcap":
+        return None
+    from bridge_modal.io.recording import recording_facts, sensor_name
+    pos = recording_facts([path])["positions_m"]
+    if not pos:
+        return None
+    names = [sensor_name(c) or c for c in channels]
+    return [float(pos[n]) for n in names] if all(n in pos for n in names) else None

@@ -5,8 +5,11 @@ as plain dicts, and reading it back (the monitor, the replay, reports).
 (``window_start_ns``, ``window_end_ns``, ``window_s``), the sample rate, the sensors used and
 any sensor problems (level WARN naming the sensor). Then one status per identified mode,
 ``<prefix>: mode k`` (k = 1, 2, … by frequency), with ``frequency_hz``, ``frequency_std_hz``,
-``damping_ratio``, ``damping_std``, ``mpc``, ``n_poles`` and ``shape`` (comma-separated, at the
-window's ``sensors``, whose ``sensor_positions_m`` the window status gives).
+``damping_ratio``, ``damping_std``, ``mpc``, ``n_poles``, ``support``, ``shape`` (comma-separated,
+at the window's ``sensors``, whose ``sensor_positions_m`` the window status gives) and, when a
+model guided the identification, ``bare_mode`` (the bare mode it is the counterpart of,
+1-based; empty: none) and ``mac`` (with that mode's predicted shape). An empty
+``frequency_std_hz`` comes with ``frequency_std_reason``.
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ class IdentifiedWindow:
     positions_m: tuple[float, ...] = ()
     excitation_block_s: float = 0.0
     excitation: tuple[float, ...] = ()
+    bare_modes: tuple[int | None, ...] = ()
+    macs: tuple[float, ...] = ()
 
     @property
     def weights(self) -> tuple[float, tuple[float, ...]] | None:
@@ -39,15 +44,18 @@ class IdentifiedWindow:
     @property
     def modes(self) -> list["WindowMode"]:
         """The modes as (frequency_hz, shape) pairs, for ``oma.tracking.match_modes``."""
-        return [WindowMode(f, sh) for f, sh in zip(self.frequencies_hz, self.shapes)]
+        return [WindowMode(f, sh, sd) for f, sh, sd in zip(self.frequencies_hz, self.shapes,
+                                                            self.frequency_std_hz)]
 
 
 @dataclass(frozen=True)
 class WindowMode:
-    """One identified mode of a window: frequency (Hz) and shape at the window's sensors."""
+    """One identified mode of a window: frequency (Hz), shape at the window's sensors, and
+    the frequency's standard deviation (Hz; NaN when not estimated)."""
 
     frequency_hz: float
     shape: tuple[float, ...]
+    frequency_std_hz: float = math.nan
 
 
 def _fmt(v: float) -> str:
@@ -79,8 +87,15 @@ def identified_statuses(prefix: str, start_ns: int, end_ns: int, modes: Sequence
     for k, m in enumerate(modes, 1):
         vals = [("frequency_hz", m.frequency_hz), ("frequency_std_hz", m.frequency_std_hz),
                 ("damping_ratio", m.damping_ratio), ("damping_std", m.damping_std),
-                ("mpc", m.mpc), ("n_poles", float(m.n_poles))]
+                ("mpc", m.mpc), ("n_poles", float(m.n_poles)),
+                ("support", float(getattr(m, "support", math.nan)))]
         values = [{"key": a, "value": _fmt(b)} for a, b in vals]
+        reason = getattr(m, "frequency_std_reason", "")
+        if reason:
+            values.append({"key": "frequency_std_reason", "value": reason})
+        bare = getattr(m, "bare_mode", None)
+        values += [{"key": "bare_mode", "value": "" if bare is None else str(int(bare))},
+                   {"key": "mac", "value": _fmt(float(getattr(m, "mac", math.nan)))}]
         values.append({"key": "shape", "value": ",".join(_fmt(float(v)) for v in m.shape)})
         out.append({"level": 0, "name": f"{prefix}: mode {k}", "message": "identified",
                     "hardware_id": prefix, "values": values})
@@ -111,9 +126,15 @@ def parse_identified(statuses: Sequence[Any]) -> IdentifiedWindow:
     if end <= start:
         raise BridgeModalError(f"identified modes: window end {end} is not after its start "
                                f"{start}")
-    f, sd, shapes = [], [], []
+    f, sd, shapes, bare, macs = [], [], [], [], []
     for st in statuses[1:]:
         v = values(st)
+        b = v.get("bare_mode", "")
+        bare.append(int(b) if b.isdigit() and int(b) >= 1 else None)
+        try:
+            macs.append(float(v["mac"]) if v.get("mac") else math.nan)
+        except ValueError:
+            macs.append(math.nan)
         try:
             f.append(float(v["frequency_hz"]))
             sd.append(float(v["frequency_std_hz"]) if v.get("frequency_std_hz") else math.nan)
@@ -136,7 +157,7 @@ def parse_identified(statuses: Sequence[Any]) -> IdentifiedWindow:
             (len(profile) - 1) * block <= (end - start) * 1e-9 + 1e-9):
         block, profile = 0.0, ()
     return IdentifiedWindow(start, end, tuple(f), tuple(sd), tuple(shapes), positions, block,
-                            profile)
+                            profile, tuple(bare), tuple(macs))
 
 
 def _floats(text: str) -> tuple[float, ...]:

@@ -22,8 +22,11 @@ from typing import Any, Mapping
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.scenario import read_structured
 from bridge_modal.monitoring import DEFAULTS, MonitorSettings
+from bridge_modal.monitoring.identifier import PARAMETERS as IDENTIFIER_PARAMETERS
+from bridge_modal.monitoring.identifier import IdentifierSettings
 
 NODE_NAME = "bridge_modal_monitor"
+IDENTIFIER_NODE = "bridge_modal_identifier"
 
 
 def _flatten(data: Mapping, prefix: str = "") -> dict[str, Any]:
@@ -37,21 +40,29 @@ def _flatten(data: Mapping, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def load_node_parameters(path: str | Path) -> dict[str, Any]:
-    """The monitor's parameters in a ``--params-file`` YAML, flattened (raises
-    BridgeModalError naming the file and the key)."""
-    path = Path(path)
+def _section(path: Path, node: str) -> tuple[dict[str, Any], bool]:
+    """The flattened ``ros__parameters`` of ``node`` (or of ``/**``) and whether they were the
+    shared ``/**`` section."""
     data = read_structured(path)
     if not isinstance(data, Mapping):
         raise BridgeModalError(f"{path}: expected a mapping of node names")
-    section = None
-    for name in (NODE_NAME, f"/{NODE_NAME}", "/**"):
+    for name in (node, f"/{node}", "/**"):
         if isinstance(data.get(name), Mapping) and "ros__parameters" in data[name]:
             section = data[name]["ros__parameters"]
-            break
-    if not isinstance(section, Mapping):
-        raise BridgeModalError(f"{path}: no '{NODE_NAME}: ros__parameters:' section")
-    params = _flatten(section)
+            if isinstance(section, Mapping):
+                return _flatten(section), name == "/**"
+    raise BridgeModalError(f"{path}: no '{node}: ros__parameters:' section")
+
+
+def load_node_parameters(path: str | Path) -> dict[str, Any]:
+    """The monitor's parameters in a ``--params-file`` YAML, flattened (raises
+    BridgeModalError naming the file and the key). A shared ``/**`` section may also hold
+    the identifier's parameters (one file for both nodes, as ROS allows); they are left out."""
+    path = Path(path)
+    params, shared = _section(path, NODE_NAME)
+    if shared:
+        params = {k: v for k, v in params.items()
+                  if k in DEFAULTS or k not in IDENTIFIER_PARAMETERS}
     unknown = sorted(set(params) - set(DEFAULTS))
     if unknown:
         raise BridgeModalError(f"{path}: unknown parameter {unknown[0]!r}")
@@ -62,6 +73,24 @@ def load_node_parameters(path: str | Path) -> dict[str, Any]:
                 params["vehicle_classes_file"] = str(base / classes)
                 break
     return params
+
+
+def load_identifier_settings(path: str | Path) -> IdentifierSettings:
+    """Validated identifier settings of a ``--params-file`` YAML (section
+    ``bridge_modal_identifier`` or ``/**``; in a shared ``/**`` section the monitor's own
+    parameters are left out). BridgeModalError names the file and the key."""
+    path = Path(path)
+    params, shared = _section(path, IDENTIFIER_NODE)
+    if shared:
+        params = {k: v for k, v in params.items()
+                  if k in IDENTIFIER_PARAMETERS or k not in DEFAULTS}
+    unknown = sorted(set(params) - set(IDENTIFIER_PARAMETERS))
+    if unknown:
+        raise BridgeModalError(f"{path}: unknown identifier parameter {unknown[0]!r}")
+    try:
+        return IdentifierSettings(params)
+    except BridgeModalError as exc:
+        raise BridgeModalError(f"{path}: {exc}") from None
 
 
 def load_monitor_settings(path: str | Path) -> MonitorSettings:

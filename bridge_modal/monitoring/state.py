@@ -815,7 +815,10 @@ class ModeStatus:
         compared_hz: the prediction the measurement was compared with: the one current when
             it arrived (Hz; equals ``predicted_hz`` unless the layout changed since).
         note: "split" when several identified modes carry this mode's shape (traffic split
-            it into coupled modes): not graded.
+            it into coupled modes): its counterpart is ambiguous, so it is not graded (STALE).
+        reason: why a mode is STALE (no recent measurement, not identified in the window, or
+            its counterpart ambiguous), or why a deviation beyond the error level is only a
+            WARN; "" otherwise.
     """
 
     index: int
@@ -828,6 +831,15 @@ class ModeStatus:
     level: str
     compared_hz: float = math.nan
     note: str = ""
+    reason: str = ""
+
+
+#: A measured frequency is a mode's counterpart only within this of its prediction (%), the
+#: same band as the model-guided match (``oma.tracking.match_modes``, 5 %).
+MATCH_PERCENT = 5.0
+#: An ERROR needs the deviation to exceed this many of the identification's standard
+#: deviations too (when the identifier gave one): a short window's scatter is not a change.
+ERROR_SIGMAS = 3.0
 
 
 def validate_measured(values: Sequence[float]) -> np.ndarray:
@@ -844,7 +856,7 @@ def validate_measured(values: Sequence[float]) -> np.ndarray:
 
 def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz: np.ndarray,
             measured_age_s: float, *, warn_percent: float, error_percent: float,
-            timeout_s: float, match_percent: float = 15.0,
+            timeout_s: float, match_percent: float = MATCH_PERCENT,
             compared_hz: Sequence[float] | None = None,
             matched: Sequence | None = None) -> list[ModeStatus]:
     """Grade each predicted mode against the nearest measured frequency.
@@ -853,10 +865,15 @@ def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz
     arrived (default: ``predicted_hz``): traffic can move a frequency by per cents within a
     second, so a measurement must not be judged against a later layout. A measured frequency
     matches a mode when it lies within ``match_percent`` of it (each used once, nearest first).
-    Level by |deviation|: ERROR ≥ error, WARN ≥ warn, else OK; STALE when the last
-    measurement is older than ``timeout_s`` (or none arrived). ``matched``: per mode, the
-    model-guided match of an identified window (``oma.tracking.Match``: by frequency band and
-    deck shape) replaces the nearest-frequency rule; a split match is not graded.
+    Level by |deviation|: ERROR ≥ error, WARN ≥ warn, else OK; with a model-guided match
+    whose frequency has a standard deviation σ, an ERROR also needs |measured − compared| ≥
+    :data:`ERROR_SIGMAS` σ (else WARN, the reason saying so). STALE, with the reason in
+    ``reason``, when the last measurement is older than ``timeout_s`` (or none arrived), when
+    the mode was not identified in it (nothing within ``match_percent``), or when its
+    counterpart is ambiguous. ``matched``: per mode, the model-guided match of an identified
+    window (``oma.tracking.Match``: by frequency band and deck shape) replaces the
+    nearest-frequency rule; a split match (several identified modes carry the mode's shape) is
+    ambiguous and not graded.
     """
     out = []
     fresh = measured_hz is not None and measured_age_s <= timeout_s
@@ -867,18 +884,28 @@ def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz
         m = dev = comp = math.nan
         level = "STALE"
         note = ""
+        reason = "no recent measurement" if not fresh else ""
         if fresh and matched is not None and math.isfinite(c):
             mt = matched[i - 1] if i <= len(matched) else None
             if mt is not None and mt.split:
-                note, level = "split", "OK"
+                note = "split"
+                reason = ("ambiguous: several identified modes carry its shape (traffic split "
+                          "it into coupled modes)")
             elif mt is not None and mt.index >= 0:
                 m = float(mt.frequency_hz)
                 dev = (m - c) / c * 100.0
                 comp = traffic_compensated(m, b, c)
                 level = ("ERROR" if abs(dev) >= error_percent else
                          "WARN" if abs(dev) >= warn_percent else "OK")
+                sd = getattr(mt, "std_hz", math.nan)
+                if level == "ERROR" and math.isfinite(sd) and \
+                        abs(m - c) < ERROR_SIGMAS * sd:
+                    level = "WARN"
+                    reason = (f"beyond the error level but within {ERROR_SIGMAS:g} standard "
+                              f"deviations ({sd:.3g} Hz) of the identification")
             else:
-                level = "WARN"          # no identified mode with this frequency and shape
+                reason = (f"not identified in the window (no mode within {match_percent:g} % "
+                          f"with its shape)")
         elif fresh and measured_hz.size and math.isfinite(c):
             d = np.abs(measured_hz - c) / c * 100.0
             for j in np.argsort(d):
@@ -887,14 +914,18 @@ def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz
                     m = float(measured_hz[j])
                     break
             if math.isnan(m):
-                level = "WARN"          # no measured frequency near this prediction
+                reason = f"not identified (no measured frequency within {match_percent:g} %)"
             else:
                 dev = (m - c) / c * 100.0
                 comp = traffic_compensated(m, b, c)
                 level = ("ERROR" if abs(dev) >= error_percent else
                          "WARN" if abs(dev) >= warn_percent else "OK")
+        elif fresh and not math.isfinite(c):
+            reason = "no prediction to compare with"
+        elif fresh:
+            reason = "not identified (the measurement holds no frequencies)"
         out.append(ModeStatus(i, float(p), float(b), viinf_percent(p, b), m, dev, comp, level,
-                              float(c), note))
+                              float(c), note, reason))
     return out
 
 
@@ -969,11 +1000,7 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
     for st in compare(prediction.predicted_hz, prediction.bare_hz, measured_hz, measured_age_s,
                       warn_percent=settings.warn, error_percent=settings.error,
                       timeout_s=settings.timeout, compared_hz=compared_hz, matched=matched):
-        text = _MODE_MESSAGES[st.level] if not (st.level == "WARN" and
-                                                 math.isnan(st.measured_hz)) \
-            else "no measured frequency near the prediction"
-        if st.note == "split":
-            text = "traffic-split mode (several identified modes carry its shape): not graded"
+        text = st.reason or _MODE_MESSAGES[st.level]
         values = [("predicted_hz", st.predicted_hz), ("bare_hz", st.bare_hz),
                   ("measured_hz", st.measured_hz), ("deviation_percent", st.deviation_percent),
                   ("traffic_shift_percent", st.traffic_shift_percent),

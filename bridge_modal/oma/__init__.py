@@ -16,7 +16,8 @@ Use::
 from __future__ import annotations
 
 from bridge_modal.oma.excitation import excitation_profile
-from bridge_modal.oma.identify import IdentifiedMode, Options, identify, identify_with_diagram
+from bridge_modal.oma.identify import (Guide, IdentifiedMode, Options, identify,
+                                        identify_with_diagram)
 
-__all__ = ["IdentifiedMode", "Options", "excitation_profile", "identify",
+__all__ = ["Guide", "IdentifiedMode", "Options", "excitation_profile", "identify",
            "identify_with_diagram"]

@@ -29,18 +29,21 @@ class Match:
         frequency_hz: its frequency (NaN: none).
         mac: MAC between its shape and the predicted one (0: none).
         split: more than one identified mode passed (a traffic-split bridge mode).
+        std_hz: the identified frequency's standard deviation (Hz; NaN: none given).
     """
 
     index: int
     frequency_hz: float
     mac: float
     split: bool
+    std_hz: float = float("nan")
 
 
 def match_modes(identified: Sequence, predicted_hz: Sequence[float], predicted_shapes: np.ndarray,
                 *, max_relative: float = 0.05, min_mac: float = 0.8) -> list[Match]:
     """One :class:`Match` per predicted mode. ``identified``: modes with ``frequency_hz`` and
-    ``shape`` (at the same sensors, same order); ``predicted_shapes``: (sensors, modes)."""
+    ``shape`` (at the same sensors, same order) and optionally ``frequency_std_hz``;
+    ``predicted_shapes``: (sensors, modes)."""
     out = []
     used: set[int] = set()
     shapes = np.asarray(predicted_shapes, float)
@@ -59,7 +62,8 @@ def match_modes(identified: Sequence, predicted_hz: Sequence[float], predicted_s
         cands.sort(reverse=True)
         _, j, c = cands[0]
         used.add(j)
-        out.append(Match(j, float(identified[j].frequency_hz), float(c), len(cands) > 1))
+        out.append(Match(j, float(identified[j].frequency_hz), float(c), len(cands) > 1,
+                         float(getattr(identified[j], "frequency_std_hz", float("nan")))))
     return out
 
 

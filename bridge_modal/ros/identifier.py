@@ -2,7 +2,10 @@
 frequencies from accelerometers, window by window.
 
 A thin adapter: Imu messages → :class:`bridge_modal.oma.windowing.WindowAssembler` →
-:func:`bridge_modal.oma.identify` (in a worker thread, off the executor) → messages.
+:class:`bridge_modal.monitoring.identifier.WindowIdentifier` (in a worker thread, off the
+executor) → messages. With ``bridge.*`` set (the monitor's own parameters, so one ``/**``
+params file serves both nodes) the identification is model-guided and each mode names its
+bare-mode counterpart (``bare_mode``, ``mac``).
 
 Topics (relative names; one node per bridge):
 
@@ -13,19 +16,20 @@ Topics (relative names; one node per bridge):
 * out ``modal/measured_frequencies`` std_msgs/Float64MultiArray — the identified frequencies of
   each window, Hz, ascending (what ``modal_monitor`` reads).
 * out ``modal/identified_modes`` diagnostic_msgs/DiagnosticArray — the window (start, end) and,
-  per mode, frequency, its standard deviation, damping, MPC (``io/identified.py``).
+  per mode, frequency, its standard deviation (or why it has none), damping, MPC and, with a
+  model, its bare mode and MAC (``io/identified.py``).
 * out ``/diagnostics`` — the identifier's own status: WARN naming a sensor that is silent, off
   rate, gappy or not finite; ERROR when a window could not be identified.
 """
 
 from __future__ import annotations
 
-import struct
 import threading
 from typing import Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -34,70 +38,22 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
 from bridge_modal.errors import BridgeModalError
-from bridge_modal.io.identified import identified_statuses
-from bridge_modal.oma import excitation_profile, identify
-from bridge_modal.oma.excitation import BLOCK_S as EXCITATION_BLOCK_S
-from bridge_modal.oma.windowing import NS, Window, WindowAssembler
+from bridge_modal.io.bag import imu_sample
+from bridge_modal.monitoring.identifier import PARAMETERS as IDENTIFIER_PARAMETERS
+from bridge_modal.monitoring.identifier import (READ_ONLY, IdentifierSettings,
+                                                WindowIdentifier)
+from bridge_modal.oma.windowing import NS, Window
 from bridge_modal.ros.messages import status_message
 
 NODE_NAME = "bridge_modal_identifier"
-PARAMETERS = (
-    ("sensors", Parameter.Type.STRING_ARRAY, ["a1"],
-     "accelerometer names: topic sensors/<name>/imu each (set at start)"),
-    ("sensor_positions_m", Parameter.Type.DOUBLE_ARRAY, [0.0],
-     "x of each sensor along the deck, m (reported; set at start)"),
-    ("sample_rate_hz", Parameter.Type.DOUBLE, 100.0, "the sensors' sample rate, Hz"),
-    ("window_s", Parameter.Type.DOUBLE, 600.0, "identification window, s"),
-    ("window_overlap", Parameter.Type.DOUBLE, 0.5, "overlap of consecutive windows, 0…0.95"),
-    ("f_min_hz", Parameter.Type.DOUBLE, 0.5, "lowest frequency identified, Hz"),
-    ("f_max_hz", Parameter.Type.DOUBLE, 20.0, "highest frequency identified, Hz"),
-    ("max_order", Parameter.Type.INTEGER, 60, "highest SSI model order"),
-    ("silence_timeout_s", Parameter.Type.DOUBLE, 10.0,
-     "a sensor this far behind the others is left out of a window, s"),
-)
-READ_ONLY = ("sensors", "sensor_positions_m")
-_STAMP = struct.Struct("<iI")
-_DOUBLE = struct.Struct("<d")
-
-
-class Settings:
-    """Validated identifier parameters (BridgeModalError naming the parameter and value)."""
-
-    def __init__(self, v: dict):
-        self.sensors = list(v["sensors"])
-        if not self.sensors or len(set(self.sensors)) != len(self.sensors) or not all(
-                s and all(c.isalnum() or c == "_" for c in s) for s in self.sensors):
-            raise BridgeModalError(f"sensors: expected distinct names of letters, digits and _, "
-                                   f"got {self.sensors!r}")
-        self.positions = list(v["sensor_positions_m"])
-        if len(self.positions) != len(self.sensors):
-            raise BridgeModalError(f"sensor_positions_m: expected {len(self.sensors)} values "
-                                   f"(one per sensor), got {len(self.positions)}")
-
-        def pos(name: str, hi: float = float("inf")) -> float:
-            x = float(v[name])
-            if not 0 < x <= hi:
-                raise BridgeModalError(f"{name}: must lie in (0, {hi:g}], got {v[name]!r}")
-            return x
-
-        self.fs = pos("sample_rate_hz", 1e5)
-        self.window_s = pos("window_s", 86400.0)
-        self.overlap = float(v["window_overlap"])
-        if not 0.0 <= self.overlap <= 0.95:
-            raise BridgeModalError(f"window_overlap: must lie in [0, 0.95], got "
-                                   f"{v['window_overlap']!r}")
-        self.f_min = pos("f_min_hz")
-        self.f_max = pos("f_max_hz", 0.5 * self.fs)
-        if self.f_min >= self.f_max:
-            raise BridgeModalError(f"f_min_hz: must be below f_max_hz {self.f_max:g}, got "
-                                   f"{self.f_min:g}")
-        if self.window_s * self.fs < 200:
-            raise BridgeModalError(f"window_s: {self.window_s:g} s holds fewer than 200 samples "
-                                   f"at {self.fs:g} Hz")
-        self.max_order = int(v["max_order"])
-        if not 2 <= self.max_order <= 400:
-            raise BridgeModalError(f"max_order: must lie in 2…400, got {v['max_order']!r}")
-        self.silence_s = pos("silence_timeout_s")
+_TYPES = {"sensors": Parameter.Type.STRING_ARRAY, "sensor_positions_m": Parameter.Type.DOUBLE_ARRAY,
+          "max_order": Parameter.Type.INTEGER, "modes": Parameter.Type.INTEGER,
+          "bridge.spans": Parameter.Type.DOUBLE_ARRAY,
+          "bridge.flexural_rigidity": Parameter.Type.DOUBLE_ARRAY,
+          "bridge.mass_per_length": Parameter.Type.DOUBLE_ARRAY}
+#: (name, type, default, description) of each parameter (``monitoring/identifier.py``).
+PARAMETERS = tuple((name, _TYPES.get(name, Parameter.Type.DOUBLE), default, text)
+                   for name, (default, text) in IDENTIFIER_PARAMETERS.items())
 
 
 class ModalIdentifier(Node):
@@ -106,12 +62,16 @@ class ModalIdentifier(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         for name, ptype, default, text in PARAMETERS:
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=text, type=ptype.value, read_only=name in READ_ONLY))
-        self._settings = Settings(self._values())
+            # A parameter with no default (the bridge) is declared by its type: not set.
+            self.declare_parameter(name, ptype if default is None else default,
+                                   ParameterDescriptor(description=text, type=ptype.value,
+                                                       read_only=name in READ_ONLY))
+        self._settings = IdentifierSettings(self._values())
+        # The bare model's guide, solved once (the bridge is read-only).
+        self._identifier = WindowIdentifier(self._settings)
         self._lock = threading.Lock()
         self._wake = threading.Condition(self._lock)
-        self._assembler = self._new_assembler(self._settings)
+        self._assembler = self._settings.assembler()
         self._queue: list[Window] = []
         self._status = (0, "waiting for the first window")
         self._windows = 0
@@ -134,33 +94,30 @@ class ModalIdentifier(Node):
         self._thread.start()
 
     def _values(self, override: dict | None = None) -> dict:
-        vals = {name: self.get_parameter(name).value for name, *_ in PARAMETERS}
+        vals = {}
+        for name, *_ in PARAMETERS:
+            try:
+                vals[name] = self.get_parameter(name).value
+            except ParameterUninitializedException:
+                vals[name] = None               # the bridge, when no model is given
         vals.update(override or {})
         return vals
 
-    @staticmethod
-    def _new_assembler(s: Settings) -> WindowAssembler:
-        return WindowAssembler(s.sensors, s.fs, s.window_s, s.window_s * (1 - s.overlap),
-                               silence_s=s.silence_s)
-
     def _on_set_parameters(self, params) -> SetParametersResult:
         try:
-            new = Settings(self._values({p.name: p.value for p in params}))
+            new = IdentifierSettings(self._values({p.name: p.value for p in params}))
+            ident = WindowIdentifier(new)       # the bare solve: milliseconds
         except BridgeModalError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         with self._lock:
-            self._settings = new
-            self._assembler = self._new_assembler(new)      # windows restart with new rules
+            self._settings, self._identifier = new, ident
+            self._assembler = new.assembler()      # windows restart with new rules
         return SetParametersResult(successful=True)
 
     def _on_imu_cdr(self, name: str, data: bytes) -> None:
-        # CDR: 4-byte encapsulation (0x0001 little endian), header.stamp (int32 sec, uint32
-        # nanosec), ...; the message ends with linear_acceleration (3 doubles) and its
-        # covariance (9 doubles), so z is 80 bytes from the end.
-        if len(data) >= 92 and data[1] == 1:
-            sec, nsec = _STAMP.unpack_from(data, 4)
-            (z,) = _DOUBLE.unpack_from(data, len(data) - 80)
-            self._on_sample(name, sec * NS + nsec, z)
+        sample = imu_sample(data)
+        if sample is not None:
+            self._on_sample(name, *sample)
         else:
             msg = deserialize_message(data, Imu)
             self._on_sample(name, msg.header.stamp.sec * NS + msg.header.stamp.nanosec,
@@ -188,26 +145,18 @@ class ModalIdentifier(Node):
                 if not self._running:
                     return
                 w = self._queue.pop(0)
-                s = self._settings
+                ident = self._identifier
             try:
-                modes = identify(w.acc, s.fs, f_min_hz=s.f_min, f_max_hz=s.f_max,
-                                 max_order=s.max_order)
-                # How hard the deck rang, second by second: the monitor weights its
-                # prediction by it (see oma/excitation.py).
-                profile = excitation_profile(w.acc, s.fs, f_min_hz=s.f_min,
-                                             f_max_hz=s.f_max)
+                result = ident.identify(w, self.get_fully_qualified_name())
             except Exception as exc:  # noqa: BLE001 - a bad window must not stop the node
                 with self._lock:
                     self._status = (2, f"window ending {w.end_ns} not identified: {exc}")
                 self._publish_status()
                 continue
-            prefix = self.get_fully_qualified_name()
+            modes = result.modes
             arr = DiagnosticArray()
             arr.header.stamp.sec, arr.header.stamp.nanosec = divmod(w.end_ns, NS)
-            pos = dict(zip(s.sensors, s.positions))
-            for st in identified_statuses(prefix, w.start_ns, w.end_ns, modes, w.sensors, s.fs,
-                                          w.problems, [pos[n] for n in w.sensors],
-                                          profile, EXCITATION_BLOCK_S):
+            for st in result.statuses:
                 arr.status.append(status_message(st))
             with self._lock:
                 self._windows += 1

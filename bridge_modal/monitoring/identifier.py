@@ -1,0 +1,188 @@
+"""The identifier's logic, free of ROS: its settings, the model's guide, one window in and the
+``modal/identified_modes`` statuses out.
+
+One piece of code for the ``modal_identifier`` node and the offline ``bridge-modal monitor``:
+both assemble windows in stamp time (:class:`~bridge_modal.oma.windowing.WindowAssembler`)
+and hand each to :meth:`WindowIdentifier.identify`, so a recording judged offline gives what
+the nodes would have said.
+
+With a bridge (``bridge.spans``, ``bridge.flexural_rigidity``, ``bridge.mass_per_length``, as
+the monitor takes them), the bare bridge is solved once and its first ``modes`` frequencies and
+deck shapes at the sensor positions guide the identification (:class:`bridge_modal.oma.Guide`:
+band, block rows and orders from the model; a weakly excited pole accepted when it matches a
+predicted mode in frequency and shape). Traffic moves a frequency by a few per cent, within
+the guide's 8 % tolerance, so the bare model suffices; the monitor then grades each mode
+against the loaded prediction of the window.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from bridge_modal.core.model import Bridge, Scenario
+from bridge_modal.errors import BridgeModalError
+from bridge_modal.io.identified import identified_statuses
+from bridge_modal.io.plausible import check_bridge
+from bridge_modal.oma import Guide, IdentifiedMode, excitation_profile, identify
+from bridge_modal.oma.excitation import BLOCK_S as EXCITATION_BLOCK_S
+from bridge_modal.oma.windowing import Window, WindowAssembler
+from bridge_modal.solver import solve
+
+#: The identifier's parameters: name → (default, description). ``None``: not set (no model).
+PARAMETERS: dict[str, tuple[object, str]] = {
+    "sensors": (["a1"], "accelerometer names: topic sensors/<name>/imu each (set at start)"),
+    "sensor_positions_m": ([0.0], "x of each sensor along the deck from its left end, m "
+                                  "(set at start)"),
+    "sample_rate_hz": (100.0, "the sensors' sample rate, Hz"),
+    "window_s": (600.0, "identification window, s"),
+    "window_overlap": (0.5, "overlap of consecutive windows, 0…0.95"),
+    "f_min_hz": (0.3, "lowest frequency identified, Hz"),
+    "f_max_hz": (0.0, "highest frequency identified, Hz (0: 0.4 × sample rate, or the "
+                      "model's band)"),
+    "max_order": (60, "highest SSI model order"),
+    "silence_timeout_s": (10.0, "a sensor this far behind the others is left out of a "
+                                "window, s"),
+    "bridge.spans": (None, "span lengths, m, left to right (with EI and m: model-guided)"),
+    "bridge.flexural_rigidity": (None, "EI per span (or one for all), N·m²"),
+    "bridge.mass_per_length": (None, "mass per length per span (or one for all), kg/m"),
+    "modes": (5, "bare modes the model guides (with a bridge)"),
+}
+#: Parameters fixed once the node runs.
+READ_ONLY = ("sensors", "sensor_positions_m", "bridge.spans", "bridge.flexural_rigidity",
+             "bridge.mass_per_length", "modes")
+
+
+class IdentifierSettings:
+    """Validated identifier parameters (BridgeModalError naming the parameter and value)."""
+
+    def __init__(self, values: Mapping[str, object]):
+        unknown = sorted(set(values) - set(PARAMETERS))
+        if unknown:
+            raise BridgeModalError(f"{unknown[0]}: unknown identifier parameter")
+        v = {k: d for k, (d, _) in PARAMETERS.items()}
+        v.update(values)
+        self.sensors = list(v["sensors"])
+        if not self.sensors or len(set(self.sensors)) != len(self.sensors) or not all(
+                isinstance(s, str) and s and all(c.isalnum() or c == "_" for c in s)
+                for s in self.sensors):
+            raise BridgeModalError(f"sensors: expected distinct names of letters, digits and _, "
+                                   f"got {self.sensors!r}")
+        try:
+            self.positions = [float(x) for x in v["sensor_positions_m"]]
+        except (TypeError, ValueError):
+            raise BridgeModalError(f"sensor_positions_m: expected numbers, got "
+                                   f"{v['sensor_positions_m']!r}") from None
+        if len(self.positions) != len(self.sensors):
+            raise BridgeModalError(f"sensor_positions_m: expected {len(self.sensors)} values "
+                                   f"(one per sensor), got {len(self.positions)}")
+
+        def num(name: str, lo: float, hi: float, lo_open: bool = True) -> float:
+            x = v[name]
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) \
+                    or (x <= lo if lo_open else x < lo) or x > hi:
+                raise BridgeModalError(f"{name}: must lie in {'(' if lo_open else '['}{lo:g}, "
+                                       f"{hi:g}], got {x!r}")
+            return float(x)
+
+        self.fs = num("sample_rate_hz", 0.0, 1e5)
+        self.window_s = num("window_s", 0.0, 86400.0)
+        self.overlap = num("window_overlap", 0.0, 0.95, lo_open=False)
+        self.f_min = num("f_min_hz", 0.0, 0.5 * self.fs)
+        f_max = num("f_max_hz", 0.0, 0.5 * self.fs, lo_open=False)
+        self.f_max = f_max if f_max > 0 else 0.4 * self.fs
+        if self.f_min >= self.f_max:
+            raise BridgeModalError(f"f_min_hz: must be below f_max_hz {self.f_max:g}, got "
+                                   f"{self.f_min:g}")
+        if self.window_s * self.fs < 200:
+            raise BridgeModalError(f"window_s: {self.window_s:g} s holds fewer than 200 samples "
+                                   f"at {self.fs:g} Hz")
+        self.max_order = v["max_order"]
+        if isinstance(self.max_order, bool) or not isinstance(self.max_order, int) or \
+                not 2 <= self.max_order <= 400:
+            raise BridgeModalError(f"max_order: must be an integer in 2…400, got "
+                                   f"{v['max_order']!r}")
+        self.silence_s = num("silence_timeout_s", 0.0, 86400.0)
+        keys = ("bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length")
+        given = [k for k in keys if v[k] is not None and len(v[k])]
+        self.bridge: Bridge | None = None
+        if given and len(given) < 3:
+            missing = [k for k in keys if k not in given][0]
+            raise BridgeModalError(f"{missing}: not set (the model needs all three bridge "
+                                   f"parameters)")
+        if given:
+            self.bridge = check_bridge(Bridge(
+                spans=tuple(float(x) for x in v["bridge.spans"]),
+                flexural_rigidity=tuple(float(x) for x in v["bridge.flexural_rigidity"]),
+                mass_per_length=tuple(float(x) for x in v["bridge.mass_per_length"])))
+            deck = sum(self.bridge.spans)
+            for name, x in zip(self.sensors, self.positions):
+                if not 0.0 <= x <= deck:
+                    raise BridgeModalError(f"sensor_positions_m: {name} at {x:g} m is off the "
+                                           f"deck (0…{deck:g} m)")
+        self.modes = v["modes"]
+        if isinstance(self.modes, bool) or not isinstance(self.modes, int) or \
+                not 1 <= self.modes <= 100:
+            raise BridgeModalError(f"modes: must be an integer in 1…100, got {v['modes']!r}")
+
+    def assembler(self) -> WindowAssembler:
+        """A window assembler with these settings (windows laid in stamp time)."""
+        return WindowAssembler(self.sensors, self.fs, self.window_s,
+                               self.window_s * (1 - self.overlap), silence_s=self.silence_s)
+
+
+@dataclass(frozen=True)
+class WindowResult:
+    """One identified window: its modes, and the ``modal/identified_modes`` statuses (dicts
+    with the fields of ``diagnostic_msgs/DiagnosticStatus``)."""
+
+    window: Window
+    modes: tuple[IdentifiedMode, ...]
+    statuses: list[dict]
+
+
+class WindowIdentifier:
+    """Identify windows with the settings' options and, when the settings hold a bridge, the
+    bare model's guide (solved once, here)."""
+
+    #: Deck points for the bare shapes (exact shapes, sampled finely enough that linear
+    #: interpolation between them errs by < 0.1 % of a mode's peak for the first ~10 modes).
+    SAMPLES = 801
+
+    def __init__(self, settings: IdentifierSettings):
+        self.settings = settings
+        self.bare_hz: tuple[float, ...] = ()
+        self._x = self._shapes = None
+        if settings.bridge is not None:
+            bare = solve(Scenario(settings.bridge), modes=settings.modes,
+                         n_samples=self.SAMPLES)
+            self.bare_hz = tuple(float(f) for f in bare.frequencies_hz)
+            self._x = bare.modes[0].x_m
+            self._shapes = np.array([m.deflection for m in bare.modes]).T
+
+    def guide(self, positions_m: Sequence[float]) -> Guide | None:
+        """The bare model's guide at sensors standing at ``positions_m`` (None: no model, or
+        the window's sensors at fewer than two positions — one sensor gives no shape)."""
+        if self._shapes is None:
+            return None
+        shapes = np.array([[np.interp(x, self._x, self._shapes[:, k])
+                            for k in range(self._shapes.shape[1])] for x in positions_m])
+        return Guide(self.bare_hz, shapes if len(positions_m) >= 2 else None)
+
+    def identify(self, w: Window, prefix: str) -> WindowResult:
+        """Identify window ``w`` and give its statuses under ``prefix`` (the node's name).
+        Raises BridgeModalError (or numpy/scipy's errors on a degenerate window)."""
+        s = self.settings
+        pos = dict(zip(s.sensors, s.positions))
+        positions = [pos[n] for n in w.sensors]
+        modes = identify(w.acc, s.fs, f_min_hz=s.f_min, f_max_hz=s.f_max,
+                         max_order=s.max_order, guide=self.guide(positions))
+        # How hard the deck rang, second by second: the monitor weights its prediction by it
+        # (see oma/excitation.py).
+        profile = excitation_profile(w.acc, s.fs, f_min_hz=s.f_min, f_max_hz=s.f_max)
+        statuses = identified_statuses(prefix, w.start_ns, w.end_ns, modes, w.sensors, s.fs,
+                                       w.problems, positions, profile, EXCITATION_BLOCK_S)
+        return WindowResult(w, tuple(modes), statuses)

@@ -1,0 +1,430 @@
+"""From a recording to a verdict: the identifier and the monitor offline, in one deterministic
+process (``bridge-modal monitor``).
+
+A recording of accelerations (``sensor_msgs/Imu`` on ``…/sensors/<name>/imu``), traffic
+(``traffic/vehicle_positions``, ``traffic/vehicle_parameters``) and, optionally, temperature is
+read in log-time order (several bags — a split recording — are merged). The samples are
+windowed in stamp time by the identifier's own :class:`~bridge_modal.oma.windowing.
+WindowAssembler`; each window is identified by the node's
+:class:`~bridge_modal.monitoring.identifier.WindowIdentifier` (model-guided by the monitor's
+bridge) and handed, as the ``modal/identified_modes`` message the node would publish, to the
+replay's :class:`~bridge_modal.replay.OfflineMonitor` — the monitor node's state machine. No
+logic is copied: what the two nodes would say live is what this says, window by window.
+
+The recording's own ``modal/measured_frequencies`` and ``modal/identified_modes`` are skipped
+(this run produces its own). Times in the outputs are seconds since the recording's first
+message (its log time).
+"""
+
+from __future__ import annotations
+
+import copy
+import heapq
+import math
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Callable, Iterable, Sequence
+
+import numpy as np
+
+from bridge_modal.errors import BridgeModalError
+from bridge_modal.io.bag import TOPICS, BagMessage, BagWriter, QoS, imu_sample, read_bag
+from bridge_modal.io.recording import IMU, recording_facts, sensor_name
+from bridge_modal.monitoring import MonitorSettings
+from bridge_modal.monitoring.identifier import IdentifierSettings, WindowIdentifier
+from bridge_modal.oma.windowing import NS, Window
+from bridge_modal.replay import OfflineMonitor, topic_kind
+
+IDENTIFIER_PREFIX = "/bridge_modal_identifier"
+#: The identification window when neither a config nor the recording says otherwise (s).
+DEFAULT_WINDOW_S = 600.0
+#: A recording shorter than this many default windows gets windows of a third of its length.
+_SHORT = 3
+
+WINDOW_FIELDS = ("window_start_s", "window_end_s", "mode", "bare_hz", "predicted_hz",
+                 "predicted_min_hz", "predicted_max_hz", "identified_hz", "std_hz",
+                 "damping_ratio", "mac", "error_percent", "compensated_hz", "level", "reason")
+
+
+@dataclass(frozen=True)
+class WindowMode:
+    """One bare mode judged over one identification window.
+
+    Attributes:
+        window_start_s, window_end_s: the window (s since the recording's first message).
+        mode: the bare mode, 1-based.
+        bare_hz: its bare-bridge frequency (Hz).
+        predicted_hz, predicted_min_hz, predicted_max_hz: the loaded prediction over the
+            window: its (excitation-weighted) mean, and the extremes the traffic reached (Hz;
+            NaN when no prediction covers the window).
+        identified_hz: the identified counterpart (Hz; NaN when the mode was not found).
+        std_hz: its standard deviation (Hz; NaN: not estimated, see the identifier's reason).
+        damping_ratio: its damping ratio (1; NaN).
+        mac: MAC between its shape and the predicted one (1; NaN without shapes).
+        error_percent: (identified − predicted)/predicted × 100 (NaN).
+        compensated_hz: identified × bare ÷ predicted, the traffic-free figure to trend (Hz).
+        level: OK, WARN, ERROR or STALE (with a baseline: its per-mode alarm level).
+        reason: why a mode is STALE, or what its level means against a baseline.
+    """
+
+    window_start_s: float
+    window_end_s: float
+    mode: int
+    bare_hz: float
+    predicted_hz: float
+    predicted_min_hz: float
+    predicted_max_hz: float
+    identified_hz: float
+    std_hz: float
+    damping_ratio: float
+    mac: float
+    error_percent: float
+    compensated_hz: float
+    level: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something the recording says happened (e.g. a twin bag's damage): [start_s, end_s] in
+    s since the first message (end NaN: from then on), and what."""
+
+    start_s: float
+    end_s: float
+    text: str
+
+
+@dataclass
+class MonitorRun:
+    """What ``monitor`` produced.
+
+    Attributes:
+        rows: one per window and bare mode, in window order.
+        windows: identification windows judged.
+        failed: one line per window that could not be identified (its modes STALE).
+        skipped: windows the assembler skipped (too few usable sensors), one line each.
+        messages: recording messages read.
+        skipped_topics: the recording's own identifier outputs left out, by topic.
+        problems: input problems the monitor met.
+        damaged: corrupted parts of the recording skipped.
+        events: what the recording's metadata says happened.
+        identifier: the identifier settings used (from a config or from the recording).
+        t0_ns: the first message's log time (ns since the epoch).
+        assessments: health judgements per window (with a baseline).
+    """
+
+    rows: list[WindowMode] = field(default_factory=list)
+    windows: int = 0
+    failed: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    messages: int = 0
+    skipped_topics: dict[str, int] = field(default_factory=dict)
+    problems: list[str] = field(default_factory=list)
+    damaged: list[str] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)
+    identifier: IdentifierSettings | None = None
+    t0_ns: int = 0
+    assessments: list = field(default_factory=list)
+
+    def level_counts(self) -> dict[str, int]:
+        """How many window-modes reached each level."""
+        out = {k: 0 for k in ("OK", "WARN", "ERROR", "STALE")}
+        for r in self.rows:
+            out[r.level] = out.get(r.level, 0) + 1
+        return out
+
+
+def _rate_from_stamps(paths: Sequence[str | os.PathLike], sensor: str) -> float:
+    """The sample rate of ``sensor`` from the median interval of its first stamps (Hz)."""
+    t = []
+    for m in _merged(paths, None):
+        if m.type_name == IMU and sensor_name(m.topic) == sensor:
+            s = imu_sample(m.data)
+            if s is not None:
+                t.append(s[0])
+            if len(t) > 200:
+                break
+    if len(t) < 3:
+        raise BridgeModalError(f"sample rate: {sensor!r} has fewer than three samples")
+    dt = float(np.median(np.diff(t))) * 1e-9
+    if dt <= 0:
+        raise BridgeModalError(f"sample rate: {sensor!r}'s stamps do not increase")
+    return 1.0 / dt
+
+
+def identifier_from_recording(paths: Sequence[str | os.PathLike], settings: MonitorSettings, *,
+                              positions_m: Sequence[float] | None = None,
+                              window_s: float | None = None) -> IdentifierSettings:
+    """Identifier settings for a recording that came without an identifier config: its Imu
+    sensors (by name), their positions (``positions_m`` in the sensors' name order, else the
+    recording's metadata), its sample rate (metadata, else the stamps), windows of
+    ``window_s`` (default 600 s, or a third of a recording shorter than 30 min), guided by
+    the monitor's bridge. BridgeModalError says what is missing and how to give it."""
+    facts = recording_facts(paths)
+    sensors = facts["sensors"]
+    if not sensors:
+        raise BridgeModalError(f"monitor: {str(paths[0])!r}: no sensor_msgs/Imu topics "
+                               f"…/sensors/<name>/imu (or no summary: give "
+                               f"--identifier-config)")
+    if positions_m is not None:
+        if len(positions_m) != len(sensors):
+            raise BridgeModalError(f"--positions: expected {len(sensors)} values (sensors "
+                                   f"{', '.join(sensors)}), got {len(positions_m)}")
+        pos = [float(x) for x in positions_m]
+    elif facts["positions_m"] and all(s in facts["positions_m"] for s in sensors):
+        pos = [float(facts["positions_m"][s]) for s in sensors]
+    else:
+        raise BridgeModalError(f"--positions: the recording does not say where sensors "
+                               f"{', '.join(sensors)} stand; give --positions x1,x2,… (m, in "
+                               f"that order) or --identifier-config")
+    rate = facts["sample_rate_hz"] or _rate_from_stamps(paths, sensors[0])
+    if window_s is None:
+        dur = facts["duration_s"]
+        window_s = DEFAULT_WINDOW_S if dur is None or dur >= _SHORT * DEFAULT_WINDOW_S \
+            else max(dur / _SHORT, 200.0 / rate)
+    b = settings.bridge
+    return IdentifierSettings({
+        "sensors": sensors, "sensor_positions_m": pos, "sample_rate_hz": float(rate),
+        "window_s": float(window_s), "bridge.spans": list(b.spans),
+        "bridge.flexural_rigidity": list(b.flexural_rigidity),
+        "bridge.mass_per_length": list(b.mass_per_length), "modes": settings.modes})
+
+
+def with_bridge(ident: IdentifierSettings, settings: MonitorSettings) -> IdentifierSettings:
+    """``ident`` guided by the monitor's bridge when it names none itself."""
+    if ident.bridge is not None:
+        return ident
+    out = copy.copy(ident)
+    out.bridge, out.modes = settings.bridge, settings.modes
+    return out
+
+
+def _merged(paths: Sequence[str | os.PathLike], damaged: list[str] | None
+            ) -> Iterable[BagMessage]:
+    # Imu channels stay raw (imu_sample reads their bytes); the rest is decoded.
+    streams = [read_bag(p, decode=lambda topic, type_name: type_name != IMU, damaged=damaged)
+               for p in paths]
+    if len(streams) == 1:
+        return streams[0]
+    return heapq.merge(*streams, key=lambda m: m.log_time_ns)
+
+
+def _num(v) -> float:
+    return float(v) if v is not None else math.nan
+
+
+def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSettings,
+                      identifier: IdentifierSettings, *,
+                      outputs: str | os.PathLike | None = None,
+                      progress: Callable[[Iterable], Iterable] | None = None) -> MonitorRun:
+    """Run the identifier and the monitor over the recording ``paths`` (one or more MCAP
+    bags, merged by log time); write what the nodes would publish to ``outputs`` (MCAP)."""
+    if not paths:
+        raise BridgeModalError("monitor: no bag given")
+    identifier = with_bridge(identifier, settings)
+    run = MonitorRun(identifier=identifier)
+    facts = recording_facts(paths)
+    writer = None
+    if outputs is not None:
+        writer = BagWriter(outputs, metadata={"bridge_modal": {
+            "monitor_of": ",".join(os.path.basename(str(p)) for p in paths),
+            "synthetic": "false"}})
+        for topic in ("modal/identified_modes", "modal/measured_frequencies",
+                      "modal/predicted_frequencies", "/diagnostics"):
+            type_name, qos = TOPICS[topic]
+            writer.add_topic(topic if topic.startswith("/") else "/" + topic, type_name, qos)
+    monitor = OfflineMonitor(settings, writer)
+    ident = WindowIdentifier(identifier)
+    asm = identifier.assembler()
+    wanted = set(identifier.sensors)
+    modes = settings.modes
+    try:
+        stream = _merged(paths, run.damaged)
+        for m in (progress(stream) if progress else stream):
+            run.messages += 1
+            if run.messages == 1:
+                run.t0_ns = m.log_time_ns
+            if m.type_name == IMU:
+                name = sensor_name(m.topic)
+                if name not in wanted:
+                    continue
+                s = imu_sample(m.data)
+                if s is None:
+                    continue
+                asm.add(name, s[0], s[1])
+                nxt = asm.next_end_ns
+                if nxt is not None and s[0] >= nxt:
+                    for w in asm.ready():
+                        _judge(run, monitor, ident, w, m.log_time_ns, modes, writer)
+                continue
+            kind = topic_kind(m.topic, m.type_name)
+            if kind in ("measured", "identified"):
+                run.skipped_topics[m.topic] = run.skipped_topics.get(m.topic, 0) + 1
+                continue
+            if kind:
+                monitor.feed(m)
+        # The recording's end: the last window that every sensor completed is already out.
+    finally:
+        if writer is not None:
+            writer.close()
+    if run.messages == 0:
+        raise BridgeModalError(f"monitor: {str(paths[0])!r} holds no messages")
+    run.skipped = list(asm.skipped)
+    run.problems = list(monitor.result.problems)
+    run.assessments = list(monitor.result.assessments)
+    for d in facts["damage"] or []:
+        try:
+            start, end = float(d["start_s"]), _num(d.get("end_s"))
+            text = (f"damage: span {int(d['span'])} loses {100 * float(d['loss']):g} % of its "
+                    f"EI" if d.get("x0_m") is None else
+                    f"damage: span {int(d['span'])} loses {100 * float(d['loss']):g} % of its "
+                    f"EI over {float(d['x0_m']):g}…{_num(d.get('x1_m')):g} m")
+        except (KeyError, TypeError, ValueError):
+            continue
+        # The twin's times are from the run's start, which is the recording's first message.
+        run.events.append(Event(start, end, text))
+    return run
+
+
+def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w: Window,
+           now_ns: int, modes: int, writer: BagWriter | None) -> None:
+    """Identify window ``w`` and hand it to the monitor as the node's message at ``now_ns``."""
+    run.windows += 1
+    t0 = run.t0_ns
+    ws, we = (w.start_ns - t0) * 1e-9, (w.end_ns - t0) * 1e-9
+
+    def stale(reason: str) -> None:
+        bare = monitor.predictor.bare_hz
+        for k in range(modes):
+            run.rows.append(WindowMode(ws, we, k + 1, bare[k], *(math.nan,) * 9, "STALE",
+                                       reason))
+
+    try:
+        result = ident.identify(w, IDENTIFIER_PREFIX)
+    except Exception as exc:  # noqa: BLE001 - one bad window must not end the run
+        text = f"window {ws:.1f}…{we:.1f} s not identified: {exc}"
+        run.failed.append(text)
+        stale(text)
+        return
+    stamp = {"sec": w.end_ns // NS, "nanosec": w.end_ns % NS}
+    if writer is not None:
+        writer.write("/modal/identified_modes", {"header": {"stamp": stamp, "frame_id": ""},
+                                                 "status": result.statuses}, now_ns)
+        writer.write("/modal/measured_frequencies",
+                     {"layout": {"dim": [], "data_offset": 0},
+                      "data": [md.frequency_hz for md in result.modes]}, now_ns)
+    rows_before = len(monitor.result.rows)
+    msg = SimpleNamespace(status=result.statuses)
+    monitor.feed(BagMessage("/modal/identified_modes", "diagnostic_msgs/msg/DiagnosticArray",
+                            now_ns, now_ns, b"", msg, QoS()))
+    monitor.result.messages -= 1          # made here, not read from the recording
+    rows = monitor.result.rows
+    if len(rows) == rows_before or rows[-1].event != "measurement":
+        stale("no prediction covers the window (no traffic layout yet)")
+        return
+    meas = monitor.meas
+    win = meas.window
+    a = meas.assessment if meas.health is not None else None
+    for k, st in enumerate(rows[-1].modes[:modes]):
+        j = -1
+        mac = math.nan
+        if meas.matched is not None and k < len(meas.matched) and meas.matched[k].index >= 0:
+            j, mac = meas.matched[k].index, meas.matched[k].mac
+        elif not math.isnan(st.measured_hz):
+            j = min(range(len(result.modes)),
+                    key=lambda i: abs(result.modes[i].frequency_hz - st.measured_hz))
+        md = result.modes[j] if j >= 0 else None
+        level, reason = st.level, st.reason
+        if meas.health is not None:
+            if meas.health.baseline is None:
+                level, reason = "STALE", "TRAINING: no baseline yet"
+            elif a is None or k >= len(a.mode_levels) or not math.isfinite(a.z[k]):
+                level = "STALE"
+                reason = reason or "not assessed against the baseline (no temperature?)"
+            else:
+                level = a.mode_levels[k]
+                reason = {"OK": "", "WARN": "beyond its baseline limit in this window",
+                          "ERROR": "ALARM: beyond its baseline limit, persistently"}[level]
+        run.rows.append(WindowMode(
+            ws, we, k + 1, st.bare_hz, st.compared_hz,
+            win.min_hz[k] if win is not None and k < len(win.min_hz) else math.nan,
+            win.max_hz[k] if win is not None and k < len(win.max_hz) else math.nan,
+            st.measured_hz, md.frequency_std_hz if md else math.nan,
+            md.damping_ratio if md else math.nan, mac, st.deviation_percent,
+            st.compensated_hz, level, reason))
+
+
+def write_windows_csv(rows: Sequence[WindowMode], path: str | os.PathLike) -> None:
+    """``windows.csv``: a header of :data:`WINDOW_FIELDS`, one line per window and mode
+    (empty where NaN)."""
+    import csv
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(WINDOW_FIELDS)
+        for r in rows:
+            line = []
+            for name in WINDOW_FIELDS:
+                v = getattr(r, name)
+                if isinstance(v, float):
+                    line.append("" if math.isnan(v) else f"{v:.10g}")
+                else:
+                    line.append(v)
+            w.writerow(line)
+
+
+_COLOURS = {"OK": "tab:green", "WARN": "tab:orange", "ERROR": "tab:red", "STALE": "0.6"}
+
+
+def plot_run(run: MonitorRun, path: str | os.PathLike, *, title: str = "") -> None:
+    """``monitor.png``: a panel per bare mode over bag time — the bare frequency, the band the
+    loaded prediction spanned in each window and its mean, the identified frequency (±1 std)
+    coloured by level, STALE windows ticked at the bottom — and the recording's events."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    modes = sorted({r.mode for r in run.rows})
+    if not modes:
+        raise BridgeModalError("monitor: no window to plot (is the recording shorter than one "
+                               "identification window?)")
+    fig, axes = plt.subplots(len(modes), 1, figsize=(9, 1.9 * len(modes) + 0.8), sharex=True,
+                             squeeze=False)
+    for ax, k in zip(axes[:, 0], modes):
+        rs = [r for r in run.rows if r.mode == k]
+        tc = np.array([(r.window_start_s + r.window_end_s) / 2 for r in rs])
+        ax.axhline(rs[0].bare_hz, color="k", ls="--", lw=0.8, label="bare")
+        lo = np.array([r.predicted_min_hz for r in rs])
+        hi = np.array([r.predicted_max_hz for r in rs])
+        ax.fill_between(tc, lo, hi, color="tab:blue", alpha=0.2, step="mid",
+                        label="predicted (traffic range)")
+        ax.plot(tc, [r.predicted_hz for r in rs], color="tab:blue", lw=1, label="predicted")
+        for lv in ("OK", "WARN", "ERROR"):
+            sel = [r for r in rs if r.level == lv and not math.isnan(r.identified_hz)]
+            if sel:
+                ax.errorbar([(r.window_start_s + r.window_end_s) / 2 for r in sel],
+                            [r.identified_hz for r in sel],
+                            yerr=[0 if math.isnan(r.std_hz) else r.std_hz for r in sel],
+                            fmt="o", ms=4, color=_COLOURS[lv], label=f"identified {lv}")
+        stale = [r for r in rs if r.level == "STALE"]
+        if stale:
+            y0 = np.nanmin([rs[0].bare_hz] + [v for v in lo if not math.isnan(v)]) * 0.985
+            ax.plot([(r.window_start_s + r.window_end_s) / 2 for r in stale],
+                    [y0] * len(stale), "|", color=_COLOURS["STALE"], ms=8, label="STALE")
+        for ev in run.events:
+            end = ev.end_s if math.isfinite(ev.end_s) else ev.start_s
+            ax.axvspan(ev.start_s, max(end, ev.start_s + 1e-6), color="tab:red", alpha=0.12)
+            ax.axvline(ev.start_s, color="tab:red", lw=0.8)
+        ax.set_ylabel(f"mode {k} (Hz)")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncol=3, loc="upper right")
+    if run.events:
+        axes[0, 0].set_title("; ".join(e.text for e in run.events), fontsize=8, color="tab:red",
+                             loc="left")
+    axes[-1, 0].set_xlabel("time since the recording's start (s)")
+    fig.suptitle(title or "bridge-modal monitor", fontsize=10)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -182,6 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="identification window, s (without --identifier-config; default 600, "
                         "or a third of a shorter recording)")
     p.add_argument("--baseline", help="baseline file: levels from its per-mode limits")
+    p.add_argument("--max-solve-rate", type=float, metavar="HZ",
+                   help="solves per second of layout time (default: the config's "
+                        "max_solve_rate_hz, as the node; 2 is enough for window statistics)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--overwrite", action="store_true",
                    help="replace windows.csv, outputs.mcap and monitor.png in --out")
@@ -304,6 +307,11 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         result = replay(args.bag, settings, outputs=out / "outputs.mcap", progress=stream)
     elapsed = time.perf_counter() - t0
     _warn_damaged(args.bag, result.damaged, "replayed")
+    if result.imu_messages and not result.measurements:
+        raise BridgeModalError(
+            f"replay: {args.bag!r} holds accelerations ({result.imu_messages} Imu messages) "
+            f"but no measured frequencies; identify and judge them with `bridge-modal monitor "
+            f"{args.bag} --config {args.config} --out DIR`")
     if not result.rows:
         raise BridgeModalError(f"replay: {args.bag!r}: no layout could be solved"
                                + (f" ({result.problems[0]})" if result.problems else ""))
@@ -557,10 +565,18 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
     for b in args.bags:
         if not Path(b).is_file():
             raise BridgeModalError(f"bag: no such file {b!r}")
-    if args.identifier_config:
+    if args.max_solve_rate is not None and not 0 <= args.max_solve_rate <= 1000:
+        raise BridgeModalError(f"--max-solve-rate: must lie in 0…1000 Hz, got "
+                               f"{args.max_solve_rate:g}")
+    # The identifier's settings: its own config, or the sensors of a shared /** config.
+    icfg = args.identifier_config
+    if icfg is None and "sensors" in _shared_keys(args.config):
+        icfg = args.config
+    if icfg:
         if args.positions is not None or args.window_s is not None:
-            raise BridgeModalError("--positions/--window-s: the identifier config sets them")
-        ident = load_identifier_settings(args.identifier_config)
+            raise BridgeModalError(f"--positions/--window-s: {icfg} sets the identifier's "
+                                   f"sensors and window")
+        ident = load_identifier_settings(icfg)
     else:
         ident = identifier_from_recording(args.bags, settings, positions_m=args.positions,
                                           window_s=args.window_s)
@@ -580,7 +596,8 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
             for m in messages:
                 bar.update(1)
                 yield m
-        run = monitor_recording(args.bags, settings, ident, outputs=files[1], progress=stream)
+        run = monitor_recording(args.bags, settings, ident, outputs=files[1], progress=stream,
+                                max_solve_rate_hz=args.max_solve_rate)
     elapsed = time.perf_counter() - t0
     for bag in args.bags:
         _warn_damaged(bag, run.damaged, "judged")
@@ -594,6 +611,16 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
     _monitor_summary(run, ident, settings, elapsed)
     print(f"wrote {files[0]}, {files[1]}, {files[2]}")
     return 0
+
+
+def _shared_keys(path: str) -> set[str]:
+    """The parameter names of a config's shared ``/**`` section (empty if it has none)."""
+    from bridge_modal.io.scenario import read_structured
+    try:
+        data = read_structured(path)
+        return set(data["/**"]["ros__parameters"])
+    except (BridgeModalError, KeyError, TypeError):
+        return set()
 
 
 def _monitor_summary(run, ident, settings, elapsed: float) -> None:

@@ -57,6 +57,9 @@ class ReplayResult:
             ``baseline_file``), in order.
         damaged: the corrupted parts of the bag that were skipped (one line each); the rest
             was replayed.
+        imu_messages, measurements: accelerometer messages seen, and measured or identified
+            frequency messages (a recording with the first and none of the second needs
+            ``bridge-modal monitor``).
     """
 
     rows: list[Row] = field(default_factory=list)
@@ -65,16 +68,24 @@ class ReplayResult:
     messages: int = 0
     assessments: list = field(default_factory=list)
     damaged: list[str] = field(default_factory=list)
+    imu_messages: int = 0
+    measurements: int = 0
 
 
 class OfflineMonitor:
     """The node's logic driven serially by bag messages; time is each message's log time."""
 
     def __init__(self, settings: MonitorSettings, writer: BagWriter | None = None,
-                 health: HealthMonitor | None = None):
+                 health: HealthMonitor | None = None, max_solve_rate_hz: float = 0.0):
         """``health``: the alarm side to drive (e.g. one collecting training windows); by
-        default the one ``settings.health`` describes, its baseline read, never written."""
+        default the one ``settings.health`` describes, its baseline read, never written.
+        ``max_solve_rate_hz``: solve at most this often in layout-stamp time (0: every changed
+        layout), as the node's own cap does — a layout that comes sooner is skipped unless
+        vehicles came or went."""
         self.settings = settings
+        self._min_gap_ns = int(1e9 / max_solve_rate_hz) if max_solve_rate_hz > 0 else 0
+        self._solved_ns: int | None = None
+        self._solved_names: tuple = ()
         self.traffic = TrafficState(settings.bridge, settings.classes, settings.default_class,
                                     settings.tolerance)
         self.predictor = Predictor(settings.bridge, settings.modes)
@@ -102,6 +113,10 @@ class OfflineMonitor:
         self.t0_ns = m.log_time_ns if self.t0_ns is None else self.t0_ns
         kind = topic_kind(m.topic, m.type_name)
         msg = m.message
+        if kind in ("measured", "identified"):
+            self.result.measurements += 1
+        elif m.type_name == "sensor_msgs/msg/Imu":
+            self.result.imu_messages += 1
         if kind == "parameters":
             problems = []
             for st in msg.status:
@@ -122,6 +137,10 @@ class OfflineMonitor:
         elif kind == "positions":
             stamp = stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
             self.last_layout = (list(msg.name), list(msg.position), stamp)
+            if self._min_gap_ns and self._solved_ns is not None and \
+                    stamp - self._solved_ns < self._min_gap_ns and \
+                    tuple(msg.name) == self._solved_names:
+                return                  # the rate cap: the same vehicles, moved a little
             self._solve(*self.last_layout, m.log_time_ns)
         elif kind == "identified":
             try:
@@ -176,6 +195,7 @@ class OfflineMonitor:
             self._problem_found("ERROR", f"solve failed: {exc}", "solve")
             return
         self.traffic.mark_solved(scenario)
+        self._solved_ns, self._solved_names = layout_ns, tuple(names)
         # Solve time is wall clock: kept out so that replays repeat exactly.
         self.prediction = Prediction(layout_ns, predicted, self.predictor.bare_hz, result, 0.0)
         self.result.predictions.append((stamp_s, predicted))
@@ -240,7 +260,10 @@ def replay(path: str | os.PathLike, settings: MonitorSettings, *,
             writer.add_topic(topic if topic.startswith("/") else "/" + topic, type_name, qos)
     monitor = OfflineMonitor(settings, writer)
     try:
-        stream: Iterable[BagMessage] = read_bag(path, damaged=monitor.result.damaged)
+        # Accelerometer streams are only counted here: left raw (decoding is most of the time).
+        stream: Iterable[BagMessage] = read_bag(
+            path, damaged=monitor.result.damaged,
+            decode=lambda topic, type_name: type_name != "sensor_msgs/msg/Imu")
         for m in (progress(stream) if progress else stream):
             monitor.feed(m)
     finally:

@@ -11,3 +11,10 @@
     f_max_hz: 24.0
     max_order: 60
     silence_timeout_s: 10.0
+    # The bridge (as the monitor's config gives it): the identification is model-guided and
+    # each mode names its bare-mode counterpart. Leave these out for a model-free identifier.
+    bridge:
+      spans: [25.0, 30.0, 25.0]            # m
+      flexural_rigidity: [7.9586e+10]      # N·m²
+      mass_per_length: [2.0e+4]            # kg/m
+    modes: 5

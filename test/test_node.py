@@ -148,7 +148,7 @@ def test_prediction_equals_the_core_solver(h):
 
 @pytest.mark.parametrize("factor, level", [(1.004, DiagnosticStatus.OK),
                                            (1.02, DiagnosticStatus.WARN),
-                                           (0.95, DiagnosticStatus.ERROR)])
+                                           (0.96, DiagnosticStatus.ERROR)])
 def test_measured_comparison_levels(h, factor, level):
     h.send_parameters({"A": TRUCK})
     h.send_layout(["A"], [12.5])

@@ -528,22 +528,27 @@ def identify_with_diagram(acc: np.ndarray, sample_rate_hz: float, *,
     # the longest lag would be noise otherwise); a short window gets fewer blocks (three at
     # least) in the bands whose lags are long.
     nb = int(o.blocks)
-    blocks: list[tuple[int, list[list[dict]]]] = []
-    for (z, fsb), b in zip(parts, plan):
-        nbb = min(nb, z.shape[0] // (BLOCK_ROWS_FACTOR * b.rows))
-        per: list[list[dict]] = []
-        if nbb >= 3:
-            for piece in np.array_split(z, nbb, axis=0):
-                per.append(_band_clusters(piece - piece.mean(axis=0), fsb, b, o))
-        blocks.append((nbb, per))
+    counts = [min(nb, z.shape[0] // (BLOCK_ROWS_FACTOR * b.rows)) for (z, _), b in
+              zip(parts, plan)]
+
+    def home(f: float) -> int:
+        # The band that holds the mode with the most blocks (then the most central one).
+        inside = [k for k, b in enumerate(plan) if b.lo <= f <= b.hi] or \
+            [int(np.argmin([abs(math.log(f / math.sqrt(b.lo * b.hi))) for b in plan]))]
+        return max(inside, key=lambda i: (counts[i], -abs(math.log(
+            f / math.sqrt(plan[i].lo * plan[i].hi)))))
+
+    # Only the bands that hold a selected mode are cut into blocks (most bands hold none).
+    blocks: dict[int, list[list[dict]]] = {}
+    for k in sorted({home(c["f"]) for c, _, _ in selected}):
+        (z, fsb), b = parts[k], plan[k]
+        blocks[k] = ([_band_clusters(piece - piece.mean(axis=0), fsb, b, o)
+                      for piece in np.array_split(z, counts[k], axis=0)]
+                     if counts[k] >= 3 else [])
     out = []
     for c, bare, m in selected:
-        # The band that holds the mode with the most blocks (then the most central one).
-        inside = [k for k, b in enumerate(plan) if b.lo <= c["f"] <= b.hi] or \
-            [int(np.argmin([abs(math.log(c["f"] / math.sqrt(b.lo * b.hi))) for b in plan]))]
-        k = max(inside, key=lambda i: (blocks[i][0], -abs(math.log(
-            c["f"] / math.sqrt(plan[i].lo * plan[i].hi)))))
-        nbb, per_block = blocks[k]
+        k = home(c["f"])
+        nbb, per_block = counts[k], blocks[k]
         short = "" if nb >= 3 and nbb >= 3 else (
             f"blocks = {nb} (3 or more needed for an uncertainty)" if nb < 3 else
             f"window too short: a block of {BLOCK_ROWS_FACTOR} × {plan[k].rows} block rows "

@@ -224,8 +224,8 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
     bags, merged by log time); write what the nodes would publish to ``outputs`` (MCAP).
     ``max_solve_rate_hz``: the prediction's solve-rate cap in layout time (default: the
     monitor config's ``max_solve_rate_hz``, as the node; 0: every layout). Two a second
-    moved the window predictions of the bundled twin bags by ≤ 0.05 % against every layout
-    (10 a second) and saves a quarter of the time."""
+    moved the window predictions of bag 5 and of docs/your-own-bridge.md by ≤ 0.05 % against
+    every layout (10 a second) and saved a quarter of the time."""
     if max_solve_rate_hz is None:
         max_solve_rate_hz = settings.max_rate
     if not paths:

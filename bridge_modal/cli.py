@@ -526,7 +526,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
 def _guide(args: argparse.Namespace, positions):
     """The bare model's guide of ``identify`` (--config or --scenario) and its frequencies."""
-    from bridge_modal.monitoring.identifier import IdentifierSettings, WindowIdentifier
+    from bridge_modal.monitoring.identifier import BareModel
     if args.config:
         from bridge_modal.io.node_config import load_monitor_settings
         st = load_monitor_settings(args.config)
@@ -537,19 +537,20 @@ def _guide(args: argparse.Namespace, positions):
     if positions is None:
         raise BridgeModalError("--positions: needed with a model (where the channels stand, "
                                "m from the deck's left end)")
-    ident = WindowIdentifier(IdentifierSettings({
-        "sensors": [f"c{j}" for j in range(len(positions))],
-        "sensor_positions_m": list(positions), "bridge.spans": list(bridge.spans),
-        "bridge.flexural_rigidity": list(bridge.flexural_rigidity),
-        "bridge.mass_per_length": list(bridge.mass_per_length), "modes": modes}))
-    return ident.guide(positions), ident.bare_hz
+    deck = sum(bridge.spans)
+    off = [x for x in positions if not 0.0 <= x <= deck]
+    if off:
+        raise BridgeModalError(f"--positions: {off[0]:g} m is off the deck (0…{deck:g} m)")
+    model = BareModel(bridge, modes)
+    return model.guide(positions), model.bare_hz
 
 
 def _cmd_monitor(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    from bridge_modal.io.node_config import load_identifier_settings, load_monitor_settings
+    from bridge_modal.io.node_config import (has_identifier_parameters,
+                                             load_identifier_settings, load_monitor_settings)
     from bridge_modal.offline_monitor import (identifier_from_recording, monitor_recording,
                                               plot_run, write_windows_csv)
     from bridge_modal.replay import count_messages
@@ -570,7 +571,7 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
                                f"{args.max_solve_rate:g}")
     # The identifier's settings: its own config, or the sensors of a shared /** config.
     icfg = args.identifier_config
-    if icfg is None and "sensors" in _shared_keys(args.config):
+    if icfg is None and has_identifier_parameters(args.config):
         icfg = args.config
     if icfg:
         if args.positions is not None or args.window_s is not None:
@@ -611,16 +612,6 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
     _monitor_summary(run, ident, settings, elapsed)
     print(f"wrote {files[0]}, {files[1]}, {files[2]}")
     return 0
-
-
-def _shared_keys(path: str) -> set[str]:
-    """The parameter names of a config's shared ``/**`` section (empty if it has none)."""
-    from bridge_modal.io.scenario import read_structured
-    try:
-        data = read_structured(path)
-        return set(data["/**"]["ros__parameters"])
-    except (BridgeModalError, KeyError, TypeError):
-        return set()
 
 
 def _monitor_summary(run, ident, settings, elapsed: float) -> None:

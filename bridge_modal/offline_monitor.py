@@ -18,11 +18,10 @@ message (its log time).
 
 from __future__ import annotations
 
-import copy
 import heapq
 import math
 import os
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Callable, Iterable, Sequence
@@ -33,7 +32,9 @@ from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import TOPICS, BagMessage, BagWriter, QoS, imu_sample, read_bag
 from bridge_modal.io.recording import IMU, recording_facts, sensor_name
 from bridge_modal.monitoring import MonitorSettings
-from bridge_modal.monitoring.identifier import IdentifierSettings, WindowIdentifier
+from bridge_modal.monitoring.state import baseline_judgement
+from bridge_modal.monitoring.identifier import (IdentifierSettings, WindowIdentifier,
+                                                bridge_values)
 from bridge_modal.oma.windowing import NS, Window
 from bridge_modal.replay import OfflineMonitor, topic_kind
 
@@ -184,21 +185,17 @@ def identifier_from_recording(paths: Sequence[str | os.PathLike], settings: Moni
         dur = facts["duration_s"]
         window_s = DEFAULT_WINDOW_S if dur is None or dur >= _SHORT * DEFAULT_WINDOW_S \
             else max(dur / _SHORT, 200.0 / rate)
-    b = settings.bridge
     return IdentifierSettings({
         "sensors": sensors, "sensor_positions_m": pos, "sample_rate_hz": float(rate),
-        "window_s": float(window_s), "bridge.spans": list(b.spans),
-        "bridge.flexural_rigidity": list(b.flexural_rigidity),
-        "bridge.mass_per_length": list(b.mass_per_length), "modes": settings.modes})
+        "window_s": float(window_s), **bridge_values(settings.bridge, settings.modes)})
 
 
 def with_bridge(ident: IdentifierSettings, settings: MonitorSettings) -> IdentifierSettings:
     """``ident`` guided by the monitor's bridge when it names none itself."""
     if ident.bridge is not None:
         return ident
-    out = copy.copy(ident)
-    out.bridge, out.modes = settings.bridge, settings.modes
-    return out
+    return IdentifierSettings({**ident.values, **bridge_values(settings.bridge,
+                                                                settings.modes)})
 
 
 def _merged(paths: Sequence[str | os.PathLike], damaged: list[str] | None
@@ -222,10 +219,10 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
                       max_solve_rate_hz: float | None = None) -> MonitorRun:
     """Run the identifier and the monitor over the recording ``paths`` (one or more MCAP
     bags, merged by log time); write what the nodes would publish to ``outputs`` (MCAP).
-    ``max_solve_rate_hz``: the prediction's solve-rate cap in layout time (default: the
-    monitor config's ``max_solve_rate_hz``, as the node; 0: every layout). Two a second
-    moved the window predictions of bag 5 and of docs/your-own-bridge.md by ≤ 0.05 % against
-    every layout (10 a second) and saved a quarter of the time."""
+    ``max_solve_rate_hz``: the node's solve-rate cap (``monitoring.SolveSchedule``) on the
+    recording's log time (default: the monitor config's ``max_solve_rate_hz``, as the node;
+    0: every layout). Two a second moved the window predictions of bag 5 by ≤ 0.13 % and
+    those of docs/your-own-bridge.md by ≤ 0.02 % against every layout (10 a second)."""
     if max_solve_rate_hz is None:
         max_solve_rate_hz = settings.max_rate
     if not paths:
@@ -273,6 +270,7 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
             if kind:
                 monitor.feed(m)
         # The recording's end: the last window that every sensor completed is already out.
+        monitor.finish()
     finally:
         if writer is not None:
             writer.close()
@@ -345,15 +343,9 @@ def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w:
         md = result.modes[j] if j >= 0 else None
         level, reason = st.level, st.reason
         if meas.health is not None:
-            if meas.health.baseline is None:
-                level, reason = "STALE", "TRAINING: no baseline yet"
-            elif a is None or k >= len(a.mode_levels) or not math.isfinite(a.z[k]):
-                level = "STALE"
-                reason = reason or "not assessed against the baseline (no temperature?)"
-            else:
-                level = a.mode_levels[k]
-                reason = {"OK": "", "WARN": "beyond its baseline limit in this window",
-                          "ERROR": "ALARM: beyond its baseline limit, persistently"}[level]
+            # The node's own judgement; a mode the window lacks keeps the comparison's reason.
+            level, text = baseline_judgement(meas.health, a, k)
+            reason = reason if level == "STALE" and reason else text
         run.rows.append(WindowMode(
             ws, we, k + 1, st.bare_hz, st.compared_hz,
             win.min_hz[k] if win is not None and k < len(win.min_hz) else math.nan,

@@ -22,8 +22,8 @@ from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import TOPICS, BagMessage, BagWriter, read_bag
 from bridge_modal.io.baseline_file import ReadOnlyStore
 from bridge_modal.monitoring import (MeasurementState, MonitorSettings, Prediction, Predictor,
-                                     TrafficState, compare, diagnostics_report,
-                                     validate_measured)
+                                     SolveSchedule, TrafficState, compare,
+                                     diagnostics_report, validate_measured)
 from bridge_modal.monitoring.health import HealthMonitor, open_health
 from bridge_modal.monitoring.state import stamp_ns
 from bridge_modal.report import Row
@@ -79,13 +79,13 @@ class OfflineMonitor:
                  health: HealthMonitor | None = None, max_solve_rate_hz: float = 0.0):
         """``health``: the alarm side to drive (e.g. one collecting training windows); by
         default the one ``settings.health`` describes, its baseline read, never written.
-        ``max_solve_rate_hz``: solve at most this often in layout-stamp time (0: every changed
-        layout), as the node's own cap does — a layout that comes sooner is skipped unless
-        vehicles came or went."""
+        ``max_solve_rate_hz``: the node's solve-rate cap (``monitoring.SolveSchedule``, in phase
+        with the input) on the bag's log time: a layout that comes too soon waits, and is
+        solved when its turn comes unless a newer one replaced it (0: every changed layout,
+        at once). Call :meth:`finish` after the last message."""
         self.settings = settings
-        self._min_gap_ns = int(1e9 / max_solve_rate_hz) if max_solve_rate_hz > 0 else 0
-        self._solved_ns: int | None = None
-        self._solved_names: tuple = ()
+        self._schedule = SolveSchedule(max_solve_rate_hz) if max_solve_rate_hz > 0 else None
+        self._due_ns: int | None = None         # when the waiting layout is taken
         self.traffic = TrafficState(settings.bridge, settings.classes, settings.default_class,
                                     settings.tolerance)
         self.predictor = Predictor(settings.bridge, settings.modes)
@@ -107,8 +107,27 @@ class OfflineMonitor:
         self.meas.report(level, text, source)
         self.result.problems.append(text)
 
+    def _take_due(self, now_ns: int) -> None:
+        # The waiting layout's turn came before ``now_ns``: solve it then, as the node would.
+        while self._due_ns is not None and self._due_ns <= now_ns:
+            due = self._due_ns
+            wait = self._schedule.wait_s(due * 1e-9)
+            if wait > 0:
+                self._due_ns = due + max(1, int(wait * 1e9))
+                continue
+            self._due_ns = None
+            self._schedule.started(due * 1e-9)
+            self._solve(*self.last_layout, due)
+
+    def finish(self) -> None:
+        """The bag ended: a layout still waiting for its turn is solved at it."""
+        if self._due_ns is not None:
+            self._take_due(self._due_ns + 10**12)
+
     def feed(self, m: BagMessage) -> None:
         """Handle one bag message."""
+        if self._schedule is not None:
+            self._take_due(m.log_time_ns)
         self.result.messages += 1
         self.t0_ns = m.log_time_ns if self.t0_ns is None else self.t0_ns
         kind = topic_kind(m.topic, m.type_name)
@@ -137,11 +156,18 @@ class OfflineMonitor:
         elif kind == "positions":
             stamp = stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
             self.last_layout = (list(msg.name), list(msg.position), stamp)
-            if self._min_gap_ns and self._solved_ns is not None and \
-                    stamp - self._solved_ns < self._min_gap_ns and \
-                    tuple(msg.name) == self._solved_names:
-                return                  # the rate cap: the same vehicles, moved a little
-            self._solve(*self.last_layout, m.log_time_ns)
+            if self._schedule is None:
+                self._solve(*self.last_layout, m.log_time_ns)
+                return
+            now = m.log_time_ns * 1e-9
+            self._schedule.arrived(now)
+            wait = self._schedule.wait_s(now)
+            if wait > 0:
+                self._due_ns = m.log_time_ns + max(1, int(wait * 1e9))
+            else:
+                self._due_ns = None
+                self._schedule.started(now)
+                self._solve(*self.last_layout, m.log_time_ns)
         elif kind == "identified":
             try:
                 covered = self.meas.identified(msg.status, m.log_time_ns * 1e-9,
@@ -195,7 +221,6 @@ class OfflineMonitor:
             self._problem_found("ERROR", f"solve failed: {exc}", "solve")
             return
         self.traffic.mark_solved(scenario)
-        self._solved_ns, self._solved_names = layout_ns, tuple(names)
         # Solve time is wall clock: kept out so that replays repeat exactly.
         self.prediction = Prediction(layout_ns, predicted, self.predictor.bare_hz, result, 0.0)
         self.result.predictions.append((stamp_s, predicted))
@@ -266,6 +291,7 @@ def replay(path: str | os.PathLike, settings: MonitorSettings, *,
             decode=lambda topic, type_name: type_name != "sensor_msgs/msg/Imu")
         for m in (progress(stream) if progress else stream):
             monitor.feed(m)
+        monitor.finish()
     finally:
         if writer is not None:
             writer.close()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 
@@ -82,6 +83,14 @@ class Mode:
             out["deflection"] = self.deflection.tolist()
             out["vehicles"] = [vars(v).copy() for v in self.vehicles]
         return out
+
+
+def deflections_at(modes: Sequence[Mode], x_m: Sequence[float]) -> np.ndarray:
+    """The deck deflection of each mode at positions ``x_m`` (m from the left abutment),
+    linearly interpolated between its samples: (positions, modes)."""
+    x = np.asarray(x_m, float)
+    return np.array([np.interp(x, m.x_m, m.deflection) for m in modes]).reshape(
+        len(modes), x.size).T
 
 
 @dataclass(frozen=True)

@@ -54,18 +54,34 @@ def _section(path: Path, node: str) -> tuple[dict[str, Any], bool]:
     raise BridgeModalError(f"{path}: no '{node}: ros__parameters:' section")
 
 
+def _own(path: Path, node: str, own: Mapping, other: Mapping, what: str) -> dict[str, Any]:
+    """``node``'s parameters (names in ``own``) of a config file; in a shared ``/**`` section
+    the other node's (names only in ``other``) are left out. BridgeModalError names an
+    unknown one."""
+    params, shared = _section(path, node)
+    if shared:
+        params = {k: v for k, v in params.items() if k in own or k not in other}
+    unknown = sorted(set(params) - set(own))
+    if unknown:
+        raise BridgeModalError(f"{path}: unknown {what} {unknown[0]!r}")
+    return params
+
+
+def has_identifier_parameters(path: str | Path) -> bool:
+    """Whether a config file sets the identifier's sensors (in a ``bridge_modal_identifier``
+    or shared ``/**`` section)."""
+    try:
+        return "sensors" in _section(Path(path), IDENTIFIER_NODE)[0]
+    except BridgeModalError:
+        return False
+
+
 def load_node_parameters(path: str | Path) -> dict[str, Any]:
     """The monitor's parameters in a ``--params-file`` YAML, flattened (raises
     BridgeModalError naming the file and the key). A shared ``/**`` section may also hold
     the identifier's parameters (one file for both nodes, as ROS allows); they are left out."""
     path = Path(path)
-    params, shared = _section(path, NODE_NAME)
-    if shared:
-        params = {k: v for k, v in params.items()
-                  if k in DEFAULTS or k not in IDENTIFIER_PARAMETERS}
-    unknown = sorted(set(params) - set(DEFAULTS))
-    if unknown:
-        raise BridgeModalError(f"{path}: unknown parameter {unknown[0]!r}")
+    params = _own(path, NODE_NAME, DEFAULTS, IDENTIFIER_PARAMETERS, "parameter")
     classes = params.get("vehicle_classes_file")
     if classes and not Path(classes).is_absolute() and not Path(classes).exists():
         for base in (path.parent, path.parent.parent):
@@ -80,13 +96,8 @@ def load_identifier_settings(path: str | Path) -> IdentifierSettings:
     ``bridge_modal_identifier`` or ``/**``; in a shared ``/**`` section the monitor's own
     parameters are left out). BridgeModalError names the file and the key."""
     path = Path(path)
-    params, shared = _section(path, IDENTIFIER_NODE)
-    if shared:
-        params = {k: v for k, v in params.items()
-                  if k in IDENTIFIER_PARAMETERS or k not in DEFAULTS}
-    unknown = sorted(set(params) - set(IDENTIFIER_PARAMETERS))
-    if unknown:
-        raise BridgeModalError(f"{path}: unknown identifier parameter {unknown[0]!r}")
+    params = _own(path, IDENTIFIER_NODE, IDENTIFIER_PARAMETERS, DEFAULTS,
+                  "identifier parameter")
     try:
         return IdentifierSettings(params)
     except BridgeModalError as exc:

@@ -21,9 +21,8 @@ import math
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-import numpy as np
-
 from bridge_modal.core.model import Bridge, Scenario
+from bridge_modal.core.results import deflections_at
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.identified import identified_statuses
 from bridge_modal.io.plausible import check_bridge
@@ -65,6 +64,8 @@ class IdentifierSettings:
             raise BridgeModalError(f"{unknown[0]}: unknown identifier parameter")
         v = {k: d for k, (d, _) in PARAMETERS.items()}
         v.update(values)
+        #: The parameters as given (with the defaults filled in).
+        self.values: dict[str, object] = dict(v)
         self.sensors = list(v["sensors"])
         if not self.sensors or len(set(self.sensors)) != len(self.sensors) or not all(
                 isinstance(s, str) and s and all(c.isalnum() or c == "_" for c in s)
@@ -144,33 +145,41 @@ class WindowResult:
     statuses: list[dict]
 
 
-class WindowIdentifier:
-    """Identify windows with the settings' options and, when the settings hold a bridge, the
-    bare model's guide (solved once, here)."""
+class BareModel:
+    """The bare bridge's first ``modes`` modes, solved once: their frequencies and the guide
+    they give an identification at any set of sensor positions."""
 
     #: Deck points for the bare shapes (exact shapes, sampled finely enough that linear
     #: interpolation between them errs by < 0.1 % of a mode's peak for the first ~10 modes).
     SAMPLES = 801
 
+    def __init__(self, bridge: Bridge, modes: int):
+        self._modes = solve(Scenario(bridge), modes=modes, n_samples=self.SAMPLES).modes
+        self.bare_hz = tuple(float(m.frequency_hz) for m in self._modes)
+
+    def guide(self, positions_m: Sequence[float]) -> Guide:
+        """The guide at sensors standing at ``positions_m`` (m from the left abutment): the
+        bare frequencies, and their deck shapes when there are two sensors or more (one
+        sensor gives no shape)."""
+        shapes = deflections_at(self._modes, positions_m) if len(positions_m) >= 2 else None
+        return Guide(self.bare_hz, shapes)
+
+
+def bridge_values(bridge: Bridge, modes: int) -> dict[str, object]:
+    """The identifier's model parameters (``bridge.*``, ``modes``) for ``bridge``."""
+    return {"bridge.spans": list(bridge.spans),
+            "bridge.flexural_rigidity": list(bridge.flexural_rigidity),
+            "bridge.mass_per_length": list(bridge.mass_per_length), "modes": modes}
+
+
+class WindowIdentifier:
+    """Identify windows with the settings' options and, when the settings hold a bridge, the
+    bare model's guide (solved once, here)."""
+
     def __init__(self, settings: IdentifierSettings):
         self.settings = settings
-        self.bare_hz: tuple[float, ...] = ()
-        self._x = self._shapes = None
-        if settings.bridge is not None:
-            bare = solve(Scenario(settings.bridge), modes=settings.modes,
-                         n_samples=self.SAMPLES)
-            self.bare_hz = tuple(float(f) for f in bare.frequencies_hz)
-            self._x = bare.modes[0].x_m
-            self._shapes = np.array([m.deflection for m in bare.modes]).T
-
-    def guide(self, positions_m: Sequence[float]) -> Guide | None:
-        """The bare model's guide at sensors standing at ``positions_m`` (None: no model, or
-        the window's sensors at fewer than two positions — one sensor gives no shape)."""
-        if self._shapes is None:
-            return None
-        shapes = np.array([[np.interp(x, self._x, self._shapes[:, k])
-                            for k in range(self._shapes.shape[1])] for x in positions_m])
-        return Guide(self.bare_hz, shapes if len(positions_m) >= 2 else None)
+        self.model = (BareModel(settings.bridge, settings.modes)
+                      if settings.bridge is not None else None)
 
     def identify(self, w: Window, prefix: str) -> WindowResult:
         """Identify window ``w`` and give its statuses under ``prefix`` (the node's name).
@@ -179,7 +188,8 @@ class WindowIdentifier:
         pos = dict(zip(s.sensors, s.positions))
         positions = [pos[n] for n in w.sensors]
         modes = identify(w.acc, s.fs, f_min_hz=s.f_min, f_max_hz=s.f_max,
-                         max_order=s.max_order, guide=self.guide(positions))
+                         max_order=s.max_order,
+                         guide=self.model.guide(positions) if self.model else None)
         # How hard the deck rang, second by second: the monitor weights its prediction by it
         # (see oma/excitation.py).
         profile = excitation_profile(w.acc, s.fs, f_min_hz=s.f_min, f_max_hz=s.f_max)

@@ -29,7 +29,7 @@ import numpy as np
 
 from bridge_modal.core.indices import traffic_compensated, viinf_percent
 from bridge_modal.core.model import VEHICLE_PARAMETER_KEYS, Bridge, Scenario, Vehicle
-from bridge_modal.core.results import ModalResult
+from bridge_modal.core.results import ModalResult, deflections_at
 from bridge_modal.core.tracking import Tracker
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.identified import parse_identified
@@ -444,9 +444,7 @@ class Predictor:
     def bare_shapes_at(self, x_m: Sequence[float]) -> np.ndarray:
         """The bare modes' deck shapes at positions ``x_m`` (m), (positions, modes): what a
         loaded counterpart carries by construction (it is tracked by this shape)."""
-        x = self._bare_modes[0].x_m
-        return np.array([[np.interp(p, x, m.deflection) for m in self._bare_modes]
-                         for p in x_m])
+        return deflections_at(self._bare_modes, x_m)
 
     def _answer(self, result: ModalResult) -> tuple[float, ...] | None:
         t = self._tracker.match(result.modes)
@@ -952,6 +950,21 @@ def _fmt(v: float) -> str:
     return "" if math.isnan(v) else f"{v:.10g}"
 
 
+def baseline_judgement(health: HealthMonitor, assessment: Assessment | None, k: int
+                       ) -> tuple[str, str]:
+    """Mode ``k``'s (0-based) level against the baseline in ``assessment``, and what it means:
+    STALE while training or when the mode, window or temperature was not assessed."""
+    a = assessment
+    level = a.mode_levels[k] if a is not None and k < len(a.mode_levels) else "STALE"
+    if health.baseline is None:
+        return level, "TRAINING: no baseline yet"
+    if a is None or k >= len(a.mode_levels) or not math.isfinite(a.z[k]):
+        return level, "not assessed against the baseline (no window, mode or temperature)"
+    return level, {"OK": "within its baseline limit",
+                   "WARN": "beyond its baseline limit in this window",
+                   "ERROR": "ALARM: beyond its baseline limit, persistently"}[level]
+
+
 def diagnostics_report(prefix: str, prediction: Prediction | None, settings: MonitorSettings,
                        measured_hz: np.ndarray | None, measured_age_s: float, *,
                        compared_hz: Sequence[float] | None = None,
@@ -1013,15 +1026,7 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
         if health is not None:
             k = st.index - 1
             a = assessment
-            level = a.mode_levels[k] if a is not None and k < len(a.mode_levels) else "STALE"
-            if health.baseline is None:
-                text = "TRAINING: no baseline yet"
-            elif a is None or k >= len(a.mode_levels) or not math.isfinite(a.z[k]):
-                text = "not assessed against the baseline (no window, mode or temperature)"
-            else:
-                text = {"OK": "within its baseline limit",
-                        "WARN": "beyond its baseline limit in this window",
-                        "ERROR": "ALARM: beyond its baseline limit, persistently"}[level]
+            level, text = baseline_judgement(health, a, k)
             if a is not None and k < len(a.mode_levels):
                 values += [("baseline_hz", a.expected_hz[k]), ("residual_hz", a.residual_hz[k]),
                            ("z", a.z[k]), ("z_limit", a.z_limit)]

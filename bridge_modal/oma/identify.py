@@ -53,8 +53,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields, replace
-from typing import Sequence
-
 import numpy as np
 
 from bridge_modal.errors import BridgeModalError
@@ -287,15 +285,14 @@ def _plan(fs: float, channels: int, n: int, o: Options, guide: Guide | None) -> 
     for lo, hi in edges:
         q = _decimation(fs, hi, o)
         fsb = fs / q
-        order = o.max_order
         resolve = None
         if f is not None:
             inside = f[(f >= lo) & (f <= hi)]
             gaps = np.diff(inside)
             if gaps.size:
                 resolve = float(np.min(gaps))
-        rows = _rows(fsb, lo, order, channels, n // q, o, resolve)
-        bands.append(_Band(lo, hi, q, rows, min(order, rows * channels), True))
+        rows = _rows(fsb, lo, o.max_order, channels, n // q, o, resolve)
+        bands.append(_Band(lo, hi, q, rows, min(o.max_order, rows * channels), True))
     return bands
 
 
@@ -538,16 +535,16 @@ def identify_with_diagram(acc: np.ndarray, sample_rate_hz: float, *,
         return max(inside, key=lambda i: (counts[i], -abs(math.log(
             f / math.sqrt(plan[i].lo * plan[i].hi)))))
 
+    homes = [home(c["f"]) for c, _, _ in selected]
     # Only the bands that hold a selected mode are cut into blocks (most bands hold none).
     blocks: dict[int, list[list[dict]]] = {}
-    for k in sorted({home(c["f"]) for c, _, _ in selected}):
+    for k in sorted(set(homes)):
         (z, fsb), b = parts[k], plan[k]
         blocks[k] = ([_band_clusters(piece - piece.mean(axis=0), fsb, b, o)
                       for piece in np.array_split(z, counts[k], axis=0)]
                      if counts[k] >= 3 else [])
     out = []
-    for c, bare, m in selected:
-        k = home(c["f"])
+    for (c, bare, m), k in zip(selected, homes):
         nbb, per_block = counts[k], blocks[k]
         short = "" if nb >= 3 and nbb >= 3 else (
             f"blocks = {nb} (3 or more needed for an uncertainty)" if nb < 3 else
@@ -572,10 +569,3 @@ def identify_with_diagram(acc: np.ndarray, sample_rate_hz: float, *,
     modes = tuple(sorted(out, key=lambda md: md.frequency_hz))
     diagram.selected_hz = [md.frequency_hz for md in modes]
     return modes, diagram
-
-
-def guide_from_shapes(frequencies_hz: Sequence[float], shapes: np.ndarray | None, *,
-                      tolerance: float = 0.08, min_mac: float = 0.8) -> Guide:
-    """A :class:`Guide` from predicted frequencies (Hz) and shapes (channels, modes)."""
-    return Guide(tuple(float(f) for f in frequencies_hz),
-                 None if shapes is None else np.asarray(shapes, float), tolerance, min_mac)

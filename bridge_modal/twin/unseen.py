@@ -24,6 +24,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from bridge_modal.core.model import Bridge, Scenario, Vehicle
+from bridge_modal.core.results import deflections_at
 from bridge_modal.core.tracking import Tracker
 from bridge_modal.core.vehicle import rigid_ground_frequencies
 from bridge_modal.solver import solve
@@ -98,10 +99,7 @@ def truth(run, f_max_hz: float = 20.0, visible: float = 0.15) -> Truth:
     sensors, parked vehicles and vehicle classes)."""
     bridge: Bridge = run.bridge
     bare = solve(Scenario(bridge), max_frequency_hz=1.5 * f_max_hz, n_samples=2001)
-    x = bare.modes[0].x_m
-    sensors = [s.x_m for s in run.sensors]
-    shapes = np.array([[np.interp(p, x, md.deflection) for md in bare.modes]
-                       for p in sensors])
+    shapes = deflections_at(bare.modes, [s.x_m for s in run.sensors])
     freqs = np.array(bare.frequencies_hz)
     bridge_hz = list(freqs)
     parked = [v for v in run.vehicles if v.speed_m_s == 0.0]

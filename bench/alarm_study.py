@@ -57,8 +57,10 @@ def monitor(train_t, train_F, train_T, t, F, T, model: str, factors: int = 1):
 
 
 def mast_study(png_dir: Path) -> None:
-    table = load_csv(MAST / "modal_120min.csv", temperature_path=MAST / "temperature_120min.csv")
     split = parse_time("2026-06-12T00:00:00Z", "split")
+    # The modes are the ones the training period holds, as `baseline fit --until` finds them.
+    table = load_csv(MAST / "modal_120min.csv", temperature_path=MAST / "temperature_120min.csv",
+                     reference_range_s=(-float("inf"), split))
     tr, te = table.between(end_s=split), table.between(start_s=split)
     print(f"mast: {table.t_s.size} windows of 2 h, modes tracked at "
           + ", ".join(f"{r:.3f}" for r in table.references_hz) + " Hz")

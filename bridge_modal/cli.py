@@ -76,6 +76,26 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _unit_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in 0…1, got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a number in 0…1, got {text!r}")
+    return value
+
+
+def _band_percent(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected per cent in (0, 50], got {text!r}") from None
+    if not 0.0 < value <= 50.0:
+        raise argparse.ArgumentTypeError(f"expected per cent in (0, 50], got {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``bridge-modal``."""
     parser = _Parser(prog="bridge-modal",
@@ -205,9 +225,14 @@ def build_parser() -> argparse.ArgumentParser:
                                         "also the bridge the baseline belongs to)")
         q.add_argument("--temperature", help="CSV of temperatures joined on the time column")
         q.add_argument("--modes-near", help="slot CSV: reference frequencies, Hz, comma "
-                                            "separated (default: found in the data)")
-        q.add_argument("--min-mpc", type=float, default=0.0,
-                       help="slot CSV: leave out poles with a lower MPC")
+                                            "separated (default: fit: found in the windows "
+                                            "from --from to --until; check: the baseline's)")
+        q.add_argument("--min-mpc", type=_unit_float, default=None,
+                       help="slot CSV: leave out poles with a lower MPC (default 0; check: "
+                            "the baseline's)")
+        q.add_argument("--match-band", type=_band_percent, default=None, metavar="PERCENT",
+                       help="slot CSV: a pole is a mode when within this many per cent of its "
+                            "reference (default 3; check: the baseline's)")
         q.add_argument("--from", dest="t_from", help="only windows from this time (s or ISO)")
         q.add_argument("--until", help="only windows before this time (s or ISO)")
         q.add_argument("--false-alarm-days", type=_positive_float, default=30.0,
@@ -641,14 +666,19 @@ def _monitor_summary(run, ident, settings, elapsed: float) -> None:
         print(f"left out: {n} message(s) of the recording's own {topic}")
 
 
-def _baseline_inputs(args: argparse.Namespace):
-    """The windows of ``args.inputs`` (and the monitor's settings when --config is given)."""
+def _baseline_inputs(args: argparse.Namespace, baseline=None):
+    """The windows of ``args.inputs`` within --from/--until, the monitor's settings (when
+    --config is given) and how slot inputs were tracked (the ``tracking`` a baseline stores:
+    None for tracked inputs). Slot inputs are tracked to --modes-near, else to ``baseline``'s
+    stored references (a check tracks as its fit did), else to the modes found in the chosen
+    time range."""
     import math
     from bridge_modal.io.windows_table import load_windows, parse_time
     settings = None
     if args.config:
         from bridge_modal.io.node_config import load_monitor_settings
         settings = load_monitor_settings(args.config)
+    stored = baseline.tracking if baseline is not None else None
     refs = None
     if args.modes_near:
         try:
@@ -658,11 +688,20 @@ def _baseline_inputs(args: argparse.Namespace):
                                    f"{args.modes_near!r}") from None
         if not refs or any(not (r > 0 and math.isfinite(r)) for r in refs):
             raise BridgeModalError(f"--modes-near: expected positive Hz, got {args.modes_near!r}")
-    table = load_windows(args.inputs, settings, temperature_path=args.temperature,
-                         references_hz=refs, min_mpc=args.min_mpc)
+    elif stored is not None:
+        refs = stored["references_hz"]
+    band = args.match_band if args.match_band is not None else \
+        stored["match_percent"] if stored is not None else 3.0
+    min_mpc = args.min_mpc if args.min_mpc is not None else \
+        stored["min_mpc"] if stored is not None else 0.0
     lo = parse_time(args.t_from, "--from") if args.t_from else -math.inf
     hi = parse_time(args.until, "--until") if args.until else math.inf
-    return table.between(lo, hi), settings
+    table = load_windows(args.inputs, settings, temperature_path=args.temperature,
+                         references_hz=refs, min_mpc=min_mpc, max_relative=band / 100.0,
+                         reference_range_s=(lo, hi))
+    tracking = {"references_hz": list(table.references_hz), "match_percent": band,
+                "min_mpc": min_mpc} if table.references_hz else None
+    return table.between(lo, hi), settings, tracking
 
 
 def _health_settings(args, settings, modes: int, model: str = "temperature", factors: int = 1):
@@ -682,11 +721,16 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
     from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline
     from bridge_modal.monitoring.health import (assess_series, check_baseline, limits_for,
                                                 summarise)
-    table, settings = _baseline_inputs(args)
+    b = load_baseline(args.baseline) if args.action == "check" else None
+    table, settings, tracking = _baseline_inputs(args, b)
     if table.t_s.size == 0:
         raise BridgeModalError("inputs: no window in the chosen time range")
-    if table.references_hz:
-        print("tracked modes (Hz): " + ", ".join(f"{r:.4g}" for r in table.references_hz))
+    if table.references_hz and not getattr(args, "json", False):
+        whence = " (the baseline's)" if b is not None and b.tracking and not args.modes_near \
+            else ""
+        print(f"tracked modes (Hz){whence}: " + ", ".join(f"{r:.4g}" for r in
+                                                          table.references_hz)
+              + f"; matched within {tracking['match_percent']:g} %")
     if args.action == "fit":
         out = Path(args.out)
         if (out.exists() or out.is_symlink()) and not args.replace:
@@ -695,7 +739,8 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
         hs = _health_settings(args, settings, len(table.modes), args.model, args.factors)
         b = fit_baseline(TrainingSet.of(table.t_s, table.frequency_hz, table.temperature_c,
                                         table.modes), args.model, factors=args.factors,
-                         bridge=hs.bridge if settings is not None else None)
+                         bridge=hs.bridge if settings is not None else None,
+                         tracking=tracking)
         lim = limits_for(b, hs)
         write_baseline(out, b)
         knot = f", freezing knot at {b.knot_c:g} °C" if math.isfinite(b.knot_c) else ""
@@ -720,13 +765,16 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
               f"|z| ≤ {lim.z_limit:.3g} per mode")
         print(f"wrote {out}")
         return 0
-    b = load_baseline(args.baseline)
     cols = list(table.modes)
     if [k for k in b.modes if k not in cols]:
         raise BridgeModalError(f"{args.baseline}: baseline covers modes {list(b.modes)}; the "
                                f"inputs hold {cols}")
     hs = _health_settings(args, settings, max(cols), b.model, max(1, b.components.shape[1]))
     check_baseline(b, hs, f"baseline {args.baseline!r}")
+    if b.needs_temperature and not np.isfinite(table.temperature_c).any():
+        raise BridgeModalError(f"{args.baseline}: a temperature baseline needs the windows' "
+                               "temperatures (--temperature FILE, or a temperature_c column); "
+                               "the inputs have none")
     F = np.full((table.t_s.size, max(cols)), np.nan)
     for j, k in enumerate(cols):
         F[:, k - 1] = table.frequency_hz[:, j]
@@ -749,7 +797,8 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
            "alarm_windows": summ.alarm_windows, "alarm_episodes": summ.episodes,
            "first_alarm_s": None if math.isnan(summ.first_alarm_s) else summ.first_alarm_s,
            "rate_per_window": summ.rate_per_window,
-           "stated_rate_per_window": summ.stated_rate_per_window, "days": days}
+           "stated_rate_per_window": summ.stated_rate_per_window, "days": days,
+           "lost_windows": summ.lost_windows, "lost_modes": list(summ.lost_modes)}
     if args.json:
         print(json.dumps(doc))
         return 0
@@ -759,6 +808,11 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
           f"{summ.alarm_windows} windows in {summ.episodes} episode(s)")
     print(f"alarm rate per window: {summ.rate_per_window:.4f} (stated "
           f"{summ.stated_rate_per_window:.4f}, one per {hs.false_alarm_days:g} days)")
+    if summ.lost_modes:
+        first_lost = next(a for a in results if a.lost)
+        print(f"modes lost (not identified while the others were, for longer than a healthy "
+              f"bridge misses them): {', '.join(map(str, summ.lost_modes))} — in "
+              f"{summ.lost_windows} windows, first at {first_lost.end_s:.0f} s")
     if args.chart:
         print(f"wrote {args.chart}")
     if args.csv:

@@ -422,3 +422,123 @@ def test_a_baseline_fitted_from_a_bag_judges_the_replay_of_another(tmp_path):
     assert "ERROR" not in levels[:12] and levels[13:] == ["ERROR"] * 7
     assert all(a.mode_levels[0] == "ERROR" for a in res.assessments[13:])
     assert all(-10.0 < a.temperature_c < 25.0 for a in res.assessments)
+
+
+# --- tracking that survives change: references from training, stored, lost modes --------------
+TRUTH_HZ = (1.0, 2.0, 3.3)
+
+
+def _slot_csv(path, n=300, damage_from=200, drop=0.06, miss=0.1, seed=3):
+    """Untracked windows of three modes (``TRUTH_HZ`` at 10 °C, −0.1 %/°C, 0.1 % scatter) in
+    shuffled slots, each missed with probability ``miss``, plus a spurious pole now and then;
+    from window ``damage_from`` mode 2 is ``drop`` (relative) lower."""
+    rng = np.random.default_rng(seed)
+    with open(path, "w") as fh:
+        fh.write("t_s,temperature_c," + ",".join(f"slot{k}_frequency_hz" for k in range(4))
+                 + "\n")
+        for i in range(n):
+            T = 10.0 + 8.0 * math.sin(i / 20.0)
+            f = np.array(TRUTH_HZ) * (1 - 1e-3 * (T - 10.0)) * (1 + rng.normal(0, 1e-3, 3))
+            if i >= damage_from:
+                f[1] *= 1 - drop
+            poles = [x for x in f if rng.random() > miss]
+            if rng.random() < 0.2:
+                poles.append(rng.uniform(0.5, 4.0))
+            rng.shuffle(poles)
+            cells = [f"{x:.6f}" for x in poles] + [""] * (4 - len(poles))
+            fh.write(f"{i * HOUR:.0f},{T:.3f}," + ",".join(cells) + "\n")
+
+
+def test_slot_references_come_from_the_training_period_and_are_stored(tmp_path):
+    csv_in, out = tmp_path / "slots.csv", tmp_path / "b.json"
+    _slot_csv(csv_in)
+    # The whole file holds four frequent modes (mode 2 before and after the damage) ...
+    whole = load_csv(csv_in)
+    assert len(whole.references_hz) == 4
+    # ... the training period the three of the truth.
+    r = _cli("baseline", "fit", csv_in, "--until", str(200 * HOUR), "--out", out)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())["baseline"]
+    assert doc["modes"] == [1, 2, 3] and doc["training_windows"] == 200
+    assert np.allclose(doc["tracking"]["references_hz"], TRUTH_HZ, rtol=3e-3)
+    assert doc["tracking"]["match_percent"] == 3.0
+    # Each mode was missed in about a tenth of the windows (the generator's rate).
+    assert all(150 <= k <= 200 for k in doc["found"])
+
+
+def test_check_tracks_as_the_fit_did_and_a_lost_mode_is_a_change(tmp_path):
+    csv_in, out = tmp_path / "slots.csv", tmp_path / "b.json"
+    _slot_csv(csv_in)
+    assert _cli("baseline", "fit", csv_in, "--until", str(200 * HOUR),
+                "--out", out).returncode == 0
+    # Healthy windows not seen by the fit: nothing is lost.
+    healthy = tmp_path / "healthy.csv"
+    _slot_csv(healthy, n=200, damage_from=10**6, seed=11)
+    r = _cli("baseline", "check", out, healthy, "--json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["lost_modes"] == [] and doc["lost_windows"] == 0
+    # After the damage mode 2 sits 6 % low: outside the stored 3 % band it is never matched,
+    # while modes 1 and 3 are: it is reported lost, an alarm, not silence.
+    r = _cli("baseline", "check", out, csv_in, "--from", str(200 * HOUR))
+    assert r.returncode == 0, r.stderr
+    line = next(x for x in r.stdout.splitlines() if x.startswith("tracked modes"))
+    assert "(the baseline's)" in line and line.endswith("matched within 3 %")
+    assert np.allclose([float(x) for x in line.split(": ")[1].split(";")[0].split(", ")],
+                       TRUTH_HZ, rtol=5e-3)
+    assert "modes lost" in r.stdout and ": 2 — in" in r.stdout
+    r = _cli("baseline", "check", out, csv_in, "--from", str(200 * HOUR), "--json")
+    doc = json.loads(r.stdout)
+    assert doc["lost_modes"] == [2] and doc["lost_windows"] >= 80 and doc["alarm_windows"] >= 80
+    # A wider band, given on the check, tracks it: it is then judged (far off), not lost.
+    r = _cli("baseline", "check", out, csv_in, "--from", str(200 * HOUR), "--match-band", "10",
+             "--json")
+    doc = json.loads(r.stdout)
+    assert doc["lost_modes"] == [] and doc["alarm_windows"] >= 90
+
+
+def test_a_mode_often_missed_in_training_is_not_lost_at_the_stated_rate():
+    # Mode 3 is missed at random in 30 % of all windows, healthy throughout: how often a run
+    # of misses is called "lost" must stay near the stated rate (oracle: a run of L misses of
+    # independent misses with probability 0.3 has probability 0.3^L per window).
+    t, F, T, *_ = thermal_data(n=3300, noise=0.002)
+    rng = np.random.default_rng(8)
+    F[rng.random(F.shape[0]) < 0.3, 2] = np.nan
+    base = fit_baseline(TrainingSet.of(t[:300], F[:300], T[:300]))
+    h = HealthMonitor(HealthSettings(modes=3, ewma_lambda=0.0), base)
+    lost = sum(bool(h.assess(t[i], F[i], WindowTemperature(T[i], 1)).lost)
+               for i in range(300, 3300))
+    stated = h.limits.rate_per_window
+    assert lost / 3000 <= 2.5 * stated
+    # A mode always found in training (300 windows) is lost after L windows without it, the
+    # fewest with q^L ≤ (r/3m)·q for Laplace's q = 1/302 (module doc of monitoring/health.py).
+    base = fit_baseline(TrainingSet.of(*thermal_data(n=300)[:3]))
+    h = HealthMonitor(HealthSettings(modes=3, ewma_lambda=0.0), base)
+    q = 1 / 302
+    L = math.ceil(math.log(h.limits.rate_per_window / 9 * q) / math.log(q))
+    assert L == 3
+    f = base.expected(10.0)
+    f1 = f.copy()
+    f1[0] = np.nan
+    seen = [h.assess(1e7 + i * HOUR, f1, WindowTemperature(10.0, 1)) for i in range(L)]
+    assert all(a.lost == () and a.mode_levels[0] == "STALE" for a in seen[:-1])
+    assert seen[-1].lost == (1,) and seen[-1].level == "ERROR"
+    assert "mode 1 lost" in seen[-1].message
+    # ... a window with no mode at all is a data problem, not evidence against any one mode,
+    # and a window that finds it again clears it.
+    h = HealthMonitor(HealthSettings(modes=3, ewma_lambda=0.0), base)
+    for i in range(L - 1):
+        h.assess(1e7 + i * HOUR, f1, WindowTemperature(10.0, 1))
+    assert h.assess(2e7, np.full(3, np.nan), WindowTemperature(10.0, 1)).lost == ()
+    assert h.assess(2e7 + HOUR, f, WindowTemperature(10.0, 1)).lost == ()
+    assert h.assess(2e7 + 2 * HOUR, f1, WindowTemperature(10.0, 1)).lost == ()
+    # Runs of misses as long as the training's longest are never called lost.
+    t, F, T, *_ = thermal_data(n=300)
+    F[100:106, 1] = np.nan
+    base = fit_baseline(TrainingSet.of(t, F, T))
+    assert base.longest_miss == (0, 6, 0)
+    h = HealthMonitor(HealthSettings(modes=3, ewma_lambda=0.0), base)
+    f2 = base.expected(10.0)
+    f2[1] = np.nan
+    runs = [h.assess(3e7 + i * HOUR, f2, WindowTemperature(10.0, 1)).lost for i in range(7)]
+    assert runs == [()] * 6 + [(2,)]

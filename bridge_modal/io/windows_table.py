@@ -137,8 +137,13 @@ def load_temperatures(path: str | os.PathLike) -> dict[float, float]:
 
 def load_csv(path: str | os.PathLike, *, temperature_path: str | os.PathLike | None = None,
              references_hz: Sequence[float] | None = None, min_mpc: float = 0.0,
-             max_relative: float = 0.03) -> WindowTable:
-    """A :class:`WindowTable` from a tracked or a slot CSV (see the module doc)."""
+             max_relative: float = 0.03,
+             reference_range_s: tuple[float, float] = (-math.inf, math.inf)) -> WindowTable:
+    """A :class:`WindowTable` from a tracked or a slot CSV (see the module doc). Slot CSV:
+    the modes are tracked to ``references_hz``, or, when none are given, to the modes found in
+    the windows stamped within ``reference_range_s`` (s, [start, end)) — the training period,
+    so that a damaged stretch later in the file does not move the references; a slot is
+    matched to a reference within ``max_relative`` (1)."""
     fields, rows = _read_csv(path)
     if not rows:
         raise BridgeModalError(f"{str(path)!r}: no rows")
@@ -160,8 +165,13 @@ def load_csv(path: str | os.PathLike, *, temperature_path: str | os.PathLike | N
         if all(c in fields for c in mpc_cols):
             mpc = np.array([[_number(r[c], f"{path}: line {i}: {c}") for c in mpc_cols]
                             for i, r in enumerate(rows, 2)])
-        refs = tuple(references_hz) if references_hz else tuple(
-            reference_frequencies(S, mpc, min_mpc=min_mpc))
+        if references_hz:
+            refs = tuple(references_hz)
+        else:
+            lo, hi = reference_range_s
+            rows_in = (t >= lo) & (t < hi)
+            refs = tuple(reference_frequencies(S[rows_in], None if mpc is None else
+                                               mpc[rows_in], min_mpc=min_mpc))
         if not refs:
             raise BridgeModalError(f"{str(path)!r}: no mode is found in enough windows to "
                                    "track (give --modes-near)")

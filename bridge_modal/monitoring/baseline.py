@@ -117,6 +117,17 @@ class Baseline:
         raw_std_hz: standard deviation of the training frequencies per mode (Hz), (m,).
         bridge: the bridge it was learnt on ({"spans", "flexural_rigidity",
             "mass_per_length"}), or None when unknown (CSV input).
+        training_windows: windows in the training period, identified or not (0: unknown,
+            a file from before this was kept).
+        found: per mode, the training windows in which it was identified, (m,) (empty:
+            unknown). With ``training_windows`` it says how often a healthy window misses a
+            mode, so that a mode lost after training can be told from a mode often missed.
+        longest_miss: per mode, the longest run of consecutive training windows without it
+            while some other mode was found, (m,) (empty: unknown). Misses come in runs (busy
+            hours, wind): no run this long is ever called a lost mode.
+        tracking: how untracked (slot) inputs were tracked to modes — ``{"references_hz":
+            [...], "match_percent": p, "min_mpc": x}`` — so that a check tracks them the same
+            way (None: the inputs were tracked already).
     """
 
     model: str
@@ -134,6 +145,10 @@ class Baseline:
     cv_rms_hz: np.ndarray
     raw_std_hz: np.ndarray
     bridge: dict | None = field(default=None)
+    training_windows: int = 0
+    found: tuple[int, ...] = ()
+    longest_miss: tuple[int, ...] = ()
+    tracking: dict | None = None
 
     @property
     def dof(self) -> int:
@@ -213,7 +228,18 @@ class Baseline:
                 "temperature_range_c": nums(self.temperature_range_c),
                 "window_period_s": float(self.window_period_s),
                 "t_range_s": nums(self.t_range_s), "cv_rms_hz": nums(self.cv_rms_hz),
-                "raw_std_hz": nums(self.raw_std_hz), "bridge": self.bridge}
+                "raw_std_hz": nums(self.raw_std_hz), "bridge": self.bridge,
+                "training_windows": int(self.training_windows), "found": list(self.found),
+                "longest_miss": list(self.longest_miss), "tracking": self.tracking}
+
+    def miss_share(self, j: int) -> float:
+        """How often a healthy window misses mode column ``j`` (1): Laplace's rule of
+        succession on the training counts — (misses + 1) / (windows + 2), never 0 from a
+        finite training — or NaN when the file does not say."""
+        n = self.training_windows
+        if not self.found or n <= 0:
+            return math.nan
+        return (n - self.found[j] + 1) / (n + 2)
 
 
 def baseline_from_dict(d: object, where: str = "baseline") -> Baseline:
@@ -261,13 +287,50 @@ def baseline_from_dict(d: object, where: str = "baseline") -> Baseline:
                      tuple(arr("temperature_range_c").reshape(-1)[:2]),
                      float(d["window_period_s"]), tuple(arr("t_range_s").reshape(-1)[:2]),
                      arr("cv_rms_hz").reshape(-1), arr("raw_std_hz").reshape(-1),
-                     d.get("bridge"))
+                     d.get("bridge"), int(d.get("training_windows") or 0),
+                     tuple(int(x) for x in d.get("found") or ()),
+                     tuple(int(x) for x in d.get("longest_miss") or ()),
+                     _tracking(d.get("tracking"), where))
     except (KeyError, TypeError, ValueError) as exc:
         raise BridgeModalError(f"{where}: malformed ({type(exc).__name__}: {exc})") from None
     if not b.window_period_s > 0:
         raise BridgeModalError(f"{where}: window_period_s: must be > 0, got "
                                f"{b.window_period_s!r}")
+    if b.found and (len(b.found) != m or b.training_windows < max(b.found) or
+                    min(b.found) < 0):
+        raise BridgeModalError(f"{where}: found: expected {m} counts within 0…"
+                               f"{b.training_windows} (training_windows), got {list(b.found)}")
+    if b.longest_miss and (len(b.longest_miss) != m or min(b.longest_miss) < 0):
+        raise BridgeModalError(f"{where}: longest_miss: expected {m} counts ≥ 0, got "
+                               f"{list(b.longest_miss)}")
+    if b.tracking is not None and len(b.tracking["references_hz"]) != m:
+        raise BridgeModalError(f"{where}: tracking.references_hz: expected {m} frequencies, "
+                               f"got {len(b.tracking['references_hz'])}")
     return b
+
+
+def _tracking(d: object, where: str) -> dict | None:
+    """The ``tracking`` entry, validated (None stays None)."""
+    if d is None:
+        return None
+    if not isinstance(d, dict):
+        raise BridgeModalError(f"{where}: tracking: expected a mapping, got {d!r}")
+    refs = d.get("references_hz")
+    if not isinstance(refs, list) or not refs or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+            and x > 0 for x in refs):
+        raise BridgeModalError(f"{where}: tracking.references_hz: expected positive Hz, got "
+                               f"{refs!r}")
+    band = d.get("match_percent", 3.0)
+    mpc = d.get("min_mpc", 0.0)
+    for key, v, lo, hi in (("match_percent", band, 0.0, 50.0), ("min_mpc", mpc, 0.0, 1.0)):
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not lo <= v <= hi:
+            raise BridgeModalError(f"{where}: tracking.{key}: expected a number in {lo:g}…"
+                                   f"{hi:g}, got {v!r}")
+    if not band > 0:
+        raise BridgeModalError(f"{where}: tracking.match_percent: must be > 0, got {band!r}")
+    return {"references_hz": [float(x) for x in refs], "match_percent": float(band),
+            "min_mpc": float(mpc)}
 
 
 # --- fitting ------------------------------------------------------------------------------
@@ -361,11 +424,13 @@ def _robust_cov(res: np.ndarray) -> np.ndarray:
 
 
 def fit_baseline(data: TrainingSet, model: str = "temperature", *, factors: int = 1,
-                 bridge: dict | None = None, min_windows: int | None = None) -> Baseline:
+                 bridge: dict | None = None, min_windows: int | None = None,
+                 tracking: dict | None = None) -> Baseline:
     """Learn a :class:`Baseline` from healthy windows (see the module doc). Raises
     BridgeModalError naming what is short: too few windows (at least ``min_windows``, default
     max(10, 3·(modes + 2))), no temperature for the temperature model, too few modes for the
-    factor model."""
+    factor model. ``tracking``: how slot inputs were tracked (stored, see
+    :class:`Baseline`)."""
     if model not in MODELS:
         raise BridgeModalError(f"baseline model: expected one of {', '.join(MODELS)}, got "
                                f"{model!r}")
@@ -443,7 +508,26 @@ def fit_baseline(data: TrainingSet, model: str = "temperature", *, factors: int 
     cv_rms = np.sqrt(np.diag(cov))
     return Baseline(model, data.modes, coef, knot, scale, comps, cov, tuple(int(k) for k in kept),
                     tuple(int(n_j - k) for n_j, k in zip(counts, kept)), trange, period,
-                    (float(t[0]), float(t[-1])), cv_rms, raw_std, bridge)
+                    (float(t[0]), float(t[-1])), cv_rms, raw_std, bridge, int(n),
+                    tuple(int(c) for c in counts), _longest_miss(F),
+                    _tracking(tracking, "tracking"))
+
+
+def _longest_miss(F: np.ndarray) -> tuple[int, ...]:
+    """Per column, the longest run of rows (in order) without it while another column has a
+    value; rows with no value at all neither extend nor end a run."""
+    found = np.isfinite(F)
+    out = []
+    for j in range(F.shape[1]):
+        run = best = 0
+        for i in range(F.shape[0]):
+            if found[i, j]:
+                run = 0
+            elif found[i].any():
+                run += 1
+                best = max(best, run)
+        out.append(best)
+    return tuple(out)
 
 
 def _pca(Z: np.ndarray, k: int) -> np.ndarray:

@@ -123,6 +123,9 @@ class Assessment:
         z_limit: the per-mode limit on |z|.
         training_windows: windows collected by the current training (0 when not training).
         drift, drift_limit: the drift index (EWMA of the residuals) and its limit (NaN: off).
+        lost: modes lost: not identified in as many consecutive windows (while other modes
+            were) as a healthy bridge would miss them at most once in the stated false-alarm
+            time, going by how often the training missed them (see ``lost_after``).
     """
 
     end_s: float
@@ -142,6 +145,30 @@ class Assessment:
     training_windows: int = 0
     drift: float = math.nan
     drift_limit: float = math.nan
+    lost: tuple[int, ...] = ()
+
+
+def lost_after(baseline: Baseline, rate_per_window: float) -> tuple[float, ...]:
+    """Per mode of ``baseline``, the consecutive windows without it (while others are found)
+    after which it counts as lost. With q how often the training missed it
+    (:meth:`Baseline.miss_share`), the fewest L with q^L ≤ (r/3m)·q, where r is the stated rate
+    per window (``rate_per_window``) and r/3m the per-mode alarms' share of it: a mode is
+    either found (and judged against its limit, which spends (r/3m) of the found windows) or
+    missed, so the two together keep to r/3m. Never fewer than 2 windows (one miss is never an
+    alarm) nor than one more than the training's longest run of misses (misses come in runs);
+    inf when the baseline does not say how often it was found."""
+    m = len(baseline.modes)
+    out = []
+    for j in range(m):
+        q = baseline.miss_share(j)
+        if not (math.isfinite(q) and 0 < q < 1 and 0 < rate_per_window < 1):
+            out.append(math.inf)
+            continue
+        budget = rate_per_window / (3.0 * m) * q
+        L = math.ceil(math.log(budget) / math.log(q) - 1e-9)
+        run = baseline.longest_miss[j] + 1 if baseline.longest_miss else 0
+        out.append(float(max(2, L, run)))
+    return tuple(out)
 
 
 def check_baseline(baseline: Baseline, settings: HealthSettings, where: str) -> Baseline:
@@ -203,6 +230,8 @@ class HealthMonitor:
         self._modes = [Persistence(s.k, s.n) for _ in baseline.modes]
         self._ewma = Ewma(len(baseline.modes), s.ewma_lambda, min(baseline.windows)) \
             if s.ewma_lambda > 0 else None
+        self._missed = [0] * len(baseline.modes)
+        self._lost_after = lost_after(baseline, self.limits.rate_per_window)
 
     def start_training(self, resume: Sequence[tuple[float, Sequence[float], float]] = ()
                        ) -> str:
@@ -304,11 +333,22 @@ class HealthMonitor:
         zl = lim.z_limit
         out_exp, out_r, out_z = list(nan), list(nan), list(nan)
         levels = ["STALE"] * m
+        found = np.isfinite(f)
+        lost = []
         for j, c in enumerate(cols):
             out_exp[c] = float(expected[j])
             if math.isfinite(r[j]):
                 out_r[c], out_z[c] = float(r[j]), float(z[j])
                 levels[c] = self._modes[j].push(abs(z[j]) > zl)
+            # A mode missing while others are found is evidence (a window with none found is
+            # a data problem, and says nothing about any one mode).
+            if found[j]:
+                self._missed[j] = 0
+            elif found.any():
+                self._missed[j] += 1
+                if self._missed[j] >= self._lost_after[j]:
+                    levels[c] = "ERROR"
+                    lost.append(j)
         drift = drift_limit = math.nan
         if self._ewma is not None:
             drift, q = b.t2(self._ewma.push(r))
@@ -331,10 +371,18 @@ class HealthMonitor:
                    f"mode {b.modes[j]}, {self._ewma.z[j] / expected[j] * 100:+.2f} %)"
                    + ("" if level != "ERROR" else "; " + msg))
             level = "ERROR"
+        if lost:
+            n_tr = b.training_windows
+            msg = "; ".join(
+                [f"ALARM: mode {b.modes[j]} lost — not identified in the last "
+                 f"{self._missed[j]} windows; the training found it in {b.found[j]} of {n_tr}"
+                 for j in lost] + ([msg] if level != "STALE" else []))
+            level = "ERROR"
         return Assessment(end_s, self.state, level, "; ".join([msg] + notes), float(T),
                           tuple(float(x) for x in f_all),
                           tuple(out_exp), tuple(out_r), tuple(out_z), tuple(levels), t2,
-                          t2_limit, p, zl, n_train, drift, drift_limit)
+                          t2_limit, p, zl, n_train, drift, drift_limit,
+                          tuple(b.modes[j] for j in lost))
 
     def status(self, prefix: str, assessment: Assessment | None) -> dict:
         """The ``<prefix>: health`` diagnostics status (dict as in ``diagnostics_report``)."""
@@ -366,7 +414,8 @@ class HealthMonitor:
                        ("temperature_c", _fmt(a.temperature_c)), ("t2", _fmt(a.t2)),
                        ("t2_limit", _fmt(a.t2_limit)), ("t2_dof", str(a.dof)),
                        ("z_limit", _fmt(a.z_limit)), ("drift", _fmt(a.drift)),
-                       ("drift_limit", _fmt(a.drift_limit))]
+                       ("drift_limit", _fmt(a.drift_limit)),
+                       ("lost_modes", ",".join(str(k) for k in a.lost))]
             for k, (r, z) in enumerate(zip(a.residual_hz, a.z), 1):
                 values += [(f"residual_hz_{k}", _fmt(r)), (f"z_{k}", _fmt(z))]
         return {"level": LEVELS[level], "name": f"{prefix}: health", "message": text,
@@ -453,6 +502,8 @@ class AlarmSummary:
         first_alarm_s: stamp of the first alarm window (s; NaN: none).
         rate_per_window: alarm_windows / assessed.
         stated_rate_per_window: the baseline's stated rate.
+        lost_windows: windows in which some mode was lost (they are alarm windows too).
+        lost_modes: the modes lost in any window, ascending.
     """
 
     windows: int
@@ -463,16 +514,21 @@ class AlarmSummary:
     first_alarm_s: float
     rate_per_window: float
     stated_rate_per_window: float
+    lost_windows: int = 0
+    lost_modes: tuple[int, ...] = ()
 
 
 def summarise(assessments: Sequence[Assessment], stated_rate_per_window: float = math.nan
               ) -> AlarmSummary:
     """The :class:`AlarmSummary` of ``assessments`` (a window is in alarm when its novelty or
     any mode is at ERROR)."""
-    assessed = exceeded = alarms = episodes = 0
+    assessed = exceeded = alarms = episodes = lost_windows = 0
+    lost: set[int] = set()
     first = math.nan
     prev = False
     for a in assessments:
+        lost_windows += bool(a.lost)
+        lost.update(a.lost)
         levels = (a.level,) + tuple(a.mode_levels)
         judged = a.level != "STALE" or any(x != "STALE" for x in a.mode_levels)
         alarm = "ERROR" in levels
@@ -485,4 +541,5 @@ def summarise(assessments: Sequence[Assessment], stated_rate_per_window: float =
                 first = a.end_s
         prev = alarm
     return AlarmSummary(len(assessments), assessed, exceeded, alarms, episodes, first,
-                        alarms / assessed if assessed else math.nan, stated_rate_per_window)
+                        alarms / assessed if assessed else math.nan, stated_rate_per_window,
+                        lost_windows, tuple(sorted(lost)))

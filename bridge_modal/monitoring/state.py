@@ -958,6 +958,9 @@ def baseline_judgement(health: HealthMonitor, assessment: Assessment | None, k: 
     level = a.mode_levels[k] if a is not None and k < len(a.mode_levels) else "STALE"
     if health.baseline is None:
         return level, "TRAINING: no baseline yet"
+    if a is not None and k + 1 in a.lost:
+        return level, ("ALARM: lost — not identified for longer than a healthy bridge misses "
+                       "it, while other modes were")
     if a is None or k >= len(a.mode_levels) or not math.isfinite(a.z[k]):
         return level, "not assessed against the baseline (no window, mode or temperature)"
     return level, {"OK": "within its baseline limit",

@@ -54,3 +54,31 @@ def test_defaults_without_a_model(records):
     assert unseen.share(flow) >= 0.8
     assert unseen.share(park) >= 0.95
     assert sum(s.spurious for s in flow + park) <= len(flow + park)
+
+
+def test_koma_covssi_agrees_on_the_parked_records(records):
+    # koma-python, the outside oracle, on the same records: its stable poles (its own SSI-cov
+    # and stability criteria, one band, lags of one second) near each bridge mode our defaults
+    # found. bench/oma_unseen.py over 12 bridges: median 0.05 %, worst 0.44 % (parked).
+    koma_oma = pytest.importorskip("koma.oma")
+    import numpy as np
+    diffs = []
+    for (traffic, _), (run, resp, t) in records.items():
+        if traffic != "park":
+            continue
+        fs = run.sample_rate_hz
+        lam, phi, order = koma_oma.covssi(resp.acceleration_m_s2, fs, 100, np.arange(2, 101, 2),
+                                          showinfo=False)
+        lam_s, *_ = koma_oma.find_stable_poles(
+            lam, phi, order, 3, stabcrit={"freq": 0.01, "damping": 0.1, "mac": 0.05},
+            valid_range={"freq": [2 * np.pi * 0.5, 2 * np.pi * 20.0], "damping": [0, 0.1]})
+        fk = np.abs(lam_s) / (2 * np.pi)
+        ours = [m.frequency_hz for m in oma.identify(resp.acceleration_m_s2, fs)]
+        for ft in t.frequencies_hz:
+            mine = [f for f in ours if abs(f / ft - 1) <= 0.015]
+            near = fk[np.abs(fk / ft - 1) <= 0.015]
+            if mine and near.size >= 5:
+                diffs.append(abs(mine[0] / float(np.median(near)) - 1))
+    assert len(diffs) >= 0.8 * sum(len(t.frequencies_hz) for (tr, _), (_, _, t) in
+                                   records.items() if tr == "park")
+    assert np.median(diffs) < 0.003 and max(diffs) < 0.01

@@ -1,6 +1,7 @@
 """``bridge-modal monitor`` on one hour of five accelerometers at 100 Hz under flowing traffic
 (the issue's target: judged in ≤ 60 s on this machine), with the node's solve-rate cap and with
-two solves a second, side by side; and the reading alone (the floor).
+two solves a second, side by side; and the reading alone (the floor), with our chunk reader
+and with mcap's own reader (what `read_bag` used before), in the same run.
 
     .venv/bin/python bench/monitor_bench.py [--minutes 60]
 
@@ -56,10 +57,18 @@ def main(argv=None) -> int:
         if m.type_name == "sensor_msgs/msg/Imu":
             imu_sample(m.data)
     read_s = time.perf_counter() - t0
+    from mcap.reader import make_reader
+    t0 = time.perf_counter()
+    with open(path, "rb") as fh:
+        for _s, c, m in make_reader(fh).iter_messages(log_time_order=True):
+            if c.topic.startswith("/sensors"):
+                imu_sample(m.data)
+    mcap_s = time.perf_counter() - t0
     print(f"{a.minutes:g} min, 5 sensors at 100 Hz, {count} messages, windows of "
           f"{ident.window_s:g} s")
     print(f"{'what':<42} {'s':>7} {'windows':>8} {'ERROR share':>12}")
-    print(f"{'reading the bag alone':<42} {read_s:>7.1f}")
+    print(f"{'reading the bag alone, mcap reader (before)':<42} {mcap_s:>7.1f}")
+    print(f"{'reading the bag alone (read_bag)':<42} {read_s:>7.1f}")
     for label, rate in ((f"monitor, node's cap ({settings.max_rate:g} solves/s)", None),
                         ("monitor, --max-solve-rate 2", 2.0)):
         t0 = time.perf_counter()

@@ -104,3 +104,46 @@ def test_healthy_bag_stays_ok_and_damaged_bag_goes_to_error(offline_replays):
     assert mean_shift(damaged.rows, 0, 25) == pytest.approx(mean_shift(healthy.rows, 0, 25),
                                                             abs=0.1)
     assert mean_shift(damaged.rows, 130, 180) < -0.5
+
+
+def _mcap_reader(path):
+    """mcap's own reader, in log-time order: (topic, log time, publish time, data)."""
+    from mcap.reader import make_reader
+    with open(path, "rb") as fh:
+        return [(c.topic, m.log_time, m.publish_time, m.data)
+                for _, c, m in make_reader(fh).iter_messages(log_time_order=True)]
+
+
+def _ours(path):
+    return [(m.topic, m.log_time_ns, m.publish_time_ns, m.data)
+            for m in read_bag(path, decode=False)]
+
+
+@pytest.mark.parametrize("bag", sorted(make_bags.BAGS))
+def test_our_chunk_reader_yields_what_mcaps_reader_does(bag):
+    path = BAGS / make_bags.BAGS[bag]
+    assert _ours(path) == _mcap_reader(path)
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_our_chunk_reader_orders_overlapping_chunks_as_mcap_does(tmp_path, compression):
+    # Messages written out of log-time order in small chunks: the chunks overlap in time and
+    # hold unsorted messages; ties in log time too. mcap's reader is the oracle.
+    from mcap.writer import CompressionType, Writer
+    path = tmp_path / f"{compression}.mcap"
+    rng = np.random.default_rng(4)
+    kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+            "none": CompressionType.NONE}[compression]
+    with open(path, "wb") as fh:
+        w = Writer(fh, chunk_size=2000, compression=kind)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
+        chans = [w.register_channel(f"/t{j}", "cdr", sid) for j in range(3)]
+        for i in range(3000):
+            t = int(1e9 + 1e6 * (i + rng.integers(-40, 40)))
+            w.add_message(chans[i % 3], log_time=t, publish_time=t + 7,
+                          data=i.to_bytes(4, "little") * int(rng.integers(1, 9)))
+        w.finish()
+    ours, theirs = _ours(path), _mcap_reader(path)
+    assert len(ours) == 3000 and [m[1] for m in ours] == sorted(m[1] for m in ours)
+    assert ours == theirs

@@ -17,6 +17,7 @@ from __future__ import annotations
 import heapq
 import os
 import struct
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO, Callable, Iterator
@@ -24,7 +25,7 @@ from typing import Any, BinaryIO, Callable, Iterator
 from mcap.exceptions import McapError
 from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.stream_reader import StreamReader
 from mcap.records import Channel, Chunk, Message, Schema
 from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
@@ -236,10 +237,58 @@ def imu_sample(data: bytes) -> tuple[int, float] | None:
     return sec * 1_000_000_000 + nsec, _DOUBLE.unpack_from(data, len(data) - 80)[0]
 
 
-def _salvaged(f: BinaryIO, damaged: list[str]):
-    """(schema, channel, message) of every chunk of an indexed MCAP file that can be read, in
-    log-time order; each chunk that cannot (bad CRC, failed decompression, bad length) is
-    skipped and described in ``damaged``. None if the file has no chunk index to go by."""
+_RECORD = struct.Struct("<BQ")          # opcode, length
+_MESSAGE = struct.Struct("<HIQQ")       # channel id, sequence, log time, publish time
+_OP_MESSAGE = 0x05
+
+
+def _chunk_bytes(chunk: Chunk) -> bytes:
+    """The records of ``chunk``, decompressed and CRC-checked (the CRC when it was written)."""
+    if chunk.compression == "zstd":
+        import zstandard
+        data = zstandard.decompress(chunk.data, chunk.uncompressed_size)
+    elif chunk.compression == "lz4":
+        import lz4.frame
+        data = lz4.frame.decompress(chunk.data)
+    elif chunk.compression == "":
+        data = bytes(chunk.data)
+    else:
+        raise McapError(f"unsupported chunk compression {chunk.compression!r}")
+    if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise McapError(f"chunk CRC mismatch (expected {chunk.uncompressed_crc}, got "
+                        f"{zlib.crc32(data)})")
+    return data
+
+
+def _chunk_messages(data: bytes) -> list[tuple[int, int, int, bytes]]:
+    """(log time, channel id, publish time, data) of each Message record in a chunk's
+    records, in log-time order (stable: a chunk written in order is left as it is).
+
+    mcap's own reader builds a record object per message through its generic stream (15–25 µs
+    a message); this reads the two fixed headers with struct and slices the data (a few µs),
+    which is most of what reading an hour of accelerometers costs."""
+    out = []
+    pos, n = 0, len(data)
+    unpack_record, unpack_message = _RECORD.unpack_from, _MESSAGE.unpack_from
+    while pos < n:
+        op, length = unpack_record(data, pos)
+        body = pos + 9
+        pos = body + length
+        if pos > n:
+            raise McapError(f"record at byte {body - 9} of a chunk runs past its end")
+        if op == _OP_MESSAGE:
+            channel, _seq, log_time, publish_time = unpack_message(data, body)
+            out.append((log_time, channel, publish_time, data[body + 22:pos]))
+    if any(out[i][0] > out[i + 1][0] for i in range(len(out) - 1)):
+        out.sort(key=lambda m: m[0])
+    return out
+
+
+def _indexed(f: BinaryIO, damaged: list[str] | None):
+    """(schema, channel, log time, publish time, data) of every message of an indexed MCAP
+    file, in log-time order (ties: file order), read chunk by chunk through its chunk index;
+    None when the file has no chunk index to go by (the caller reads the stream instead).
+    ``damaged`` None: a damaged chunk is an error; else it is skipped and described there."""
     try:
         summary = make_reader(f).get_summary()
     except Exception:  # noqa: BLE001 - no usable summary: the caller reads the stream instead
@@ -252,6 +301,7 @@ def _salvaged(f: BinaryIO, damaged: list[str]):
     def messages():
         # Chunks may overlap in time: a chunk is opened once the next message due is not
         # earlier than its start, and messages come out of one heap (as mcap's reader does).
+        # Chunks that do not overlap — how rosbag2 and our writer lay them — skip the heap.
         pending: list = []
         k = 0
         while k < len(chunks) or pending:
@@ -261,21 +311,32 @@ def _salvaged(f: BinaryIO, damaged: list[str]):
                 k += 1
                 try:
                     f.seek(ci.chunk_start_offset + 1 + 8)
-                    records = list(breakup_chunk(Chunk.read(ReadDataStream(f)),
-                                                 validate_crc=True))
+                    msgs = _chunk_messages(_chunk_bytes(Chunk.read(ReadDataStream(f))))
                 except Exception as exc:  # noqa: BLE001 - whatever the damage raises
+                    if damaged is None:
+                        raise
                     damaged.append(f"chunk at byte {ci.chunk_start_offset} (log time "
                                    f"{ci.message_start_time * 1e-9:.3f}–"
                                    f"{ci.message_end_time * 1e-9:.3f} s) skipped: "
                                    f"{type(exc).__name__}: {exc}")
                     continue
-                for i, r in enumerate(records):
-                    if isinstance(r, Message) and r.channel_id in summary.channels:
-                        heapq.heappush(pending, (r.log_time, ci.chunk_start_offset, i, r))
+                alone = not pending and (k == len(chunks) or msgs and
+                                         chunks[k].message_start_time > msgs[-1][0])
+                if alone:
+                    for log_time, ch, publish_time, data in msgs:
+                        channel = summary.channels.get(ch)
+                        if channel is not None:
+                            yield (summary.schemas.get(channel.schema_id), channel, log_time,
+                                   publish_time, data)
+                    continue
+                for i, m in enumerate(msgs):
+                    if m[1] in summary.channels:
+                        heapq.heappush(pending, (m[0], ci.chunk_start_offset, i, m))
             if pending:
-                r = heapq.heappop(pending)[3]
-                channel = summary.channels[r.channel_id]
-                yield summary.schemas.get(channel.schema_id), channel, r
+                log_time, ch, publish_time, data = heapq.heappop(pending)[3]
+                channel = summary.channels[ch]
+                yield summary.schemas.get(channel.schema_id), channel, log_time, \
+                    publish_time, data
     return messages()
 
 
@@ -296,11 +357,13 @@ def read_bag(path: str | os.PathLike, *,
     qos: dict[int, QoS] = {}
     try:
         with open(path, "rb") as f:
-            stream = _salvaged(f, damaged) if damaged is not None else None
+            stream = _indexed(f, damaged)
             if stream is None:
                 f.seek(0)
-                stream = make_reader(f).iter_messages(log_time_order=True)
-            for schema, channel, msg in stream:
+                stream = ((schema, channel, m.log_time, m.publish_time, m.data) for
+                          schema, channel, m in make_reader(f).iter_messages(
+                              log_time_order=True))
+            for schema, channel, log_time, publish_time, data in stream:
                 if schema is None or schema.encoding != "ros2msg":
                     continue
                 if channel.id not in decoders:
@@ -310,8 +373,8 @@ def read_bag(path: str | os.PathLike, *,
                     qos[channel.id] = QoS.from_yaml(channel.metadata.get(
                         "offered_qos_profiles", ""))
                 dec = decoders[channel.id]
-                yield BagMessage(channel.topic, schema.name, msg.log_time, msg.publish_time,
-                                 msg.data, dec(msg.data) if dec else None, qos[channel.id])
+                yield BagMessage(channel.topic, schema.name, log_time, publish_time, data,
+                                 dec(data) if dec else None, qos[channel.id])
     except FileNotFoundError:
         raise BridgeModalError(f"bag: no such file {str(path)!r}") from None
     except BridgeModalError:

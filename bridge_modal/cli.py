@@ -207,7 +207,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "max_solve_rate_hz, as the node; 2 is enough for window statistics)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--overwrite", action="store_true",
-                   help="replace windows.csv, outputs.mcap and monitor.png in --out")
+                   help="replace windows.csv, outputs.mcap, monitor.png, spans.csv and "
+                        "spans.png in --out")
 
     p = sub.add_parser("baseline", help="healthy baseline and alarms: fit from windows of "
                                         "healthy operation, check new windows against it")
@@ -576,8 +577,9 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
 
     from bridge_modal.io.node_config import (has_identifier_parameters,
                                              load_identifier_settings, load_monitor_settings)
-    from bridge_modal.offline_monitor import (identifier_from_recording, monitor_recording,
-                                              plot_run, write_windows_csv)
+    from bridge_modal.offline_monitor import (identifier_from_recording, locate_run,
+                                              monitor_recording, plot_run, plot_spans,
+                                              write_spans_csv, write_windows_csv)
     from bridge_modal.replay import count_messages
 
     settings = load_monitor_settings(args.config)
@@ -607,7 +609,8 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
         ident = identifier_from_recording(args.bags, settings, positions_m=args.positions,
                                           window_s=args.window_s)
     out = Path(args.out)
-    files = [out / "windows.csv", out / "outputs.mcap", out / "monitor.png"]
+    files = [out / "windows.csv", out / "outputs.mcap", out / "monitor.png", out / "spans.csv",
+             out / "spans.png"]
     there = [f for f in files if f.exists() or f.is_symlink()]
     if there and not args.overwrite:
         raise BridgeModalError(f"--out {args.out!r}: {there[0].name} exists; give --overwrite "
@@ -632,10 +635,25 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
                                f"is shorter than one {ident.window_s:g} s window; give "
                                f"--window-s)")
     write_windows_csv(run.rows, files[0])
-    plot_run(run, files[2], title=f"{', '.join(Path(b).name for b in args.bags)} "
-                                  f"(bridge-modal monitor)")
+    names = ", ".join(Path(b).name for b in args.bags)
+    plot_run(run, files[2], title=f"{names} (bridge-modal monitor)")
+    baseline = None
+    if args.baseline:
+        from bridge_modal.io.baseline_file import load_baseline
+        baseline = load_baseline(args.baseline)
+    spans = locate_run(run, settings, baseline=baseline)
     _monitor_summary(run, ident, settings, elapsed)
-    print(f"wrote {files[0]}, {files[1]}, {files[2]}")
+    if spans:
+        write_spans_csv(spans, files[3])
+        plot_spans(spans, run.events, files[4], title=f"{names}: EI change per span "
+                                                     f"(bridge-modal monitor)")
+        e = spans[-1]
+        print(f"where and how much (after {e.windows} window(s), against "
+              f"{'the baseline' if baseline is not None else 'the bare model'}): {e.text}")
+        if e.identifiability is not None and e.identifiability.indistinct:
+            pairs = ", ".join(f"{i} and {j}" for i, j in e.identifiability.indistinct)
+            print(f"these modes cannot tell apart spans {pairs}")
+    print("wrote " + ", ".join(str(f) for f in files if f.exists()))
     return 0
 
 

@@ -427,3 +427,128 @@ def plot_run(run: MonitorRun, path: str | os.PathLike, *, title: str = "") -> No
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+# --- where and how much: the per-span locator over the judged windows ------------------------
+SPAN_FIELDS = ("window_end_s", "span", "ei_change_percent", "std_percent", "z", "attribution",
+               "named_spans", "windows_used")
+#: Windows of a mode before its scatter (and so its weight) is known, without a baseline.
+SCATTER_WINDOWS = 3
+
+
+def _scatter(history: list[float]) -> float:
+    """A mode's per-window scatter from its shifts so far (relative): the robust spread of
+    successive differences, ÷ √2 — a step (a change) is one outlier among the differences, so
+    it does not inflate the spread the way a plain standard deviation would."""
+    if len(history) < SCATTER_WINDOWS:
+        return math.nan
+    diffs = np.abs(np.diff(np.asarray(history)))
+    return float(1.4826 * np.median(diffs) / math.sqrt(2.0))
+
+
+def locate_run(run: MonitorRun, settings: MonitorSettings, *, baseline=None,
+               half_life_windows: float = 36.0) -> list:
+    """Per judged window, the :class:`~bridge_modal.monitoring.locator.SpanEstimate` of each
+    span's EI change from the evidence so far (``monitoring/locator.py``).
+
+    Reference per mode: the baseline's expectation for the window (``baseline``: the fitted
+    ``Baseline`` the run was judged against; its residual covariance gives the per-window
+    scatter and the modes' correlation), else the bare model's frequency — then the model's own
+    error reads as a change, and each mode's scatter is learnt from the windows (robust, after
+    :data:`SCATTER_WINDOWS` windows), never below the identification's own standard deviation.
+    """
+    from bridge_modal.core.model import Scenario
+    from bridge_modal.core.sensitivity import ei_sensitivities
+    from bridge_modal.monitoring.locator import SpanLocator
+    m = settings.modes
+    loc = SpanLocator(ei_sensitivities(Scenario(settings.bridge), m),
+                      half_life_windows=half_life_windows)
+    by_end: dict[float, list[WindowMode]] = {}
+    for r in run.rows:
+        by_end.setdefault(r.window_end_s, []).append(r)
+    t0 = run.t0_ns * 1e-9
+    judged = {round(a.end_s - t0, 3): a for a in run.assessments}
+    corr, sd_rel = None, None
+    if baseline is not None:
+        cov = np.zeros((m, m))
+        idx = [k - 1 for k in baseline.modes]
+        cov[np.ix_(idx, idx)] = baseline.residual_cov
+        sd = np.sqrt(np.diag(cov))
+        corr = np.eye(m)
+        ok = sd > 0
+        corr[np.ix_(ok, ok)] = cov[np.ix_(ok, ok)] / np.outer(sd[ok], sd[ok])
+        sd_rel = sd
+    history: list[list[float]] = [[] for _ in range(m)]
+    out = []
+    for end in sorted(by_end):
+        rows = {r.mode: r for r in by_end[end]}
+        comp = np.array([rows[k].compensated_hz if k in rows else math.nan
+                         for k in range(1, m + 1)])
+        if baseline is not None:
+            a = judged.get(round(end, 3))
+            if a is None:
+                continue
+            ref = np.array(a.expected_hz[:m], float)
+            std = sd_rel / ref
+        else:
+            ref = np.array([rows[k].bare_hz if k in rows else math.nan
+                            for k in range(1, m + 1)])
+            std = np.full(m, np.nan)
+        d = np.log(comp / ref)
+        if baseline is None:
+            for k in np.flatnonzero(np.isfinite(d)):
+                history[k].append(float(d[k]))
+                spread = _scatter(history[k])
+                own = rows[k + 1].std_hz / rows[k + 1].identified_hz
+                if math.isfinite(spread):
+                    std[k] = max(spread, own) if math.isfinite(own) else spread
+        out.append(loc.update(end, d, std, corr))
+    return out
+
+
+def write_spans_csv(estimates: Sequence, path: str | os.PathLike) -> None:
+    """``spans.csv``: :data:`SPAN_FIELDS`, one line per window and span (empty where NaN)."""
+    import csv
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "x", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(SPAN_FIELDS)
+        for e in estimates:
+            for s, (c, sd, z) in enumerate(zip(e.change_percent, e.std_percent, e.z)):
+                w.writerow([f"{e.end_s:.6f}", s] + ["" if math.isnan(v) else f"{v:.6g}"
+                                                    for v in (c, sd, z)]
+                           + [e.attribution, " ".join(map(str, e.spans)), e.windows])
+
+
+def plot_spans(estimates: Sequence, events: Sequence[Event], path: str | os.PathLike, *,
+               title: str = "") -> None:
+    """``spans.png``: each span's EI change over bag time with its ±2σ band, the recording's
+    events marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    if not estimates:
+        raise BridgeModalError("monitor: no window to locate")
+    n = len(estimates[0].change_percent)
+    fig, ax = plt.subplots(figsize=(9, 3.4))
+    t = np.array([e.end_s for e in estimates])
+    for s in range(n):
+        c = np.array([e.change_percent[s] for e in estimates])
+        sd = np.array([e.std_percent[s] for e in estimates])
+        line, = ax.plot(t, c, lw=1.2, label=f"span {s}")
+        ax.fill_between(t, c - 2 * sd, c + 2 * sd, color=line.get_color(), alpha=0.15)
+    for ev in events:
+        ax.axvline(ev.start_s, color="tab:red", lw=0.8)
+    ax.axhline(0.0, color="k", lw=0.6)
+    lim = max(2.0, float(np.nanmax(np.abs([e.change_percent for e in estimates]))) * 1.5)
+    ax.set_ylim(-lim, lim)
+    ax.set_xlabel("time since the recording's start (s)")
+    ax.set_ylabel("EI change (%), ±2σ")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, ncol=min(n, 4), loc="lower left")
+    ax.set_title(title + ("\n" + estimates[-1].text if estimates else ""), fontsize=8,
+                 loc="left")
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -18,8 +18,9 @@ from bridge_modal.core.model import Bridge
 from bridge_modal.core.tracking import Tracker
 from bridge_modal.io.node_config import load_monitor_settings
 from bridge_modal.io.twin_bag import write_twin_bag
-from bridge_modal.offline_monitor import (WINDOW_FIELDS, identifier_from_recording,
-                                          monitor_recording, write_windows_csv)
+from bridge_modal.offline_monitor import (SPAN_FIELDS, WINDOW_FIELDS,
+                                          identifier_from_recording, monitor_recording,
+                                          write_windows_csv)
 from conftest import ROOT
 from readers import with_rosbags
 
@@ -123,11 +124,18 @@ def _recording(tmp_path: Path, name: str, damage: bool):
     return path, r
 
 
-def test_a_damaged_recording_shifts_each_mode_as_the_exact_solver_says(tmp_path):
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory):
+    """The healthy and the damaged five-minute recordings (made once for the module)."""
+    folder = tmp_path_factory.mktemp("recordings")
+    return {name: _recording(folder, name, damage)
+            for name, damage in (("healthy", False), ("damaged", True))}
+
+
+def test_a_damaged_recording_shifts_each_mode_as_the_exact_solver_says(recordings):
     settings = load_monitor_settings(CONFIG)
     runs = {}
-    for name, damage in (("healthy", False), ("damaged", True)):
-        bag, r = _recording(tmp_path, name, damage)
+    for name, (bag, r) in recordings.items():
         runs[name] = monitor_recording([bag], settings, identifier_from_recording(
             [bag], settings, window_s=150.0))
     # The oracle: the exact solver's loaded bridge (the parked vehicles on it), healthy and
@@ -159,3 +167,28 @@ def test_a_damaged_recording_shifts_each_mode_as_the_exact_solver_says(tmp_path)
     assert len(errors) >= 4
     assert max(abs(e) for e in errors) < 0.25, errors
     assert float(np.mean(np.abs(errors))) < 0.15, errors
+
+
+def test_the_damaged_span_is_named_and_sized_and_the_healthy_one_is_not(recordings, tmp_path):
+    # The twin's damage (outside the locator): span 1 (0-based), EI 4 % lower. One-minute
+    # windows give seven window estimates in five minutes.
+    last = {}
+    for name, (bag, _) in recordings.items():
+        out = tmp_path / name
+        r = cli("monitor", str(bag), "--config", str(CONFIG), "--window-s", "60", "--out",
+                str(out))
+        assert r.returncode == 0, r.stderr
+        rows = list(csv.DictReader((out / "spans.csv").open()))
+        assert tuple(rows[0]) == SPAN_FIELDS
+        assert {int(x["span"]) for x in rows} == {0, 1, 2}
+        final = [x for x in rows if x["window_end_s"] == rows[-1]["window_end_s"]]
+        last[name] = {int(x["span"]): x for x in final}
+        assert (out / "spans.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert "where and how much" in r.stdout
+        # A symmetric bridge: frequencies alone cannot tell its outer spans apart, and it says so.
+        assert "cannot tell apart spans 0 and 2" in r.stdout
+    d, h = last["damaged"], last["healthy"]
+    assert d[1]["attribution"] == "span" and d[1]["named_spans"] == "1"
+    change, sd = float(d[1]["ei_change_percent"]), float(d[1]["std_percent"])
+    assert abs(change - (-4.0)) <= 1.0 and abs(change / sd) > 2
+    assert h[1]["attribution"] == "none"

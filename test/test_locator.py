@@ -1,0 +1,108 @@
+"""Where and how much: the exact sensitivities of each frequency to each span's EI against
+closed forms and the independent FE, and the per-span locator on shifts with a known truth."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bridge_modal.core.fe import solve_fe
+from bridge_modal.core.model import Bridge, Scenario
+from bridge_modal.core.sensitivity import ei_sensitivities
+from bridge_modal.errors import BridgeModalError
+from bridge_modal.monitoring.locator import SpanLocator
+
+THREE = Bridge((25.0, 30.0, 25.0), 7.9586e10, 2.0e4)
+UNEQUAL = Bridge((20.0, 34.0, 27.0), (6e10, 9e10, 7e10), (1.8e4, 2.2e4, 2.0e4))
+
+
+def test_one_span_is_one_half_and_every_row_sums_to_one_half():
+    # Closed forms: f ∝ √EI for one span; scaling every EI by (1 + ε) scales every f by
+    # √(1 + ε), so each row of ∂ ln f / ∂ ln EI sums to ½.
+    S1 = ei_sensitivities(Scenario(Bridge((30.0,), 7.9586e10, 2.0e4)), 4)
+    assert S1 == pytest.approx(np.full((4, 1), 0.5), abs=1e-7)
+    S = ei_sensitivities(Scenario(UNEQUAL), 6)
+    assert S.sum(axis=1) == pytest.approx(np.full(6, 0.5), abs=1e-7)
+    assert np.all(S >= 0)
+    # A symmetric bridge: the outer spans move every mode alike.
+    S3 = ei_sensitivities(Scenario(THREE), 5)
+    assert S3[:, 0] == pytest.approx(S3[:, 2], abs=1e-7)
+
+
+def test_sensitivities_agree_with_the_independent_fe():
+    S = ei_sensitivities(Scenario(UNEQUAL), 5)
+    h = 1e-3
+    fe = np.zeros_like(S)
+    ei = np.array(UNEQUAL.flexural_rigidity)
+    for s in range(3):
+        f = []
+        for sign in (1, -1):
+            e = ei.copy()
+            e[s] *= 1 + sign * h
+            b = Bridge(UNEQUAL.spans, tuple(e), UNEQUAL.mass_per_length)
+            f.append(np.array(solve_fe(Scenario(b), modes=5, max_element_length_m=0.25)
+                              .frequencies_hz[:5]))
+        fe[:, s] = (np.log(f[0]) - np.log(f[1])) / (math.log1p(h) - math.log1p(-h))
+    assert S == pytest.approx(fe, abs=2e-3)
+
+
+def _locate(S, theta, sigma, windows, seed):
+    rng = np.random.default_rng(seed)
+    loc = SpanLocator(S)
+    e = None
+    for i in range(windows):
+        d = S @ np.log1p(np.asarray(theta)) + rng.normal(0, sigma, S.shape[0])
+        e = loc.update(600.0 * i, d, np.full(S.shape[0], sigma))
+    return e
+
+
+def test_a_loss_of_an_identifiable_span_is_named_sized_and_covered():
+    S = ei_sensitivities(Scenario(UNEQUAL), 5)
+    truth = np.array([0.0, -0.02, 0.0])
+    inside, named = 0, 0
+    for seed in range(40):
+        e = _locate(S, truth, 0.003, 48, seed)
+        named += e.attribution == "span" and e.spans[:1] == (1,)
+        est, sd = np.array(e.change_percent), np.array(e.std_percent)
+        inside += bool(np.all(np.abs(est - truth * 100) <= 2 * sd))
+    assert named >= 38
+    # The posterior ±2σ holds the truth about as often as it says (95 %; forty draws).
+    assert inside >= 33
+
+
+def test_healthy_shifts_name_no_span():
+    S = ei_sensitivities(Scenario(UNEQUAL), 5)
+    calls = sum(_locate(S, [0.0, 0.0, 0.0], 0.003, 48, seed).attribution != "none"
+                for seed in range(40))
+    assert calls <= 2
+
+
+def test_spans_the_modes_cannot_tell_apart_are_named_together():
+    S = ei_sensitivities(Scenario(THREE), 4)
+    e = _locate(S, [-0.03, 0.0, 0.0], 0.002, 48, 1)
+    assert e.attribution == "span" and set(e.spans) == {0, 2}
+    assert e.identifiability.indistinct == ((0, 2),)
+    assert "indistinguishable" in e.text and "spans 0+2 together" in e.group_text
+    # What they can tell: the pair's change together, here the loss of span 0.
+    together = float(e.group_text.split("together ")[1].split(" ±")[0])
+    assert together == pytest.approx(-3.0, abs=0.6)
+
+
+def test_a_uniform_shift_is_a_pattern_no_single_span_explains():
+    # Every span 3 % softer (as a temperature rise would do): no one span's loss has this
+    # pattern across the modes.
+    S = ei_sensitivities(Scenario(UNEQUAL), 5)
+    e = _locate(S, [-0.03, -0.03, -0.03], 0.002, 48, 2)
+    assert e.attribution == "pattern" and "no single-span" in e.text
+
+
+def test_bad_locator_input_names_the_field():
+    S = ei_sensitivities(Scenario(UNEQUAL), 3)
+    with pytest.raises(BridgeModalError, match="half_life_windows"):
+        SpanLocator(S, half_life_windows=0)
+    with pytest.raises(BridgeModalError, match="expected 3 shifts"):
+        SpanLocator(S).update(0.0, [0.0, 0.0], [1.0, 1.0])
+    with pytest.raises(BridgeModalError, match="modes"):
+        ei_sensitivities(Scenario(UNEQUAL), 0)

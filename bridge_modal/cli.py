@@ -116,6 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("bag", help="MCAP bag (rosbag2 layout)")
     p.add_argument("--config", help="node config file (--params-file YAML), offline replay")
     p.add_argument("--out", help="output folder of an offline replay (default out/<bag name>)")
+    p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
     p.add_argument("--publish", action="store_true",
                    help="publish the bag onto the ROS graph with its original timing")
     p.add_argument("--rate", type=_positive_float, default=1.0, help="time scale (--publish)")
@@ -132,17 +133,20 @@ def build_parser() -> argparse.ArgumentParser:
                                   "(default: the only monitor in the bag)")
     p.add_argument("--png", help="write the plot here")
     p.add_argument("--csv", help="write the rows here")
+    p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
 
     p = sub.add_parser("vehicle-frequencies",
                        help="each vehicle on rigid ground (the paper's Table 4)")
     p.add_argument("scenario")
     p.add_argument("--plot", help="write a PNG of the frequencies against the bridge's first")
+    p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = sub.add_parser("modes", help="bare and loaded bridge mode shapes (Figs. 5–7)")
     p.add_argument("scenario")
     p.add_argument("--modes", type=_positive_int, default=3, help="bridge modes (default 3)")
     p.add_argument("--plot", help="write the shapes side by side to this PNG")
+    p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
 
     p = sub.add_parser("sweep", help="move one vehicle across the deck: first bridge "
                                      "frequency and VIINF at each position (Fig. 9)")
@@ -155,6 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=_positive_int, default=1, help="processes (default 1)")
     p.add_argument("--csv", help="write every point here")
     p.add_argument("--plot", help="write the Fig. 9 style PNG here")
+    p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
 
     p = sub.add_parser("simulate", help="the digital twin: simulate a run file (time-domain "
                                         "vehicle-bridge interaction) into DIR/run.mcap")
@@ -187,6 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sensor positions along the deck, m from its left end, one per channel "
                         "(a bag's metadata may hold them)")
     p.add_argument("--plot", metavar="PNG", help="stabilisation diagram and identified shapes")
+    p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = sub.add_parser("monitor", help="identifier and monitor offline on a recording of "
@@ -252,6 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
         else:
             q.add_argument("--chart", help="write the control chart (PNG) here")
             q.add_argument("--csv", help="write every window's residuals here")
+            q.add_argument("--overwrite", action="store_true",
+                           help="replace --chart and --csv if they exist")
             q.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = sub.add_parser("recover", help="make a valid MCAP of a truncated one")
@@ -577,9 +585,9 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
 
     from bridge_modal.io.node_config import (has_identifier_parameters,
                                              load_identifier_settings, load_monitor_settings)
-    from bridge_modal.offline_monitor import (identifier_from_recording, locate_run,
-                                              monitor_recording, plot_run, plot_spans,
-                                              write_spans_csv, write_windows_csv)
+    from bridge_modal.offline_monitor import (identifier_from_recording, monitor_recording,
+                                              plot_run, plot_spans, write_spans_csv,
+                                              write_windows_csv)
     from bridge_modal.replay import count_messages
 
     settings = load_monitor_settings(args.config)
@@ -637,19 +645,15 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
     write_windows_csv(run.rows, files[0])
     names = ", ".join(Path(b).name for b in args.bags)
     plot_run(run, files[2], title=f"{names} (bridge-modal monitor)")
-    baseline = None
-    if args.baseline:
-        from bridge_modal.io.baseline_file import load_baseline
-        baseline = load_baseline(args.baseline)
-    spans = locate_run(run, settings, baseline=baseline)
+    spans = run.spans
     _monitor_summary(run, ident, settings, elapsed)
     if spans:
         write_spans_csv(spans, files[3])
         plot_spans(spans, run.events, files[4], title=f"{names}: EI change per span "
                                                      f"(bridge-modal monitor)")
         e = spans[-1]
-        print(f"where and how much (after {e.windows} window(s), against "
-              f"{'the baseline' if baseline is not None else 'the bare model'}): {e.text}")
+        print(f"where and how much (after {e.windows} window(s), against {run.spans_against}): "
+              f"{e.text}")
         if e.identifiability is not None and e.identifiability.indistinct:
             pairs = ", ".join(f"{i} and {j}" for i, j in e.identifiability.indistinct)
             print(f"these modes cannot tell apart spans {pairs}")
@@ -852,11 +856,46 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Commands that guard their own outputs (monitor, simulate: --overwrite of their folder;
+#: baseline fit: --replace renames aside).
+_OWN_OUTPUTS = ("monitor", "simulate", "recover")
+
+
+def _output_files(args: argparse.Namespace) -> list:
+    """The files a command was asked to write (--csv, --png, --plot, --chart; replay's
+    folder), so that an existing one is refused before any work is done."""
+    from pathlib import Path
+    if args.command in _OWN_OUTPUTS or getattr(args, "action", None) == "fit":
+        return []
+    out = [Path(v) for name in ("csv", "png", "chart", "plot")
+           if isinstance(v := getattr(args, name, None), str)]
+    if args.command == "replay" and not args.publish:
+        folder = Path(args.out) if args.out else Path("out") / Path(args.bag).stem
+        out += [folder / n for n in ("predictions.csv", "outputs.mcap", "plot.png")]
+    return out
+
+
+def _guard_outputs(args: argparse.Namespace) -> None:
+    """Refuse to write over a file unless --overwrite (then it is removed first: the user
+    asked for it)."""
+    there = [f for f in _output_files(args) if f.exists() or f.is_symlink()]
+    if not there:
+        return
+    if not getattr(args, "overwrite", False):
+        raise BridgeModalError(f"{str(there[0])!r}: exists; not overwritten (give --overwrite "
+                               "to replace it, or choose another name)")
+    for f in there:
+        if f.is_dir():
+            raise BridgeModalError(f"{str(f)!r}: is a folder; not replaced")
+        f.unlink()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``bridge-modal``; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        _guard_outputs(args)
         return {"solve": _cmd_solve, "replay": _cmd_replay, "report": _cmd_report,
                 "recover": _cmd_recover, "vehicle-frequencies": _cmd_vehicle_frequencies,
                 "modes": _cmd_modes, "sweep": _cmd_sweep,

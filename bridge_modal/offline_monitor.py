@@ -21,7 +21,7 @@ from __future__ import annotations
 import heapq
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Callable, Iterable, Sequence
@@ -114,6 +114,9 @@ class MonitorRun:
         identifier: the identifier settings used (from a config or from the recording).
         t0_ns: the first message's log time (ns since the epoch).
         assessments: health judgements per window (with a baseline).
+        spans: the monitor's per-span estimate after each judged window
+            (``monitoring.locator.SpanEstimate``, its ``end_s`` in s since the first message).
+        spans_against: what the shifts were measured against (the baseline or the bare model).
     """
 
     rows: list[WindowMode] = field(default_factory=list)
@@ -128,6 +131,8 @@ class MonitorRun:
     identifier: IdentifierSettings | None = None
     t0_ns: int = 0
     assessments: list = field(default_factory=list)
+    spans: list = field(default_factory=list)
+    spans_against: str = "the bare model"
 
     def level_counts(self) -> dict[str, int]:
         """How many window-modes reached each level."""
@@ -332,6 +337,10 @@ def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w:
     meas = monitor.meas
     win = meas.window
     a = meas.assessment if meas.health is not None else None
+    est = meas.span_estimate
+    if est is not None and (not run.spans or run.spans[-1] is not est):
+        run.spans.append(replace(est, end_s=est.end_s - t0 * 1e-9))
+        run.spans_against = meas.spans.against
     for k, st in enumerate(rows[-1].modes[:modes]):
         j = -1
         mac = math.nan
@@ -429,85 +438,15 @@ def plot_run(run: MonitorRun, path: str | os.PathLike, *, title: str = "") -> No
     plt.close(fig)
 
 
-# --- where and how much: the per-span locator over the judged windows ------------------------
+# --- where and how much: the monitor's per-span estimates, window by window -----------------
 SPAN_FIELDS = ("window_end_s", "span", "ei_change_percent", "std_percent", "z", "attribution",
-               "named_spans", "windows_used")
-#: Windows of a mode before its scatter (and so its weight) is known, without a baseline.
-SCATTER_WINDOWS = 3
-
-
-def _scatter(history: list[float]) -> float:
-    """A mode's per-window scatter from its shifts so far (relative): the robust spread of
-    successive differences, ÷ √2 — a step (a change) is one outlier among the differences, so
-    it does not inflate the spread the way a plain standard deviation would."""
-    if len(history) < SCATTER_WINDOWS:
-        return math.nan
-    diffs = np.abs(np.diff(np.asarray(history)))
-    return float(1.4826 * np.median(diffs) / math.sqrt(2.0))
-
-
-def locate_run(run: MonitorRun, settings: MonitorSettings, *, baseline=None,
-               half_life_windows: float = 36.0) -> list:
-    """Per judged window, the :class:`~bridge_modal.monitoring.locator.SpanEstimate` of each
-    span's EI change from the evidence so far (``monitoring/locator.py``).
-
-    Reference per mode: the baseline's expectation for the window (``baseline``: the fitted
-    ``Baseline`` the run was judged against; its residual covariance gives the per-window
-    scatter and the modes' correlation), else the bare model's frequency — then the model's own
-    error reads as a change, and each mode's scatter is learnt from the windows (robust, after
-    :data:`SCATTER_WINDOWS` windows), never below the identification's own standard deviation.
-    """
-    from bridge_modal.core.model import Scenario
-    from bridge_modal.core.sensitivity import ei_sensitivities
-    from bridge_modal.monitoring.locator import SpanLocator
-    m = settings.modes
-    loc = SpanLocator(ei_sensitivities(Scenario(settings.bridge), m),
-                      half_life_windows=half_life_windows)
-    by_end: dict[float, list[WindowMode]] = {}
-    for r in run.rows:
-        by_end.setdefault(r.window_end_s, []).append(r)
-    t0 = run.t0_ns * 1e-9
-    judged = {round(a.end_s - t0, 3): a for a in run.assessments}
-    corr, sd_rel = None, None
-    if baseline is not None:
-        cov = np.zeros((m, m))
-        idx = [k - 1 for k in baseline.modes]
-        cov[np.ix_(idx, idx)] = baseline.residual_cov
-        sd = np.sqrt(np.diag(cov))
-        corr = np.eye(m)
-        ok = sd > 0
-        corr[np.ix_(ok, ok)] = cov[np.ix_(ok, ok)] / np.outer(sd[ok], sd[ok])
-        sd_rel = sd
-    history: list[list[float]] = [[] for _ in range(m)]
-    out = []
-    for end in sorted(by_end):
-        rows = {r.mode: r for r in by_end[end]}
-        comp = np.array([rows[k].compensated_hz if k in rows else math.nan
-                         for k in range(1, m + 1)])
-        if baseline is not None:
-            a = judged.get(round(end, 3))
-            if a is None:
-                continue
-            ref = np.array(a.expected_hz[:m], float)
-            std = sd_rel / ref
-        else:
-            ref = np.array([rows[k].bare_hz if k in rows else math.nan
-                            for k in range(1, m + 1)])
-            std = np.full(m, np.nan)
-        d = np.log(comp / ref)
-        if baseline is None:
-            for k in np.flatnonzero(np.isfinite(d)):
-                history[k].append(float(d[k]))
-                spread = _scatter(history[k])
-                own = rows[k + 1].std_hz / rows[k + 1].identified_hz
-                if math.isfinite(spread):
-                    std[k] = max(spread, own) if math.isfinite(own) else spread
-        out.append(loc.update(end, d, std, corr))
-    return out
+               "named_spans", "one_span_change_percent", "one_span_std_percent",
+               "windows_used")
 
 
 def write_spans_csv(estimates: Sequence, path: str | os.PathLike) -> None:
-    """``spans.csv``: :data:`SPAN_FIELDS`, one line per window and span (empty where NaN)."""
+    """``spans.csv``: :data:`SPAN_FIELDS`, one line per window and span (empty where NaN;
+    ``window_end_s`` in s since the recording's start, as in windows.csv)."""
     import csv
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     with open(path, "x", newline="") as fh:
@@ -515,9 +454,14 @@ def write_spans_csv(estimates: Sequence, path: str | os.PathLike) -> None:
         w.writerow(SPAN_FIELDS)
         for e in estimates:
             for s, (c, sd, z) in enumerate(zip(e.change_percent, e.std_percent, e.z)):
-                w.writerow([f"{e.end_s:.6f}", s] + ["" if math.isnan(v) else f"{v:.6g}"
-                                                    for v in (c, sd, z)]
-                           + [e.attribution, " ".join(map(str, e.spans)), e.windows])
+                w.writerow([f"{e.end_s:.6f}", s] + [_cell(v) for v in (c, sd, z)]
+                           + [e.attribution, " ".join(map(str, e.spans)),
+                              _cell(e.one_span_percent), _cell(e.one_span_std_percent),
+                              e.windows])
+
+
+def _cell(v: float) -> str:
+    return "" if math.isnan(v) else f"{v:.6g}"
 
 
 def plot_spans(estimates: Sequence, events: Sequence[Event], path: str | os.PathLike, *,

@@ -256,7 +256,8 @@ class OfflineMonitor:
                                              solve_time=False, window=ms.window,
                                              matched=ms.matched, health=ms.health,
                                              assessment=ms.assessment,
-                                             defaulted=tuple(self.traffic.defaulted))}, t_ns)
+                                             defaulted=tuple(self.traffic.defaulted),
+                                             spans=ms.spans)}, t_ns)
 
 
 def count_messages(path: str | os.PathLike) -> int | None:

@@ -88,7 +88,8 @@ def main() -> int:
     print(f"demo: played {Path(args.bag).name} at {args.rate:g}× in "
           f"{time.monotonic() - t0:.0f} s\n", flush=True)
     report = subprocess.run([str(BIN / "bridge-modal"), "report", str(record), "--config",
-                             args.config, "--png", str(out / "demo.png")], cwd=ROOT, env=env)
+                             args.config, "--png", str(out / "demo.png"), "--overwrite"],
+                            cwd=ROOT, env=env)           # demo.png: the demo's own output
     return report.returncode
 
 

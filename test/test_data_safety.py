@@ -168,3 +168,30 @@ def test_a_missing_params_file_is_one_line():
     assert r.returncode == 1
     assert r.stderr == "modal_monitor: error: --params-file: no such file " \
                        "'/no/such/params.yaml'\n"
+
+
+def test_files_a_command_did_not_make_are_never_written_over(tmp_path):
+    # Each output a command is asked for already holds someone's file: refused, in one line,
+    # before any work, the file byte for byte as it was; --overwrite replaces it.
+    bag = ROOT / "bags" / "1_truck_two_span.mcap"
+    cfg = str(ROOT / "config" / "two_span_paper.yaml")
+    theirs = b"someone's data\n"
+    fresh = tmp_path / "fresh"
+    assert cli("replay", str(bag), "--config", cfg, "--out", str(fresh)).returncode == 0
+    folder = tmp_path / "replayed"
+    folder.mkdir()
+    cases = [
+        (["replay", str(bag), "--config", cfg, "--out", str(folder)], folder / "plot.png"),
+        (["report", str(fresh / "outputs.mcap"), "--csv", str(tmp_path / "r.csv")],
+         tmp_path / "r.csv"),
+        (["modes", str(ROOT / "examples" / "two_span_paper.yaml"), "--plot",
+          str(tmp_path / "m.png")], tmp_path / "m.png"),
+    ]
+    for args, target in cases:
+        target.write_bytes(theirs)
+        r = cli(*args)
+        one_line_error(r, "exists", "--overwrite")
+        assert target.read_bytes() == theirs
+        r = cli(*args, "--overwrite")
+        assert r.returncode == 0, r.stderr
+        assert target.read_bytes() != theirs

@@ -189,6 +189,9 @@ def test_the_damaged_span_is_named_and_sized_and_the_healthy_one_is_not(recordin
         assert "cannot tell apart spans 0 and 2" in r.stdout
     d, h = last["damaged"], last["healthy"]
     assert d[1]["attribution"] == "span" and d[1]["named_spans"] == "1"
-    change, sd = float(d[1]["ei_change_percent"]), float(d[1]["std_percent"])
-    assert abs(change - (-4.0)) <= 1.0 and abs(change / sd) > 2
+    # Sized as one span's change (the per-span fit spreads it over spans 0+2 too, which five
+    # minutes of these modes tell apart from span 1 only weakly).
+    change, sd = float(d[1]["one_span_change_percent"]), float(d[1]["one_span_std_percent"])
+    assert abs(change - (-4.0)) <= 1.0 and abs(change / sd) > 3
+    assert float(d[1]["ei_change_percent"]) < 0
     assert h[1]["attribution"] == "none"

@@ -161,6 +161,22 @@ def test_identify_cli_errors_are_one_line(tmp_path):
         assert r.stderr.startswith("bridge-modal: error: ")
 
 
+def test_hostile_array_files_are_refused_in_one_line_before_any_allocation(tmp_path):
+    # A 208-byte .npy whose header claims 10¹² samples, a complex .npy, an empty .csv.
+    big = tmp_path / "big.npy"
+    with open(big, "wb") as fh:
+        np.lib.format.write_array_header_1_0(fh, {"descr": "<f8", "fortran_order": False,
+                                                  "shape": (10 ** 12, 1)})
+        fh.write(b"\0" * 80)
+    np.save(tmp_path / "c.npy", np.ones((300, 2)) + 1j)
+    (tmp_path / "e.csv").write_text("")
+    for name, words in (("big.npy", "header claims more data"), ("c.npy", "complex"),
+                        ("e.csv", "no rows")):
+        r = cli("identify", str(tmp_path / name), "--rate", "50")
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert words in r.stderr and "Warning" not in r.stderr
+
+
 def test_model_guided_tracking_uses_shapes_and_flags_a_split_mode():
     from bridge_modal.oma.tracking import match_modes
     shapes = np.array([[1.0, 1.0], [1.0, -1.0], [0.5, 0.0]])          # (sensors, 2 modes)

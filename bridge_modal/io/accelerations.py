@@ -48,14 +48,31 @@ def load_accelerations(path: str | Path, rate_hz: float | None
         raise BridgeModalError(f"--rate: required for a {suffix or 'plain'} file")
     try:
         if suffix == ".npy":
-            acc = np.load(p, allow_pickle=False)
+            # Mapped, not read: a header that claims more samples than the file holds is an
+            # error here, before any allocation of what it claims.
+            acc = np.load(p, mmap_mode="r", allow_pickle=False)
+            if np.iscomplexobj(acc):
+                raise BridgeModalError(f"{p}: complex values ({acc.dtype}); expected real "
+                                       "accelerations")
+            if not (np.issubdtype(acc.dtype, np.number) or acc.dtype == np.bool_):
+                raise BridgeModalError(f"{p}: not numeric ({acc.dtype})")
         elif suffix == ".csv":
-            acc = np.loadtxt(p, delimiter=",", ndmin=2)
+            import warnings
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")      # an empty file: said below, in one line
+                acc = np.loadtxt(p, delimiter=",", ndmin=2)
+            if acc.size == 0:
+                raise BridgeModalError(f"{p}: no rows")
         else:
             raise BridgeModalError(f"{p}: unknown file type {suffix!r} (use .npy, .csv, .mat "
                                    "or .mcap)")
+    except BridgeModalError:
+        raise
     except ValueError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        if "mmap length" in first:
+            first = (f"its header claims more data than the file's {p.stat().st_size} bytes "
+                     "hold (cut short?)")
         raise BridgeModalError(f"{p}: not a numeric table: {first}") from None
     except OSError as exc:
         raise BridgeModalError(f"{p}: cannot read ({exc})") from None

@@ -80,6 +80,9 @@ class SpanEstimate:
         std_percent: its posterior standard deviation (%), (spans,).
         group_text: for spans these modes cannot tell apart, what they can: the change of the
             pair together (sum of the log changes, %) with its σ.
+        one_span_percent, one_span_std_percent: the best one-span fit's EI change and σ (%;
+            the size to read when the attribution is "span": the per-span fit spreads a
+            change over spans the modes tell apart only weakly).
         z: change / std per span.
         attribution: "none", "span" or "pattern" (see the module doc).
         spans: the span(s) named (0-based; empty unless attribution is "span").
@@ -100,6 +103,8 @@ class SpanEstimate:
     effective_windows: float
     identifiability: Identifiability | None = None
     group_text: str = ""
+    one_span_percent: float = math.nan
+    one_span_std_percent: float = math.nan
 
 
 def identifiability(sensitivity: np.ndarray, covariance: np.ndarray,
@@ -118,6 +123,13 @@ def identifiability(sensitivity: np.ndarray, covariance: np.ndarray,
     pairs = tuple((i, j) for i in range(S.shape[1]) for j in range(i + 1, S.shape[1])
                   if abs(R[i, j]) > INDISTINCT_CORRELATION)
     return Identifiability(tuple(float(x) for x in sv), cond, R, pairs)
+
+
+def chi2_99(dof: int) -> float:
+    """The 99 % quantile of χ²(dof), Wilson–Hilferty (within 1 % for dof ≥ 1; no scipy, so
+    that a monitor without a change to locate does not load scipy.stats)."""
+    c = 2.0 / (9.0 * dof)
+    return dof * (1.0 - c + 2.326348 * math.sqrt(c)) ** 3
 
 
 class SpanLocator:
@@ -203,10 +215,9 @@ class SpanLocator:
             a = float(col @ Ci @ col)
             th = float(col @ Ci @ dbar) / a if a > 0 else 0.0
             r = dbar - col * th
-            fits.append((float(r @ Ci @ r), th, s))
+            fits.append((float(r @ Ci @ r), th, s, 1.0 / math.sqrt(a) if a > 0 else math.inf))
         best = min(fits)
         eff = float(np.max(self._w[k] ** 2 / np.diag(self._ww)[k]))
-        from scipy import stats
         pct = np.expm1(theta) * 100
         pct_sd = np.exp(theta) * std * 100
         groups = []
@@ -220,8 +231,8 @@ class SpanLocator:
             kind, named = "none", ()
             text = (f"no change located (largest: span {j}, {pct[j]:+.2f} ± "
                     f"{pct_sd[j]:.2f} %)")
-        elif k.size < 2 or best[0] <= stats.chi2.ppf(0.99, k.size - 1):
-            named = tuple(s for c, _, s in sorted(fits) if c <= best[0] + 1.0)
+        elif k.size < 2 or best[0] <= chi2_99(k.size - 1):
+            named = tuple(f[2] for f in sorted(fits) if f[0] <= best[0] + 1.0)
             kind = "span"
             names = " or ".join(f"span {s}" for s in named)
             alike = " (indistinguishable by these modes)" if len(named) > 1 else ""
@@ -237,4 +248,127 @@ class SpanLocator:
             text += f" ({group_text})"
         return SpanEstimate(end_s, tuple(float(x) for x in pct), tuple(float(x) for x in pct_sd),
                             tuple(float(x) for x in z), kind, named, text, self.windows, eff,
-                            ident, group_text)
+                            ident, group_text, math.expm1(best[1]) * 100,
+                            math.exp(best[1]) * best[3] * 100)
+
+
+#: Windows of a mode before its scatter (and so its weight) is known, without a baseline.
+SCATTER_WINDOWS = 3
+
+
+def robust_scatter(history: Sequence[float]) -> float:
+    """A mode's per-window scatter from its shifts so far: the robust spread (1.4826 × median
+    absolute value) of successive differences, ÷ √2 — a step (a change) is one outlier among
+    the differences, so it does not inflate the spread as a plain standard deviation would.
+    NaN before :data:`SCATTER_WINDOWS` windows."""
+    if len(history) < SCATTER_WINDOWS:
+        return math.nan
+    diffs = np.abs(np.diff(np.asarray(history, float)))
+    return float(1.4826 * np.median(diffs) / math.sqrt(2.0))
+
+
+class SpanTracker:
+    """The locator fed window by window as the monitor judges them — one for the node and
+    the offline monitor.
+
+    Reference per mode: the baseline's expectation for the window when the monitor judges
+    against a baseline (its residual covariance gives each mode's per-window scatter and the
+    modes' correlation), else the bare model's frequency — then the model's own error reads as
+    a change (the status says which), and each mode's scatter is learnt from the windows
+    (:func:`robust_scatter`). Shifts are ln(compensated / reference).
+
+    A window that overlaps the last one used is skipped: the two share data, so their errors
+    correlate and counting both would claim more evidence than there is (and make successive
+    differences, hence the learnt scatter, too small)."""
+
+    def __init__(self, bridge, modes: int, *, half_life_windows: float = 36.0):
+        from bridge_modal.core.model import Scenario
+        from bridge_modal.core.sensitivity import ei_sensitivities
+        self.bridge, self.modes = bridge, modes
+        self.problem = ""
+        try:
+            S = ei_sensitivities(Scenario(bridge), modes)
+        except BridgeModalError as exc:
+            S = None
+            self.problem = f"spans not located: {exc}"
+        self.locator = SpanLocator(S, half_life_windows=half_life_windows) \
+            if S is not None else None
+        self._history: list[list[float]] = [[] for _ in range(modes)]
+        self.against = "the bare model"
+        self.last: SpanEstimate | None = None
+        self._last_end = -math.inf
+        self.skipped = 0
+
+    def window(self, start_s: float, end_s: float, compensated_hz: Sequence[float],
+               bare_hz: Sequence[float], baseline=None,
+               expected_hz: Sequence[float] | None = None) -> SpanEstimate | None:
+        """One judged window [start_s, end_s] (stamps s; per bare mode 1…modes the compensated
+        and bare frequency, Hz, NaN where not found); ``baseline`` and its ``expected_hz`` for
+        the window when the monitor judges against one. The estimate (the last one when this
+        window overlaps the last used), or None (no locator)."""
+        if self.locator is None:
+            return None
+        if start_s < self._last_end:
+            self.skipped += 1
+            return self.last
+        self._last_end = end_s
+        m = self.modes
+        comp = np.asarray(compensated_hz, float)[:m]
+        if baseline is not None and expected_hz is not None:
+            self.against = "the baseline"
+            ref = np.asarray(expected_hz, float)[:m]
+            cov = np.zeros((m, m))
+            sel = [j for j, k in enumerate(baseline.modes) if k <= m]
+            idx = [baseline.modes[j] - 1 for j in sel]
+            cov[np.ix_(idx, idx)] = np.asarray(baseline.residual_cov)[np.ix_(sel, sel)]
+            sd = np.sqrt(np.diag(cov))
+            corr = np.eye(m)
+            ok = sd > 0
+            corr[np.ix_(ok, ok)] = cov[np.ix_(ok, ok)] / np.outer(sd[ok], sd[ok])
+            with np.errstate(invalid="ignore", divide="ignore"):
+                d = np.log(comp / ref)
+                std = np.where(ok, sd / ref, np.nan)
+        else:
+            ref = np.asarray(bare_hz, float)[:m]
+            corr = None
+            with np.errstate(invalid="ignore", divide="ignore"):
+                d = np.log(comp / ref)
+            std = np.full(m, np.nan)
+            for k in np.flatnonzero(np.isfinite(d)):
+                self._history[k].append(float(d[k]))
+                std[k] = robust_scatter(self._history[k])
+        self.last = self.locator.update(end_s, d, std, corr)
+        return self.last
+
+    def status(self, prefix: str) -> dict:
+        """The ``<prefix>: spans`` diagnostics status: OK while no change is located, WARN
+        when a span (or a pattern) is; per span the estimate, σ and z."""
+        e = self.last
+        if self.locator is None:
+            return {"level": 0, "name": f"{prefix}: spans", "message": self.problem,
+                    "hardware_id": prefix, "values": []}
+        if e is None:
+            return {"level": 0, "name": f"{prefix}: spans",
+                    "message": "waiting for identified windows", "hardware_id": prefix,
+                    "values": []}
+        level = 0 if e.attribution == "none" else 1
+        values = [("against", self.against), ("attribution", e.attribution),
+                  ("named_spans", ",".join(map(str, e.spans))), ("windows", str(e.windows)),
+                  ("windows_skipped_overlapping", str(self.skipped)),
+                  ("one_span_change_percent", _fmt(e.one_span_percent)),
+                  ("one_span_std_percent", _fmt(e.one_span_std_percent)),
+                  ("half_life_windows", f"{self.locator.half_life:g}")]
+        for s, (c, sd, z) in enumerate(zip(e.change_percent, e.std_percent, e.z)):
+            values += [(f"ei_change_percent_{s}", _fmt(c)), (f"std_percent_{s}", _fmt(sd)),
+                       (f"z_{s}", _fmt(z))]
+        if e.identifiability is not None:
+            values.append(("indistinct_spans", " ".join(f"{i}-{j}" for i, j in
+                                                         e.identifiability.indistinct)))
+            values.append(("condition", _fmt(e.identifiability.condition)))
+        return {"level": level, "name": f"{prefix}: spans",
+                "message": f"against {self.against}: {e.text}", "hardware_id": prefix,
+                "values": [{"key": k, "value": v} for k, v in values]}
+
+
+def _fmt(v: float) -> str:
+    return "" if not math.isfinite(v) else f"{v:.6g}"

@@ -38,6 +38,7 @@ from bridge_modal.io.scenario import load_vehicle_classes
 from bridge_modal.monitoring.levels import LEVELS
 from bridge_modal.monitoring.health import (MAX_TRAINING, Assessment, HealthMonitor,
                                            HealthSettings)
+from bridge_modal.monitoring.locator import SpanEstimate, SpanTracker
 from bridge_modal.monitoring.temperature import TemperatureHistory
 from bridge_modal.oma.tracking import match_modes
 from bridge_modal.solver import solve
@@ -679,6 +680,9 @@ class MeasurementState:
         self.waiting: tuple[np.ndarray, float, float] | None = None
         self.problem, self.problem_level = "", LEVELS["OK"]
         self.problem_source = ""
+        # Where and how much: each span's EI change from the judged windows (made at the
+        # first window; sensitivities need the bridge only).
+        self.spans: SpanTracker | None = None
 
     def age_s(self, now_s: float) -> float:
         """Age of the last paired measurement (s; inf before the first)."""
@@ -693,10 +697,25 @@ class MeasurementState:
         self.compared_hz, self.window = tuple(compared), window
         self.matched = matched
         self.waiting = None
-        if window is not None and self.health is not None and self.bare_hz is not None:
-            self.assessment = self.health.assess(window.end_s, self.compensated(),
+        if window is None or self.bare_hz is None:
+            return
+        comp = self.compensated()
+        if self.health is not None:
+            self.assessment = self.health.assess(window.end_s, comp,
                                                  self.temperatures.window(window.start_s,
                                                                           window.end_s))
+        if self.spans is None:
+            self.spans = SpanTracker(self.settings.bridge, self.settings.modes)
+        a, h = self.assessment, self.health
+        judged = h is not None and h.baseline is not None and a is not None and \
+            a.end_s == window.end_s and a.state == "MONITORING"
+        self.spans.window(window.start_s, window.end_s, comp, self.bare_hz,
+                          h.baseline if judged else None, a.expected_hz if judged else None)
+
+    @property
+    def span_estimate(self) -> SpanEstimate | None:
+        """The latest per-span estimate (None before the first judged window)."""
+        return self.spans.last if self.spans is not None else None
 
     def compensated(self) -> np.ndarray:
         """The last paired measurement's traffic-compensated frequency per bare mode (Hz:
@@ -795,6 +814,9 @@ class MeasurementState:
         new.matched = self.matched
         new.problem, new.problem_level = self.problem, self.problem_level
         new.problem_source = self.problem_source
+        if self.spans is not None and self.spans.bridge == settings.bridge and \
+                self.spans.modes == settings.modes:
+            new.spans = self.spans          # the same bridge: the evidence stands
         return new
 
 
@@ -975,7 +997,8 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
                        solve_time: bool = True, window: WindowStats | None = None,
                        matched: Sequence | None = None, health: HealthMonitor | None = None,
                        assessment: Assessment | None = None,
-                       defaulted: Sequence[str] = ()) -> list[dict]:
+                       defaulted: Sequence[str] = (),
+                       spans: SpanTracker | None = None) -> list[dict]:
     """The content of the monitor's ``/diagnostics`` array, free of ROS: one solver status and
     one status per predicted mode (the measurement judged against ``compared_hz``, the
     prediction current when it arrived; see :func:`compare`), each a dict with the fields of
@@ -986,7 +1009,8 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
     side (a ``<prefix>: health`` status, and each mode's level from the baseline's per-mode
     limit in ``assessment`` instead of the fixed percentages: TRAINING — STALE — until a
     baseline exists). ``defaulted``: vehicles modelled as the default class (no parameters
-    came for them)."""
+    came for them). ``spans``: the per-span locator, whose ``<prefix>: spans`` status comes
+    last once it has judged a window."""
     r = prediction.result if prediction else None
     level = problem_level if problem else (
         LEVELS["OK"] if r is None or r.count_verified else LEVELS["WARN"])
@@ -1036,4 +1060,6 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
         out.append({"level": LEVELS[level], "name": f"{prefix}: mode {st.index}",
                     "message": text, "hardware_id": prefix,
                     "values": [{"key": k, "value": _fmt(v)} for k, v in values]})
+    if spans is not None and (spans.last is not None or spans.problem):
+        out.append(spans.status(prefix))
     return out

@@ -510,6 +510,7 @@ class MonitorWork:
             against, window, matched = m.compared_hz, m.window, m.matched
             problem, problem_level = m.problem, m.problem_level
             health, assessment = m.health, m.assessment
+            spans = m.spans
             defaulted = tuple(self._traffic.defaulted)
         if self._recorder is not None and self._recorder.failed:
             # A recording that stopped is an ERROR for as long as the node runs.
@@ -525,7 +526,7 @@ class MonitorWork:
         arr.status = [status_message(st) for st in diagnostics_report(
             self.get_fully_qualified_name(), pred, s, measured, age, compared_hz=against,
             problem=problem, problem_level=problem_level, window=window, matched=matched,
-            health=health, assessment=assessment, defaulted=defaulted)]
+            health=health, assessment=assessment, defaulted=defaulted, spans=spans)]
         self._publish(self._pub_diag, arr)
 
     def _publish(self, publisher, msg) -> None:

@@ -1,0 +1,139 @@
+"""Where and how much under flowing traffic: the per-span locator (``monitoring/locator.py``)
+on twin recordings of the three-span bridge, healthy and with a 2 % EI loss of each span in
+turn, judged against a baseline fitted on a separate healthy recording.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/locator_study.py [--minutes 60] [--loss 0.02]
+
+Each recording: flowing traffic (5 vehicles a minute: cars, vans, trucks, both directions),
+class-B road, four sensors at 50 Hz, ζ = 1.5 %, the damage from the start. Windows of 120 s
+without overlap. The baseline (mean model: a constant temperature) is fitted on the healthy
+training recording's compensated frequencies; without it, flowing traffic's own bias of the
+compensated frequencies (docs/oma.md) would read as a change. Prints one row per case: the
+attribution after the last window, the span(s) named, the one-span size ± σ, the per-span
+fit, and when the right span was first named for good.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bridge_modal import twin                                          # noqa: E402
+from bridge_modal.io.baseline_file import write_baseline              # noqa: E402
+from bridge_modal.io.node_config import load_monitor_settings         # noqa: E402
+from bridge_modal.io.twin_bag import write_twin_bag                   # noqa: E402
+from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline  # noqa: E402
+from bridge_modal.monitoring.identifier import IdentifierSettings     # noqa: E402
+from bridge_modal.offline_monitor import identifier_from_recording, monitor_recording  # noqa
+
+CONFIG = ROOT / "config" / "three_span_paper.yaml"
+WINDOW_S = 120.0
+
+
+def recording(path: Path, minutes: float, seed: int, span: int | None, loss: float) -> Path:
+    """A twin bag of flowing traffic on the three-span bridge (damage of ``span`` by
+    ``loss`` from the start, or none)."""
+    run = dict(
+        bridge=dict(spans=[25.0, 30.0, 25.0], flexural_rigidity=7.9586e10,
+                    mass_per_length=2.0e4),
+        vehicle_classes=str(ROOT / "config" / "vehicle_classes.yaml"),
+        traffic=dict(vehicles_per_minute=5.0, classes=dict(car=0.6, van=0.25, anchor_truck=0.15),
+                     speed_m_s=[12.0, 25.0], directions="both"),
+        sensors=[dict(name=f"a{i}", x=x) for i, x in enumerate([12.5, 33.0, 47.0, 67.5])],
+        duration_s=60.0 * minutes, sample_rate_hz=50.0, damping_ratio=0.015, roughness="B",
+        ambient="default", temperature=15.0, seed=seed,
+        noise={"acceleration_m_s2_per_sqrt_hz": 2e-5})
+    if span is not None:
+        run["damage"] = [dict(span=span, loss=loss, start_s=0.0, end_s=0.0)]
+    r = twin.load_run(run)
+    write_twin_bag(path, r, twin.simulate(r))
+    return path
+
+
+def judge(bag: Path, baseline_file: str | None):
+    settings = load_monitor_settings(CONFIG)
+    if baseline_file:
+        settings.health = replace(settings.health, baseline_file=baseline_file)
+    ident = identifier_from_recording([bag], settings, window_s=WINDOW_S)
+    ident = IdentifierSettings({**ident.values, "window_overlap": 0.0})
+    return monitor_recording([bag], settings, ident, max_solve_rate_hz=2.0)
+
+
+def case(job) -> dict:
+    name, minutes, seed, span, loss, folder, baseline_file = job
+    bag = recording(Path(folder) / f"{name}.mcap", minutes, seed, span, loss)
+    run = judge(bag, baseline_file)
+    out = {"name": name, "span": span}
+    if baseline_file is None:
+        # The training run: each window's compensated frequency per bare mode.
+        ends = sorted({r.window_end_s for r in run.rows})
+        m = max(r.mode for r in run.rows)
+        F = np.full((len(ends), m), np.nan)
+        for r in run.rows:
+            F[ends.index(r.window_end_s), r.mode - 1] = r.compensated_hz
+        out["t"], out["F"] = ends, F.tolist()
+        return out
+    est = run.spans
+    e = est[-1]
+    first = math.nan
+    if span is not None:
+        for i, x in enumerate(est):
+            if all(y.attribution == "span" and span in y.spans for y in est[i:]):
+                first = x.end_s
+                break
+    out.update(attribution=e.attribution, named=e.spans, one=e.one_span_percent,
+               one_sd=e.one_span_std_percent, per_span=e.change_percent,
+               per_span_sd=e.std_percent, first_s=first, windows=e.windows,
+               wrong=sum(y.attribution == "span" and (span is None or span not in y.spans)
+                         for y in est), n=len(est))
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--minutes", type=float, default=60.0)
+    ap.add_argument("--loss", type=float, default=0.02)
+    ap.add_argument("--jobs", type=int, default=2)
+    a = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as folder:
+        train = case(("training", a.minutes, 11, None, 0.0, folder, None))
+        F = np.array(train["F"])
+        keep = [j for j in range(F.shape[1]) if np.isfinite(F[:, j]).sum() >= 12]
+        base = fit_baseline(TrainingSet.of(train["t"], F[:, keep], None,
+                                           [j + 1 for j in keep]), "mean")
+        bfile = str(Path(folder) / "baseline.json")
+        write_baseline(bfile, base)
+        sd = np.sqrt(np.diag(base.residual_cov)) / base.coefficients[:, 0] * 100
+        print(f"baseline: mean model from {len(train['t'])} windows of {WINDOW_S:g} s "
+              f"(modes {list(base.modes)}, found {list(base.found)}); residual σ per mode "
+              + ", ".join(f"{x:.2f} %" for x in sd))
+        jobs = [("healthy", a.minutes, 12, None, a.loss, folder, bfile)] + [
+            (f"span {s} −{100 * a.loss:g} %", a.minutes, 12, s, a.loss, folder, bfile)
+            for s in range(3)]
+        with ProcessPoolExecutor(a.jobs) as ex:
+            rows = list(ex.map(case, jobs))
+    print(f"\n{a.minutes:g} min of flowing traffic per case, windows of {WINDOW_S:g} s; the "
+          "damage from the start")
+    print(f"{'case':<14} {'attribution':<11} {'named':<8} {'one span (%)':>14} "
+          f"{'per span (%) ± σ':<40} {'named for good':>15} {'wrong calls':>12}")
+    for r in rows:
+        per = ", ".join(f"{c:+.2f}±{s:.2f}" for c, s in zip(r["per_span"], r["per_span_sd"]))
+        first = "—" if math.isnan(r["first_s"]) else f"{r['first_s'] / 60:.0f} min"
+        print(f"{r['name']:<14} {r['attribution']:<11} {','.join(map(str, r['named'])):<8} "
+              f"{r['one']:>+7.2f} ± {r['one_sd']:.2f} {per:<40} {first:>15} "
+              f"{r['wrong']:>5} of {r['n']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

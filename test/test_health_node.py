@@ -60,6 +60,13 @@ class HealthHarness(Harness):
                     return st
         return None
 
+    def spans(self) -> DiagnosticStatus | None:
+        for arr in reversed(self.diagnostics):
+            for st in arr.status:
+                if st.name.endswith(": spans"):
+                    return st
+        return None
+
     def value(self, st: DiagnosticStatus, key: str) -> str:
         return {kv.key: kv.value for kv in st.values}[key]
 
@@ -121,6 +128,11 @@ def test_train_through_the_services_then_alarm_and_keep_the_baseline_across_a_re
             assert h.value(st, "state") == "TRAINING"
             assert h.value(st, "training_windows") == str(i + 1 + 0)
         assert not path.exists()
+        # Where and how much, meanwhile against the bare model: a span status per window.
+        sp = h.spans()
+        assert sp is not None and h.value(sp, "against") == "the bare model"
+        assert {"ei_change_percent_0", "std_percent_2", "z_1", "attribution"} <= \
+            {kv.key for kv in sp.values}
         r = h.call(h.stop)
         assert r.success and str(path) in r.message
         doc = json.loads(path.read_text())
@@ -137,6 +149,7 @@ def test_train_through_the_services_then_alarm_and_keep_the_baseline_across_a_re
             f[0] *= 0.98
             levels.append(h.send_window(i, f, 15.0).level)
         assert levels == [bytes([1]), bytes([2]), bytes([2])]
+        assert h.value(h.spans(), "against") == "the baseline"
         assert "ALARM" in h.health().message and "mode 1" in h.health().message
         mode1 = h.mode_statuses()[0]
         assert mode1.level == bytes([2]) and float(h.value(mode1, "z")) < -5

@@ -137,6 +137,30 @@ def test_configure_validates_activate_works_deactivate_and_cleanup_release(tmp_p
         m.close()
 
 
+def test_a_transition_the_state_does_not_offer_is_refused_by_id_and_the_node_goes_on(tmp_path):
+    # As a lifecycle manager sends them, by id: deactivate an unconfigured node, configure an
+    # inactive one, activate an active one. Each answers false; the state stays; the active
+    # recording is still closed with its footer at the end.
+    record = tmp_path / "rec.mcap"
+    m = Manager(**BRIDGE, record_path=str(record))
+    try:
+        assert not m.transition(Transition.TRANSITION_DEACTIVATE)
+        assert m.state() == State.PRIMARY_STATE_UNCONFIGURED
+        assert m.transition(Transition.TRANSITION_CONFIGURE)
+        assert not m.transition(Transition.TRANSITION_CONFIGURE)
+        assert m.state() == State.PRIMARY_STATE_INACTIVE
+        assert m.transition(Transition.TRANSITION_ACTIVATE)
+        assert not m.transition(Transition.TRANSITION_ACTIVATE)
+        assert m.state() == State.PRIMARY_STATE_ACTIVE
+        assert m.spin_until(lambda: m.pub_pos.get_subscription_count() >= 1, 10)
+        m.send_empty_layout(7)
+        assert m.spin_until(lambda: bool(m.predicted), 10)
+        assert m.transition(Transition.TRANSITION_DEACTIVATE)
+    finally:
+        m.close()
+    assert len(with_rosbags(record)["/traffic/vehicle_positions"]) == 1
+
+
 def test_a_recording_that_cannot_start_fails_activate_and_nothing_runs(tmp_path):
     existing = tmp_path / "yesterday.mcap"
     existing.write_bytes(b"keep me")

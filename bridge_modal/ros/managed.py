@@ -35,6 +35,28 @@ class ManagedModalMonitor(MonitorWork, LifecycleNode):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self._declare()
+        # The pinned rclpy handles a transition requested *by id* that the current state does
+        # not offer by raising RCLError out of the service callback, which ends the node (and
+        # leaves an active recording without its footer); by label it answers false. Answer
+        # false by id too (lifecycle managers send ids).
+        service = getattr(self, "_service_change_state", None)
+        if service is not None:
+            service.callback = self._guarded_change_state(service.callback)
+
+    def _guarded_change_state(self, handler):
+        def guarded(request, response):
+            if not request.transition.label:
+                offered = {t[0] for t in self._state_machine.available_transitions}
+                if request.transition.id not in offered:
+                    _, label = self._state_machine.current_state
+                    self.get_logger().warning(
+                        f"change_state: transition id {request.transition.id} is not "
+                        f"available from state {label!r} (available: {sorted(offered)}); "
+                        "refused")
+                    response.success = False
+                    return response
+            return handler(request, response)
+        return guarded
 
     def _transition(self, name: str, step) -> TransitionCallbackReturn:
         """Run one phase; a BridgeModalError fails the transition with one log line."""

@@ -117,6 +117,7 @@ def test_train_through_the_services_then_alarm_and_keep_the_baseline_across_a_re
         h.wait_prediction(BARE)
         assert h.spin_until(lambda: h.health() is not None and
                             "TRAINING needed" in h.health().message, 5)
+        assert h.health().level == bytes([1])       # no baseline, no training: a WARN
         assert all(m.level == bytes([3]) and "TRAINING" in m.message for m in h.mode_statuses())
         r = h.call(h.start)
         assert r.success and "training started" in r.message
@@ -135,6 +136,9 @@ def test_train_through_the_services_then_alarm_and_keep_the_baseline_across_a_re
             {kv.key for kv in sp.values}
         r = h.call(h.stop)
         assert r.success and str(path) in r.message
+        # Until the next window the status says the fit happened, not "no baseline yet".
+        assert h.spin_until(lambda: "baseline fitted" in h.health().message, 5), \
+            h.health().message
         doc = json.loads(path.read_text())
         assert doc["format"] == "bridge_modal.baseline" and doc["baseline"]["modes"] == [1, 2, 3]
         # The slope it learnt is the deck's: −0.1 %/°C of each frequency (the synthetic truth).

@@ -394,8 +394,15 @@ class HealthMonitor:
                     else "waiting for the first measurement window" if self.baseline
                     else "TRAINING needed: no baseline (start_training service, or "
                          "`bridge-modal baseline fit`)")
+        elif a.state == "TRAINING" and state == "MONITORING":
+            # The last window was judged while training; the fit came after it.
+            level, text = "STALE", (f"baseline fitted ({self.baseline.model} model); the next "
+                                    "window is the first judged against it")
         else:
             level, text = a.level, a.message
+        if state == "NO_BASELINE":
+            # No baseline and no training: nothing can be judged — a WARN, as documented.
+            level = "WARN"
         if self.problem:
             text = f"{self.problem}; {text}"
             if self.problem_level == "ERROR" or (self.problem_level == "WARN" and level == "OK"):

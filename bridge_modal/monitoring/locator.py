@@ -15,8 +15,9 @@ reported as ``ΔEI/EI = e^θ − 1`` (%) with σ scaled by ``e^θ``.
 **Evidence.** Windows are averaged per mode with exponential forgetting: a window ``a``
 windows old weighs ``2^(−a / half_life_windows)``, so a change shows within about one
 half-life and evidence from before it fades. The weighted mean shift ``d̄`` has covariance
-``Σ w² / (Σ w)²`` times the per-window covariance (windows independent); modes are correlated
-as the per-window covariance says.
+``Σ w² / (Σ w)²`` times the per-window covariance (windows independent; modes correlated as
+the per-window covariance says), plus the reference's own: a baseline fitted on N windows is
+off by Σ/N, an error every window shares and no averaging removes.
 
 **Estimate.** Bayesian least squares with a Gaussian prior θ ~ N(0, τ²I) (τ =
 ``prior_percent``, 10 %): ``θ̂ = (SᵀC⁻¹S + I/τ²)⁻¹ SᵀC⁻¹ d̄``, posterior covariance ``(SᵀC⁻¹S +
@@ -155,14 +156,18 @@ class SpanLocator:
         self._wd = np.zeros(m)         # Σ w d per mode
         self._ww = np.zeros((m, m))    # Σ w² over the windows holding both modes
         self._cov = np.zeros((m, m))   # Σ w² ρ_kl σ_k σ_l over the same windows
+        self._ref = np.zeros((m, m))   # the reference's own covariance (a fitted baseline)
         self.windows = 0
 
     def update(self, end_s: float, shift: Sequence[float], std: Sequence[float],
-               correlation: np.ndarray | None = None) -> SpanEstimate:
+               correlation: np.ndarray | None = None,
+               reference_cov: np.ndarray | None = None) -> SpanEstimate:
         """Add one window: ``shift`` per mode (ln of measured over reference, NaN where the
         mode was not found), ``std`` its per-window standard deviation (same unit),
-        ``correlation`` between modes (None: independent). Returns the estimate on the evidence
-        so far."""
+        ``correlation`` between modes (None: independent), ``reference_cov`` the covariance
+        of the reference itself (a baseline fitted on N windows: its Σ/N, which every window
+        shares and no averaging removes; None: exact). Returns the estimate on the evidence so
+        far."""
         d = np.asarray(shift, float)
         sd = np.asarray(std, float)
         m = self.S.shape[0]
@@ -178,6 +183,8 @@ class SpanLocator:
         self._wd *= q
         self._ww *= q * q
         self._cov *= q * q
+        if reference_cov is not None:
+            self._ref = np.asarray(reference_cov, float)
         if ok.any():
             self.windows += 1
             both = np.ix_(ok, ok)
@@ -198,7 +205,8 @@ class SpanLocator:
         k = np.flatnonzero(have)
         dbar = self._wd[k] / self._w[k]
         # Cov(d̄_k, d̄_l) = Σ_i w_i² ρ_kl σ_ik σ_il / (W_k W_l)  (windows independent).
-        C = self._cov[np.ix_(k, k)] / np.outer(self._w[k], self._w[k])
+        C = self._cov[np.ix_(k, k)] / np.outer(self._w[k], self._w[k]) \
+            + self._ref[np.ix_(k, k)]
         C = (C + C.T) / 2 + np.diag(np.full(k.size, 1e-18))
         S = self.S[k]
         Ci = np.linalg.inv(C)
@@ -325,19 +333,23 @@ class SpanTracker:
             corr = np.eye(m)
             ok = sd > 0
             corr[np.ix_(ok, ok)] = cov[np.ix_(ok, ok)] / np.outer(sd[ok], sd[ok])
+            n = np.ones(m)
+            n[idx] = [max(1, baseline.windows[j]) for j in sel]
             with np.errstate(invalid="ignore", divide="ignore"):
                 d = np.log(comp / ref)
                 std = np.where(ok, sd / ref, np.nan)
+                rel = np.where(np.isfinite(ref), ref, 1.0)
+                ref_cov = np.nan_to_num(cov / np.outer(rel, rel) / np.sqrt(np.outer(n, n)))
         else:
             ref = np.asarray(bare_hz, float)[:m]
-            corr = None
+            corr, ref_cov = None, None
             with np.errstate(invalid="ignore", divide="ignore"):
                 d = np.log(comp / ref)
             std = np.full(m, np.nan)
             for k in np.flatnonzero(np.isfinite(d)):
                 self._history[k].append(float(d[k]))
                 std[k] = robust_scatter(self._history[k])
-        self.last = self.locator.update(end_s, d, std, corr)
+        self.last = self.locator.update(end_s, d, std, corr, ref_cov)
         return self.last
 
     def status(self, prefix: str) -> dict:

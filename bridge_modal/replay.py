@@ -213,6 +213,9 @@ class OfflineMonitor:
                 self._problem_found("WARN", f"vehicle positions dropped: {exc}", "positions")
             return
         self.meas.good("positions")
+        if self.traffic.stamp_note and not retry:
+            self._problem_found("WARN", f"vehicle positions: {self.traffic.stamp_note}",
+                                "positions")
         if not self.traffic.changed(scenario):
             return
         try:

@@ -178,6 +178,29 @@ def test_traffic_state_forgets_vehicles_long_gone_and_keeps_the_current_ones():
     assert set(ts.params) == set(ts._seen)
 
 
+def test_one_layout_stamped_days_ahead_neither_forgets_the_traffic_nor_stops_pruning():
+    from bridge_modal.core.model import Bridge
+    truck = dict(ANCHOR_VEHICLE, body_mass=30000.0)
+    ts = TrafficState(Bridge((30.0,), 1e10, 1e4), {"truck": truck, "car": dict(ANCHOR_VEHICLE)},
+                      default_class="car", forget_after_s=3600.0)
+    ts.update_parameters("t1", {"class": "truck"}, stamp_s=0.0)
+    for k in range(10):
+        ts.scenario(["t1"], [5.0 + k], stamp_s=10.0 * k)
+        assert ts.stamp_note == ""
+    # One layout two days ahead (a clock glitch): named, and the truck is still a truck.
+    ts.scenario(["t1"], [16.0], stamp_s=100.0 + 2 * 86400.0)
+    assert "+172" in ts.stamp_note and "not used to forget" in ts.stamp_note
+    sc = ts.scenario(["t1"], [17.0], stamp_s=110.0)
+    assert ts.stamp_note == "" and "t1" not in ts.defaulted
+    assert sc.vehicles[0].body_mass == 30000.0
+    # Pruning goes on at the right time: a day of new vehicles later, only the last hour's.
+    for k in range(10_000):
+        t = 200.0 + k * 8.64
+        ts.update_parameters(f"v{k}", {"class": "car"}, stamp_s=t)
+        ts.scenario([f"v{k}"], [5.0], stamp_s=t)
+    assert 400 <= len(ts.params) <= 440 and "t1" not in ts.params
+
+
 def test_a_vehicle_is_reported_as_defaulted_only_after_the_grace_without_parameters():
     # Over DDS a vehicle's first position can overtake its announcement by milliseconds: it is
     # modelled as the default class meanwhile, but only one still without parameters after

@@ -189,6 +189,8 @@ def parse_parameters(vid: str, values: Mapping[str, str], classes: Mapping[str, 
 #: A vehicle is reported as modelled by the default class only after this long without its
 #: parameters (stamp time, s).
 DEFAULT_GRACE_S = 1.0
+#: Layout stamps whose median is the clock that forgetting goes by.
+STAMP_MEDIAN = 5
 
 
 @dataclass
@@ -219,6 +221,25 @@ class TrafficState:
     defaulted: set[str] = field(default_factory=set)
     _new_defaults: dict[str, float] = field(default_factory=dict)
     _templates: dict[str, tuple[dict, Vehicle]] = field(default_factory=dict)
+    _stamps: deque = field(default_factory=lambda: deque(maxlen=STAMP_MEDIAN))
+    #: What the last layout's stamp said that is worth a WARN ("" when nothing).
+    stamp_note: str = ""
+
+    def clock_s(self, stamp_s: float) -> float:
+        """The stamp time that forgetting goes by, after a layout stamped ``stamp_s``: the
+        median of the last :data:`STAMP_MEDIAN` layout stamps, so that one stamp far ahead
+        (a traffic system's clock glitch) neither forgets every announced vehicle nor stops
+        the pruning until the stamps catch up; a real jump moves it after a few layouts."""
+        self._stamps.append(float(stamp_s))
+        clock = float(np.median(self._stamps))
+        self.stamp_note = ""
+        if abs(stamp_s - clock) > self.forget_after_s:
+            self.stamp_note = (f"layout stamp {stamp_s:.3f} s is {stamp_s - clock:+.0f} s off "
+                               f"the recent layouts' ({clock:.3f} s): not used to forget "
+                               "vehicles until more layouts agree")
+        if clock < self._pruned_at:
+            self._pruned_at = clock        # stamps went back: prune again from there
+        return clock
 
     def update_parameters(self, vid: str, values: Mapping[str, str],
                           stamp_s: float | None = None) -> None:
@@ -231,7 +252,8 @@ class TrafficState:
         self.defaulted.discard(vid)
         self._new_defaults.pop(vid, None)
         if stamp_s is not None:
-            self._seen[vid] = stamp_s
+            # Seen by the forgetting clock, not a raw stamp that may be far ahead.
+            self._seen[vid] = float(np.median(self._stamps)) if self._stamps else stamp_s
 
     def take_new_defaults(self, now_s: float | None = None) -> list[str]:
         """Vehicles modelled as the default class for DEFAULT_GRACE_S (stamp time, s) without
@@ -267,9 +289,10 @@ class TrafficState:
         ``stamp_s``: the layout's time (s), which keeps its vehicles remembered."""
         names, positions = list(names), list(positions)
         if stamp_s is not None:
+            clock = self.clock_s(stamp_s)
             for vid in names:
-                self._seen[vid] = stamp_s
-            self._forget(stamp_s)
+                self._seen[vid] = clock
+            self._forget(clock)
         if len(names) != len(positions):
             raise BridgeModalError(f"vehicle positions: {len(names)} names but "
                                    f"{len(positions)} positions")

@@ -334,12 +334,15 @@ class MonitorWork:
                                                   stamp * 1e-9)
                 fallbacks = self._traffic.take_new_defaults(stamp * 1e-9)
                 self._meas.good("positions")
+                note = self._traffic.stamp_note
                 self._pending = (stamp, scenario)
                 self._schedule.arrived(time.monotonic())
                 self._wake.notify()
         except BridgeModalError as exc:
             self._report("WARN", f"vehicle positions dropped: {exc}", "positions")
             return
+        if note:
+            self._report("WARN", f"vehicle positions: {note}", "positions")
         for vid in fallbacks:
             # One line per vehicle: a truck modelled as a car is a wrong prediction.
             self.get_logger().warning(

@@ -374,27 +374,39 @@ def _warn_damaged(bag: str, damaged: Sequence[str], done: str) -> None:
 
 
 def _replay_publish(args: argparse.Namespace) -> int:
+    import signal
+
     import rclpy
 
     from bridge_modal.ros.player import Player
-    rclpy.init(args=None)
+    from bridge_modal.ros.runner import STOP_SIGNALS
+    # Our own stop flag, not rclpy's handlers: rclpy's would shut the context down under the
+    # player (the drain then raised RCLError) and the play loop would only notice when the
+    # next message fell due (minutes, across a gap in the recording).
+    stopped = []
+    previous = {sig: signal.signal(sig, lambda *_: stopped.append(True))
+                for sig in STOP_SIGNALS}
+    rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node("bridge_modal_player")
     try:
-        player = Player(node, args.bag, topics=args.topic, clock=args.clock)
+        damaged: list[str] = []
+        player = Player(node, args.bag, topics=args.topic, clock=args.clock, damaged=damaged)
+        _warn_damaged(args.bag, damaged, "publishing")
         if args.wait_subscribers and not player.wait_for_subscribers(args.wait_subscribers):
             sys.stderr.write("bridge-modal: warning: not every topic has a subscriber; "
                              "playing anyway\n")
         with _progress(None if args.loop else len(player.messages), "publish") as bar:
-            sent = player.play(rate=args.rate, loop=args.loop, on_progress=bar.update)
-        if not player.drain():
+            sent = player.play(rate=args.rate, loop=args.loop, on_progress=bar.update,
+                               stop=lambda: bool(stopped))
+        if not player.drain(0.5 if stopped else 2.0):
             sys.stderr.write("bridge-modal: warning: some subscribers did not acknowledge the "
-                             "last messages within 2 s\n")
-        print(f"published {sent} messages from {args.bag}")
-    except KeyboardInterrupt:
-        pass
+                             "last messages\n")
+        print(f"published {sent} messages from {args.bag}" + (" (stopped)" if stopped else ""))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return 0
 
 

@@ -238,3 +238,44 @@ def test_replay_publish_command_plays_every_topic():
     assert stamps == bag[-len(stamps):] and len(stamps) >= 0.9 * len(bag)
     assert len(params) == 1 and params[0].status[0].name == "truck-1"
     assert len(measured) >= 0.9 * 13
+
+
+def test_replay_publish_stops_at_once_on_sigterm_across_a_gap_and_plays_a_damaged_bag(tmp_path):
+    # Two messages ten minutes apart: a SIGTERM in the gap ends the play at once, exit 0, no
+    # traceback. The bag is then damaged in its first chunk: played with a warning, not refused.
+    pytest.importorskip("rclpy")
+    import signal
+    from bridge_modal.io.bag import BagWriter, QoS
+    path = tmp_path / "gap.mcap"
+    with BagWriter(path) as w:
+        w.add_topic("/traffic/vehicle_positions", "sensor_msgs/msg/JointState", QoS())
+        for t in (1, 601):
+            w.write("/traffic/vehicle_positions", {
+                "header": {"stamp": {"sec": t, "nanosec": 0}, "frame_id": ""},
+                "name": [], "position": [], "velocity": [], "effort": []}, t * 10**9)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+    proc = subprocess.Popen([str(BIN / "bridge-modal"), "replay", str(path), "--publish"],
+                            cwd=ROOT, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    assert proc.poll() is None
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=15)
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err and "published 1 messages" in out and "stopped" in out
+    from mcap.reader import make_reader
+    from test_data_safety import chunked_copy
+    damaged = tmp_path / "damaged.mcap"
+    chunked_copy(BAG1, damaged, 20)
+    with open(damaged, "rb") as f:
+        hit = make_reader(f).get_summary().chunk_indexes[1]
+    data = bytearray(damaged.read_bytes())
+    middle = hit.chunk_start_offset + hit.chunk_length // 2
+    for k in range(middle, middle + 64):
+        data[k] ^= 0x5A
+    damaged.write_bytes(bytes(data))
+    r = subprocess.run([str(BIN / "bridge-modal"), "replay", str(damaged), "--publish",
+                        "--rate", "50"], cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "skipped" in r.stderr and "published" in r.stdout

@@ -34,9 +34,12 @@ class Player:
     """Publishes the messages of a bag (``topics``: only these; default all)."""
 
     def __init__(self, node: Node, path: str, topics: Sequence[str] | None = None,
-                 clock: bool = False):
+                 clock: bool = False, damaged: list[str] | None = None):
         self.node = node
-        msgs = [m for m in read_bag(path, decode=False) if not topics or m.topic in topics]
+        # ``damaged``: corrupted chunks are skipped and described there (as replay and report
+        # do), instead of refusing the whole bag.
+        msgs = [m for m in read_bag(path, decode=False, damaged=damaged)
+                if not topics or m.topic in topics]
         unknown = sorted({m.type_name for m in msgs} - set(MESSAGE_CLASSES))
         if unknown:
             raise BridgeModalError(f"replay --publish: message type {unknown[0]!r} cannot be "

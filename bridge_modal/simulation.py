@@ -33,15 +33,16 @@ def simulate_to_folder(run_path: str, out_dir: str, *, plot: bool = False,
                        overwrite: bool = False, show_progress: bool = True) -> dict:
     """Simulate the run file ``run_path`` into ``out_dir``; returns a summary dict."""
     from tqdm import tqdm
-    run = load_run(run_path)
     out = Path(out_dir)
+    bag_path, png_path = out / "run.mcap", out / "run.png"
+    # The outputs are checked before anything long (loading a run draws its random traffic).
+    tmp_bag = _target(bag_path, overwrite)
+    tmp_png = _target(png_path, overwrite) if plot else None
+    run = load_run(run_path)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise BridgeModalError(f"--out: cannot create {str(out)!r}: {exc.strerror}") from None
-    bag_path, png_path = out / "run.mcap", out / "run.png"
-    tmp_bag = _target(bag_path, overwrite)
-    tmp_png = _target(png_path, overwrite) if plot else None
     total_s = run.duration_s
     with tqdm(total=round(total_s), unit="s", desc="simulate", disable=not show_progress or None,
               leave=False) as bar:

@@ -202,3 +202,16 @@ def test_a_corrupt_baseline_is_an_error_the_node_runs_and_the_file_is_kept(tmp_p
     finally:
         h.close()
     assert path.read_bytes() == b'{"format": "bridge_modal.baseline", "version": 1, "base'
+
+
+def test_a_device_as_baseline_file_is_an_error_and_the_node_runs():
+    # /dev/zero reports size 0 and never ends: refused unread, not a MemoryError.
+    h = HealthHarness(**{"baseline_file": "/dev/zero"})
+    try:
+        h.send_layout([], [], stamp=T0)
+        h.wait_prediction(BARE)
+        assert h.spin_until(lambda: h.health() is not None, 5)
+        st = h.health()
+        assert st.level == bytes([2]) and "not a regular file" in st.message
+    finally:
+        h.close()

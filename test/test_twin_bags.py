@@ -193,3 +193,35 @@ def test_generator_reproduces_the_committed_twin_bag(bag, tmp_path):
             assert [d[:-80] for _, d in got[topic]] == [d[:-80] for _, d in want[topic]]
         else:
             assert got[topic] == want[topic]
+
+
+@pytest.mark.parametrize("over, words", [
+    (dict(duration_s=1e9), "duration_s: must be <= 604800"),
+    (dict(sample_rate_hz=1e7), "sample_rate_hz: must be <= 10000"),
+    (dict(duration_s=600000.0, sample_rate_hz=5000.0), "samples, more than"),
+    (dict(vehicles=[dict(id="x", x=0.0, speed_m_s=1e9, **{"class": "car"})]),
+     "speed_m_s: must be <= 100"),
+    (dict(traffic=dict(vehicles_per_minute=1e9, classes=dict(car=1.0))),
+     "vehicles_per_minute: must be <= 600"),
+    (dict(duration_s=600000.0, traffic=dict(vehicles_per_minute=500, classes=dict(car=1.0))),
+     "vehicles, more than"),
+    (dict(temperature=dict(alpha_per_c=1.0)), "alpha_per_c"),
+])
+def test_runs_beyond_what_can_be_simulated_are_refused_at_once_with_the_bound(tmp_path, over,
+                                                                             words):
+    run_file = tmp_path / "run.yaml"
+    run_file.write_text(yaml.safe_dump(small_run(**over)))
+    r = cli("simulate", str(run_file), "--out", str(tmp_path / "out"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert words in r.stderr
+
+
+def test_an_existing_output_is_refused_before_the_run_is_loaded(tmp_path):
+    # Even a run that would take long to load (a week of dense traffic) is not loaded first.
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "run.mcap").write_bytes(b"mine")
+    run_file = tmp_path / "run.yaml"
+    run_file.write_text(yaml.safe_dump(small_run(duration_s=1e9)))
+    r = cli("simulate", str(run_file), "--out", str(tmp_path / "out"))
+    assert r.returncode == 2 and "exists" in r.stderr
+    assert (tmp_path / "out" / "run.mcap").read_bytes() == b"mine"

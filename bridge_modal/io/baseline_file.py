@@ -48,6 +48,9 @@ def load_baseline(path: str | os.PathLike) -> Baseline:
     unreadable, not JSON, another format or version, malformed)."""
     p = Path(path)
     try:
+        if p.exists() and not p.is_file():
+            # A device or a pipe reports size 0 and never ends (/dev/zero): refused unread.
+            raise BridgeModalError(f"baseline {str(p)!r}: not a regular file")
         size = p.stat().st_size
         if size > MAX_BYTES:
             raise BridgeModalError(f"baseline {str(p)!r}: {size} bytes is too big for a baseline")

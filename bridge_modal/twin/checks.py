@@ -13,6 +13,20 @@ from bridge_modal.io.scenario import as_mapping, check_keys
 __all__ = ["as_mapping", "check_keys", "number"]
 
 
+#: What a twin run may ask for: beyond these it would run for days or exhaust memory, or is
+#: not a road bridge (a refusal names the bound).
+MAX_DURATION_S = 7 * 86400.0
+MAX_SAMPLE_RATE_HZ = 10_000.0
+#: Sensor samples of one run (duration × rate × sensors): 8 bytes each, 1.6 GB at the bound.
+MAX_SAMPLES = 2e8
+MAX_SPEED_M_S = 100.0
+MAX_VEHICLES_PER_MINUTE = 600.0
+#: Vehicles one run's random traffic may draw (rate × duration).
+MAX_RUN_VEHICLES = 200_000
+#: |EI change| per °C, and per °C of frost (real decks: −0.1…−0.3 %/°C, frost ~1 %/°C).
+MAX_ALPHA_PER_C = 0.05
+
+
 def number(where: str, value: Any, *, low: float | None = None, high: float | None = None,
            low_open: bool = False) -> float:
     """``value`` as a finite float within [low, high] ((low, high] with ``low_open``)."""

@@ -20,7 +20,7 @@ import numpy as np
 
 from bridge_modal.core.model import Bridge
 from bridge_modal.errors import BridgeModalError
-from bridge_modal.twin.checks import as_mapping, check_keys, number
+from bridge_modal.twin.checks import MAX_ALPHA_PER_C, as_mapping, check_keys, number
 
 SECONDS_PER_DAY = 86400.0
 DAYS_PER_YEAR = 365.25
@@ -76,6 +76,10 @@ class TemperatureModel:
             return cls(mean_c=t, reference_c=t)
         check_keys(value, cls.KEYS, (), "temperature")
         kw = {k: number(f"temperature: {k}", v) for k, v in value.items() if k != "series"}
+        for k in ("alpha_per_c", "freezing_alpha_per_c"):
+            if abs(kw.get(k, 0.0)) > MAX_ALPHA_PER_C:
+                raise BridgeModalError(f"temperature: {k}: |{kw[k]:g}| per °C is beyond "
+                                       f"{MAX_ALPHA_PER_C:g} (real decks: about −0.002)")
         if "reference_c" not in kw:
             kw["reference_c"] = kw.get("mean_c", 15.0)
         if kw.get("daily_amplitude_c", 0.0) < 0 or kw.get("seasonal_amplitude_c", 0.0) < 0:

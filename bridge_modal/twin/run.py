@@ -45,7 +45,8 @@ from bridge_modal.core.model import VEHICLE_PARAMETER_KEYS, Bridge, Vehicle
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.traffic import mirrored
 from bridge_modal.io.plausible import check_vehicle
-from bridge_modal.twin.checks import as_mapping, check_keys, number
+from bridge_modal.twin.checks import (MAX_DURATION_S, MAX_SAMPLE_RATE_HZ, MAX_SAMPLES,
+                                      MAX_SPEED_M_S, as_mapping, check_keys, number)
 from bridge_modal.twin.environment import DamageZone, TemperatureModel
 
 ISO_CLASSES = "ABCDEFGH"
@@ -177,7 +178,8 @@ def _vehicle(where: str, data: Any, classes: Mapping[str, Mapping[str, float]]) 
         v = check_vehicle(Vehicle(id=vid, x=data["x"], **params))
     except BridgeModalError as exc:
         raise BridgeModalError(f"{where}: {exc}") from None
-    speed = number(f"{where}: speed_m_s", data["speed_m_s"])
+    speed = number(f"{where}: speed_m_s", data["speed_m_s"], low=-MAX_SPEED_M_S,
+                   high=MAX_SPEED_M_S)
     damp = tuple(number(f"{where}: {k}", data.get(k, 0.0), low=0.0) for k in VEHICLE_EXTRA_KEYS)
     return TwinVehicle(v, speed, damp, cls or "")
 
@@ -276,8 +278,10 @@ def run_from_mapping(data: Any, base_dir: str | Path | None = None) -> TwinRun:
     deck = bridge.length_m
     base = Path(base_dir) if base_dir is not None else None
     classes = _classes(data.get("vehicle_classes"), base)
-    duration = number("duration_s", data["duration_s"], low=0.0, low_open=True)
-    fs = number("sample_rate_hz", data["sample_rate_hz"], low=0.0, low_open=True)
+    duration = number("duration_s", data["duration_s"], low=0.0, low_open=True,
+                      high=MAX_DURATION_S)
+    fs = number("sample_rate_hz", data["sample_rate_hz"], low=0.0, low_open=True,
+                high=MAX_SAMPLE_RATE_HZ)
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise BridgeModalError(f"seed: expected a non-negative integer, got {seed!r}")
@@ -293,6 +297,10 @@ def run_from_mapping(data: Any, base_dir: str | Path | None = None) -> TwinRun:
             raise BridgeModalError(f"vehicles: duplicate id {tv.id!r}")
         ids.add(tv.id)
     sensors = _sensors(data["sensors"])
+    samples = duration * fs * len(sensors)
+    if samples > MAX_SAMPLES:
+        raise BridgeModalError(f"duration_s × sample_rate_hz × sensors: {samples:.3g} samples, "
+                               f"more than {MAX_SAMPLES:.0e} (split the run)")
     for i, s in enumerate(sensors):
         if not 0.0 < s.x_m < deck:
             raise BridgeModalError(f"sensors[{i}]: x: must lie on the deck, 0 < x < {deck:g} m, "

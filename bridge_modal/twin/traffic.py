@@ -14,7 +14,8 @@ import numpy as np
 from bridge_modal.core.model import Vehicle
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.traffic import mirrored
-from bridge_modal.twin.checks import as_mapping, check_keys, number
+from bridge_modal.twin.checks import (MAX_RUN_VEHICLES, MAX_SPEED_M_S, MAX_VEHICLES_PER_MINUTE,
+                                      as_mapping, check_keys, number)
 
 #: Where a generated vehicle's front is at its arrival time (m before the deck).
 ENTRY_M = 30.0
@@ -35,7 +36,11 @@ def random_traffic(spec: Any, classes: Mapping[str, Mapping[str, float]], deck_m
     spec = as_mapping(spec, "traffic")
     check_keys(spec, KEYS, (), "traffic")
     rate = number("traffic: vehicles_per_minute", spec.get("vehicles_per_minute", 2.0),
-                   low=0.0, low_open=True)
+                   low=0.0, low_open=True, high=MAX_VEHICLES_PER_MINUTE)
+    if rate * duration_s / 60.0 > MAX_RUN_VEHICLES:
+        raise BridgeModalError(f"traffic: vehicles_per_minute × duration_s: about "
+                               f"{rate * duration_s / 60.0:.3g} vehicles, more than "
+                               f"{MAX_RUN_VEHICLES} in one run (split the run)")
     shares = as_mapping(spec.get("classes") or {}, "traffic: classes")
     if not shares:
         raise BridgeModalError("traffic: classes: expected {class: share, ...}, got {}")
@@ -52,7 +57,7 @@ def random_traffic(spec: Any, classes: Mapping[str, Mapping[str, float]], deck_m
     if not isinstance(speeds, list) or len(speeds) != 2:
         raise BridgeModalError(f"traffic: speed_m_s: expected [low, high], got {speeds!r}")
     lo = number("traffic: speed_m_s[0]", speeds[0], low=0.0, low_open=True)
-    hi = number("traffic: speed_m_s[1]", speeds[1], low=lo)
+    hi = number("traffic: speed_m_s[1]", speeds[1], low=lo, high=MAX_SPEED_M_S)
     directions = spec.get("directions", "both")
     dirs = {"both": (1, -1), "positive": (1,), "negative": (-1,)}.get(directions)
     if dirs is None:

@@ -349,3 +349,24 @@ def test_a_failing_solve_is_an_error_the_last_prediction_stays_and_the_next_is_s
     h.send_layout(["t"], [13.0], stamp=3.0)
     h.wait_prediction(expected_bridge_hz([("t", 13.0, truck)]))
     assert h.spin_until(lambda: h.solver_status().level == DiagnosticStatus.OK, 5)
+
+
+def test_a_traffic_system_that_publishes_best_effort_is_heard(h):
+    # Positions as sensor data (best effort) and announcements best effort: both heard, and
+    # the prediction is the core solver's for the announced vehicle.
+    from rclpy.qos import qos_profile_sensor_data
+    pos = h.tester.create_publisher(JointState, "traffic/vehicle_positions",
+                                    qos_profile_sensor_data)
+    par = h.tester.create_publisher(DiagnosticArray, "traffic/vehicle_parameters",
+                                    qos_profile_sensor_data)
+    assert h.spin_until(lambda: pos.get_subscription_count() > 0 and
+                        par.get_subscription_count() > 0, 10)
+    msg = DiagnosticArray(status=[DiagnosticStatus(name="be-truck", values=[
+        KeyValue(key="class", value="anchor_truck")])])
+    par.publish(msg)
+    assert h.spin_until(lambda: "be-truck" in h.node._traffic.params, 5)
+    layout = JointState(name=["be-truck"], position=[33.0])
+    layout.header.stamp.sec = 50
+    pos.publish(layout)
+    truck = load_vehicle_classes(CLASSES)["anchor_truck"]
+    h.wait_prediction(expected_bridge_hz([("be-truck", 33.0, truck)]))

@@ -202,12 +202,18 @@ class MonitorWork:
                                   durability=DurabilityPolicy.VOLATILE)
         sub, srv, pub = self.create_subscription, self.create_service, self.create_publisher
         ents = [
-            sub(JointState, "traffic/vehicle_positions", self._on_positions, 10),
+            # Best effort hears both best-effort (sensor-data) and reliable publishers: a
+            # traffic system that publishes positions as sensor data is heard too. Each layout
+            # supersedes the last, so a layout lost in transit costs nothing lasting.
+            sub(JointState, "traffic/vehicle_positions", self._on_positions,
+                qos_profile_sensor_data),
             sub(DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
                 params_qos),
             sub(DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
                 volatile_qos),
-            # Best effort hears both best-effort (sensor-data) and reliable publishers.
+            # A best-effort announcer matches neither of the two above.
+            sub(DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
+                qos_profile_sensor_data),
             sub(Float64MultiArray, "modal/measured_frequencies", self._on_measured,
                 qos_profile_sensor_data),
             sub(DiagnosticArray, "modal/identified_modes", self._on_identified,

@@ -56,6 +56,21 @@ def test_a_bad_sensor_is_left_out_and_named():
     assert "sensor fast: sample rate 55 Hz, expected 50 Hz" in text
 
 
+def test_a_sensor_whose_stamps_go_back_is_named_for_that_not_for_its_rate():
+    # Samples in pairs swapped (each second stamp earlier than the one before it): half are
+    # dropped as out of order, and the window says so instead of "sample rate 25 Hz".
+    asm = WindowAssembler(["good", "shuffled"], 50.0, window_s=10.0, step_s=10.0)
+    t0 = 10**18
+    for k in range(560):
+        asm.add("good", t0 + k * NS // 50, float(np.sin(k / 3.0)))
+        j = k + 1 if k % 2 == 0 else k - 1
+        asm.add("shuffled", t0 + j * NS // 50, float(np.sin(j / 3.0)))
+    (w,) = asm.ready()
+    assert w.sensors == ("good",)
+    (text,) = w.problems
+    assert "sensor shuffled:" in text and "out of order" in text and "dropped" in text
+
+
 def test_a_silent_sensor_does_not_hold_the_windows_back():
     asm = WindowAssembler(["a", "quiet"], 50.0, window_s=10.0, step_s=10.0, silence_s=5.0)
     feed(asm, ["a"], 50.0, 50 * 14)

@@ -134,6 +134,9 @@ def test_recording_log_time_follows_the_node_clock_under_sim_time(tmp_path):
     try:
         clock = h.tester.create_publisher(Clock, "/clock", 10)
         assert h.spin_until(lambda: clock.get_subscription_count() >= 1, 10)
+        # A layout before any /clock: the node's clock still reads 0.
+        h.send_layout(["c"], [5.0], stamp=900.0)
+        assert h.spin_until(lambda: len(h.node._recorder._early) >= 1, 5)
         for sec, x in ((1000, 10.0), (1180, 20.0)):
             clock.publish(Clock(clock=Time(sec=sec)))
             assert h.spin_until(lambda: h.node.get_clock().now().nanoseconds == sec * 10**9, 5)
@@ -144,7 +147,11 @@ def test_recording_log_time_follows_the_node_clock_under_sim_time(tmp_path):
     finally:
         h.close()
     t = [m.log_time_ns for m in read_bag(path) if m.topic.endswith("vehicle_positions")]
-    assert [round(x * 1e-9) for x in t] == [1000, 1180]
+    assert [round(x * 1e-9) for x in t] == [1000, 1000, 1180]
+    # What came before the first /clock (the node's own /diagnostics at simulated time 0) is
+    # held and written at the first simulated time, not at 1970.
+    every = [m.log_time_ns for m in read_bag(path)]
+    assert every and min(every) >= 1000 * 10**9
 
 
 def test_parameters_given_at_start_only_are_read_only_in_their_descriptors():

@@ -73,12 +73,16 @@ class WindowAssembler:
         self._v = {s: deque(maxlen=cap) for s in sensors}
         self._next_end: int | None = None
         self.skipped: list[str] = []
+        # Samples dropped because their stamp was not after the sensor's newest, since the
+        # last window was assembled: named when they spoil a window.
+        self._backwards = {s: 0 for s in sensors}
 
     def add(self, sensor: str, stamp_ns: int, value: float) -> None:
         """One sample of ``sensor``; samples older than the sensor's newest are dropped (a
         sensor replaying old data would otherwise corrupt its window)."""
         t = self._t[sensor]
         if t and stamp_ns <= t[-1]:
+            self._backwards[sensor] += 1
             return
         t.append(int(stamp_ns))
         self._v[sensor].append(float(value))
@@ -115,6 +119,7 @@ class WindowAssembler:
         grid = start + np.round(np.arange(n) * (NS / self.fs)).astype(np.int64)
         cols, used, problems = [], [], []
         for s in self.sensors:
+            backwards, self._backwards[s] = self._backwards[s], 0
             t = np.fromiter(self._t[s], dtype=np.int64)
             v = np.fromiter(self._v[s], dtype=float)
             keep = (t >= start - 2 * NS / self.fs) & (t <= end + 2 * NS / self.fs)
@@ -133,8 +138,13 @@ class WindowAssembler:
             dt = np.diff(t[inside]) * 1e-9
             rate = 1.0 / float(np.median(dt))
             if abs(rate / self.fs - 1) > 0.02:
-                problems.append(f"sensor {s}: sample rate {rate:.4g} Hz, expected "
-                                f"{self.fs:g} Hz")
+                if backwards:
+                    problems.append(f"sensor {s}: {backwards} sample(s) out of order (stamp "
+                                    "not after the one before) dropped; the rest come at "
+                                    f"{rate:.4g} Hz, expected {self.fs:g} Hz")
+                else:
+                    problems.append(f"sensor {s}: sample rate {rate:.4g} Hz, expected "
+                                    f"{self.fs:g} Hz")
                 continue
             missing = float(np.sum(dt[dt > 1.5 / self.fs] - 1.0 / self.fs))
             missing += max(0.0, (t[inside][0] - start) * 1e-9 - 1.0 / self.fs)

@@ -47,6 +47,10 @@ def qos_profile(qos: QoS) -> QoSProfile:
                     else DurabilityPolicy.VOLATILE))
 
 
+#: Messages held while a simulated clock has not started.
+MAX_EARLY = 10_000
+
+
 class Recorder:
     """Records the node's topics (resolved in its namespace and remaps) to ``path``.
 
@@ -66,6 +70,10 @@ class Recorder:
             "recorded_by": node.get_fully_qualified_name()}}, overwrite=False)
         self.path = self._writer.path
         self._node = node
+        # Under use_sim_time the clock reads 0 until the first /clock: what arrives before is
+        # held and written at the first simulated time, so the recording's timeline does not
+        # start with a jump from 1970 (bounded; the rest would be written at 0 at close).
+        self._early: list[tuple[str, bytes]] = []
         self._subscriptions = []
         for relative, (type_name, qos) in TOPICS.items():
             topic = node.resolve_topic_name(relative)
@@ -92,7 +100,14 @@ class Recorder:
         try:
             # Log time on the node's clock: simulated time under use_sim_time, so a bag
             # recorded from a replay has the replay's timeline, not the wall clock's.
-            self._writer.write_cdr(topic, data, self._clock.now().nanoseconds)
+            now = self._clock.now().nanoseconds
+            if now == 0 and len(self._early) < MAX_EARLY:
+                self._early.append((topic, data))
+                return
+            for t, d in self._early:
+                self._writer.write_cdr(t, d, now)
+            self._early = []
+            self._writer.write_cdr(topic, data, now)
         except OSError as exc:
             self._fail(exc)
 
@@ -130,6 +145,10 @@ class Recorder:
             self._node.destroy_timer(self._timer)
         self._subscriptions = []
         try:
+            if not self.failed:
+                for t, d in self._early:           # the clock never started
+                    self._writer.write_cdr(t, d, 0)
+            self._early = []
             self._writer.close()
         except OSError as exc:
             if not self.failed:

@@ -370,3 +370,16 @@ def test_a_traffic_system_that_publishes_best_effort_is_heard(h):
     pos.publish(layout)
     truck = load_vehicle_classes(CLASSES)["anchor_truck"]
     h.wait_prediction(expected_bridge_hz([("be-truck", 33.0, truck)]))
+
+
+def test_a_subscriber_asking_for_a_qos_the_node_does_not_offer_is_said_on_the_status(h):
+    # A transient-local reader of the (volatile) predictions hears nothing: the status says
+    # so, not only rclpy's log.
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    h.tester.create_subscription(Float64MultiArray, "modal/predicted_frequencies",
+                                 lambda m: None, latched)
+    assert h.spin_until(lambda: h.solver_status() is not None and
+                        "request a QoS" in h.solver_status().message, 10), h.solver_status()
+    st = h.solver_status()
+    assert st.level == DiagnosticStatus.WARN and "durability" in st.message

@@ -41,7 +41,9 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.clock import Clock as SteadyClock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.qos import (DurabilityPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy,
+                       qos_profile_sensor_data)
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -207,10 +209,14 @@ class MonitorWork:
             # supersedes the last, so a layout lost in transit costs nothing lasting.
             sub(JointState, "traffic/vehicle_positions", self._on_positions,
                 qos_profile_sensor_data),
+            # The best-effort subscription below hears any announcer, so these two do not
+            # complain (in rclpy's log) of a publisher they cannot match.
             sub(DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
-                params_qos),
+                params_qos, event_callbacks=SubscriptionEventCallbacks(
+                    incompatible_qos=lambda event: None)),
             sub(DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
-                volatile_qos),
+                volatile_qos, event_callbacks=SubscriptionEventCallbacks(
+                    incompatible_qos=lambda event: None)),
             # A best-effort announcer matches neither of the two above.
             sub(DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
                 qos_profile_sensor_data),
@@ -222,8 +228,10 @@ class MonitorWork:
                 qos_profile_sensor_data),
             srv(Trigger, "~/start_training", self._on_start_training),
             srv(Trigger, "~/stop_training", self._on_stop_training)]
-        self._pub_pred = pub(Float64MultiArray, "modal/predicted_frequencies", 10)
-        self._pub_diag = pub(DiagnosticArray, "/diagnostics", 10)
+        self._pub_pred = pub(Float64MultiArray, "modal/predicted_frequencies", 10,
+                             event_callbacks=self._incompatible("modal/predicted_frequencies"))
+        self._pub_diag = pub(DiagnosticArray, "/diagnostics", 10,
+                             event_callbacks=self._incompatible("/diagnostics"))
         # The heartbeat and the graph check run on wall time: aggregators mark a status stale
         # after 5 s without an update, whatever the time source.
         steady = SteadyClock(clock_type=ClockType.STEADY_TIME)
@@ -235,6 +243,19 @@ class MonitorWork:
         self._thread = threading.Thread(target=self._solve_loop, name="bridge_modal_solver",
                                         daemon=True)
         self._thread.start()
+
+    def _incompatible(self, topic: str) -> PublisherEventCallbacks:
+        """Say on the status (not only in rclpy's log) that a subscriber asks for a QoS this
+        publisher does not offer, and so hears nothing."""
+        def on_event(event) -> None:
+            try:
+                policy = QoSPolicyKind(event.last_policy_kind).name.lower()
+            except ValueError:
+                policy = str(event.last_policy_kind)
+            self._report("WARN", f"{topic}: {event.total_count} subscriber(s) request a QoS "
+                         f"this node does not offer ({policy}: it publishes reliable, "
+                         "volatile); they receive nothing", "qos")
+        return PublisherEventCallbacks(incompatible_qos=on_event)
 
     def _deactivate(self) -> None:
         with self._wake:

@@ -51,7 +51,7 @@ def resolve_like_ros2run(package: str, executable: str) -> Path:
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP],
                          ids=["SIGINT", "SIGTERM", "SIGHUP"])
-def test_ros2_run(prefix, monkeypatch, sig):
+def test_ros2_run(prefix, monkeypatch, sig, tmp_path):
     site = next((prefix / "lib").glob("python3*/site-packages"))
     monkeypatch.setenv("AMENT_PREFIX_PATH", str(prefix))
     exe = resolve_like_ros2run("bridge_modal", "modal_monitor")
@@ -59,8 +59,10 @@ def test_ros2_run(prefix, monkeypatch, sig):
     env = dict(os.environ, PYTHONPATH=str(site), ROS_DOMAIN_ID=str(DOMAIN))
     config = prefix / "share" / "bridge_modal" / "config" / "three_span_paper.yaml"
     assert config.exists()
+    # Started from elsewhere than the source tree, with the installed config: its relative
+    # vehicle_classes_file is found beside the config (in the installed share).
     proc = subprocess.Popen([str(exe), "--ros-args", "--params-file", str(config)],
-                            cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
+                            cwd=tmp_path, env=env, stdin=subprocess.DEVNULL,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     out, err = drive_and_stop(proc, sig)
     assert proc.returncode == 0, err
@@ -117,6 +119,39 @@ def test_invalid_parameters_exit_non_zero(prefix, tmp_path, monkeypatch):
     assert r.returncode == 1
     assert "bridge.spans[1]: must be > 0, got -3.0" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_a_missing_classes_file_names_the_parameter_the_value_and_the_paths_tried(
+        prefix, tmp_path, monkeypatch):
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(prefix))
+    exe = resolve_like_ros2run("bridge_modal", "modal_monitor")
+    site = next((prefix / "lib").glob("python3*/site-packages"))
+    cfg = tmp_path / "node.yaml"
+    cfg.write_text("bridge_modal_monitor:\n  ros__parameters:\n    bridge:\n"
+                   "      spans: [20.0]\n      flexural_rigidity: [1.0e+11]\n"
+                   "      mass_per_length: [1.0e+4]\n"
+                   "    vehicle_classes_file: nowhere/classes.yaml\n")
+    r = subprocess.run([str(exe), "--ros-args", "--params-file", str(cfg)], cwd=tmp_path,
+                       env=dict(os.environ, PYTHONPATH=str(site), ROS_DOMAIN_ID=str(DOMAIN)),
+                       capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+    assert r.returncode == 1 and "Traceback" not in r.stderr
+    assert "vehicle_classes_file: 'nowhere/classes.yaml': no such file (tried" in r.stderr
+    assert str(tmp_path / "nowhere" / "classes.yaml") in r.stderr
+
+
+def test_package_paths_resolve_in_the_source_tree_and_name_what_was_tried(tmp_path):
+    from bridge_modal.errors import BridgeModalError
+    from bridge_modal.io.paths import resolve_file
+    got = resolve_file("package://bridge_modal/config/vehicle_classes.yaml", "p")
+    assert Path(got).read_bytes() == (ROOT / "config" / "vehicle_classes.yaml").read_bytes()
+    # Relative: beside a config file's folder's parent too (config/x.yaml from anywhere).
+    assert Path(resolve_file("config/vehicle_classes.yaml", "p", [ROOT / "config"])) \
+        .samefile(ROOT / "config" / "vehicle_classes.yaml")
+    with pytest.raises(BridgeModalError, match="p: 'package://bridge_modal/nope.yaml': no "
+                                               "such file"):
+        resolve_file("package://bridge_modal/nope.yaml", "p")
+    with pytest.raises(BridgeModalError, match="only package://bridge_modal"):
+        resolve_file("package://other/x.yaml", "p")
 
 
 def _node_env():

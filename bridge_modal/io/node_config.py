@@ -9,9 +9,9 @@ The format is the one ``ros2 run … --ros-args --params-file`` takes::
         ...
 
 Nested keys are flattened with dots (``bridge.spans``), as ROS does. A relative
-``vehicle_classes_file`` is looked up from the working directory (as the node does), then from
-the config file's folder and its parent, so a replay finds the classes of a shipped config from
-anywhere.
+``vehicle_classes_file`` is looked up as the node looks it up (``io/paths.py``): from the
+working directory, then from the config file's folder and its parent, then from the package's
+share folder; ``package://bridge_modal/…`` names a file in that share.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.io.paths import resolve_file
 from bridge_modal.io.scenario import read_structured
 from bridge_modal.monitoring import DEFAULTS, MonitorSettings
 from bridge_modal.monitoring.identifier import PARAMETERS as IDENTIFIER_PARAMETERS
@@ -83,11 +84,11 @@ def load_node_parameters(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     params = _own(path, NODE_NAME, DEFAULTS, IDENTIFIER_PARAMETERS, "parameter")
     classes = params.get("vehicle_classes_file")
-    if classes and not Path(classes).is_absolute() and not Path(classes).exists():
-        for base in (path.parent, path.parent.parent):
-            if (base / classes).exists():
-                params["vehicle_classes_file"] = str(base / classes)
-                break
+    if classes:
+        # Resolved here as the node resolves it (io/paths.py): the working directory, this
+        # file's folder and its parent, the package's share; package:// too.
+        params["vehicle_classes_file"] = resolve_file(str(classes), "vehicle_classes_file",
+                                                      [path.resolve().parent])
     return params
 
 

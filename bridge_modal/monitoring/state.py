@@ -33,6 +33,7 @@ from bridge_modal.core.results import ModalResult, deflections_at
 from bridge_modal.core.tracking import Tracker
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.identified import parse_identified
+from bridge_modal.io.paths import resolve_file
 from bridge_modal.io.plausible import check_bridge, check_vehicle
 from bridge_modal.io.scenario import load_vehicle_classes
 from bridge_modal.monitoring.levels import LEVELS
@@ -97,7 +98,9 @@ class MonitorSettings:
     for an offline replay) and what is built from them; raises BridgeModalError naming the
     parameter and the value."""
 
-    def __init__(self, values: Mapping[str, object]):
+    def __init__(self, values: Mapping[str, object], bases: Sequence = ()):
+        # ``bases``: folders of the config or params files the values came from, where a
+        # relative file parameter is also looked for (``io.paths.resolve_file``).
         values = {**DEFAULTS, **values}
         def num(name: str) -> float:
             v = values[name]
@@ -121,6 +124,8 @@ class MonitorSettings:
             raise BridgeModalError(f"modes: must be an integer in 1…100, got {modes!r}")
         self.modes = modes
         path = values["vehicle_classes_file"]
+        if path:
+            path = resolve_file(str(path), "vehicle_classes_file", bases)
         self.classes = load_vehicle_classes(path) if path else {}
         self.default_class = values["default_vehicle_class"]
         if self.default_class and self.default_class not in self.classes:

@@ -31,6 +31,7 @@ Topics (relative names, so namespaces and remaps work; one node per bridge):
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 from typing import Sequence
@@ -50,6 +51,7 @@ from std_srvs.srv import Trigger
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.baseline_file import BaselineStore
+from bridge_modal.io.paths import params_file_dirs
 from bridge_modal.monitoring.health import open_health
 from bridge_modal.monitoring import (DEFAULTS, LEVELS, MeasurementState, MonitorSettings,
                                      Prediction, Predictor, SolveSchedule, TrafficState,
@@ -155,10 +157,13 @@ class MonitorWork:
         self._wake = threading.Condition(self._lock)
         self._entities: list = []          # what _activate created, for _deactivate
         self._recordings: list[str] = []
+        # Relative file parameters are also looked for beside the params files the node was
+        # started with (their paths are on the command line, which rclpy does not keep).
+        self._config_dirs = params_file_dirs(sys.argv)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     def _configure(self) -> None:
-        settings = MonitorSettings(self._values())
+        settings = MonitorSettings(self._values(), self._config_dirs)
         # The measurement side: pairing, windows, the last problem (one state machine with the
         # offline replay; times from the node's clock here).
         health = None
@@ -305,7 +310,8 @@ class MonitorWork:
             # Not configured (a managed node): configure validates them all together.
             return SetParametersResult(successful=True)
         try:
-            new = MonitorSettings(self._values({p.name: p.value for p in params}))
+            new = MonitorSettings(self._values({p.name: p.value for p in params}),
+                                  self._config_dirs)
             if new.record_path != self._settings.record_path:
                 raise BridgeModalError(f"record_path: can only be set at start (is "
                                        f"{self._settings.record_path!r}, got "

@@ -330,6 +330,9 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     from bridge_modal.replay import count_messages, replay
     from bridge_modal.report import plot, summary_table, write_csv
 
+    if not Path(args.bag).is_file():
+        # Before any output is made: a missing bag leaves no empty outputs.mcap behind.
+        raise BridgeModalError(f"bag: no such file {args.bag!r}")
     settings = load_monitor_settings(args.config)
     out = Path(args.out) if args.out else Path("out") / Path(args.bag).stem
     t0 = time.perf_counter()
@@ -890,6 +893,11 @@ def _output_files(args: argparse.Namespace) -> list:
 def _guard_outputs(args: argparse.Namespace) -> None:
     """Refuse to write over a file unless --overwrite (then it is removed first: the user
     asked for it)."""
+    from pathlib import Path
+    for name in ("bag", "scenario", "run", "src"):
+        v = getattr(args, name, None)
+        if isinstance(v, str) and not Path(v).exists():
+            return            # the command names its missing input first, in its own words
     there = [f for f in _output_files(args) if f.exists() or f.is_symlink()]
     if not there:
         return

@@ -92,14 +92,19 @@ def main() -> int:
                 msg.linear_acceleration.z = float(acc[k, j]) + 9.80665
                 p.publish(msg)
         wall = time.monotonic() - t0
+        # CPU over the same interval as the wall time (the run); the last window's
+        # identification, which runs after the publishing stopped, is counted apart.
+        cpu_run = cpu_s(node.pid) - c0
         end = time.monotonic() + 5
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.1)
         cpu = cpu_s(node.pid) - c0
         print(f"{len(names)} sensors at 200 Hz for {args.duration:g} s, windows of "
               f"{args.window:g} s (50 % overlap)")
-        print(f"  node CPU: {100 * cpu / wall:.1f} % of a core   resident set "
-              f"{rss0:.0f} → {rss_mb(node.pid):.0f} MB   windows identified: {len(windows)}")
+        print(f"  node CPU during the run: {100 * cpu_run / wall:.1f} % of a core "
+              f"(with the last window's identification after it: {100 * cpu / wall:.1f} %)   "
+              f"resident set {rss0:.0f} → {rss_mb(node.pid):.0f} MB   windows identified: "
+              f"{len(windows)}")
     finally:
         node.send_signal(2)
         node.wait(timeout=20)

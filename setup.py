@@ -25,6 +25,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/examples", glob("examples/*.yaml")),
         (f"share/{PACKAGE}/examples/twin", glob("examples/twin/*.yaml")),
         (f"share/{PACKAGE}/msg_schemas", ["msg_schemas/type_hashes.json"]),

@@ -5,6 +5,8 @@
 ``bridge-modal replay BAG --publish [--rate R] [--loop] [--clock] [--topic T ...]``
 ``bridge-modal report BAG [--config CONFIG] [--png FILE] [--csv FILE]`` (a recorded node run)
 ``bridge-modal recover IN.mcap OUT.mcap``
+``bridge-modal stack CONFIG… [--namespace NS] [--record PATH]`` (identifier + monitor as one
+supervised group, over DDS)
 ``bridge-modal identify FILE [--rate HZ] [--f-min HZ] [--f-max HZ] [--config CONFIG |
 --scenario FILE] [--positions X,…] [--plot PNG] [--json]`` (operational modal analysis of a
 .npy/.csv/.mat (samples × channels) or of a bag's sensor_msgs/Imu topics; model-guided with a
@@ -261,6 +263,14 @@ def build_parser() -> argparse.ArgumentParser:
             q.add_argument("--overwrite", action="store_true",
                            help="replace --chart and --csv if they exist")
             q.add_argument("--json", action="store_true", help="print one JSON object")
+
+    p = sub.add_parser("stack", help="the identifier and the monitor as one supervised group "
+                                     "(what launch/monitor.launch.py starts)")
+    p.add_argument("configs", nargs="+", help="params files: the identifier is started when "
+                                              "one holds its sensors, the monitor always")
+    p.add_argument("--namespace", default="", help="run both nodes in this namespace")
+    p.add_argument("--record", default="", metavar="PATH",
+                   help="the monitor records its topics to this MCAP (never over a file)")
 
     p = sub.add_parser("recover", help="make a valid MCAP of a truncated one")
     p.add_argument("src", help="truncated MCAP file")
@@ -857,6 +867,15 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_stack(args: argparse.Namespace) -> int:
+    from pathlib import Path
+    from bridge_modal.ros.stack import plan, run
+    if args.record and (Path(args.record).exists() or Path(args.record).is_symlink()):
+        raise BridgeModalError(f"--record {args.record!r}: exists; not overwritten")
+    members = plan(args.configs, args.namespace, args.record)
+    return run(members)
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from bridge_modal.simulation import simulate_to_folder
     summary = simulate_to_folder(args.run, args.out, plot=args.plot, overwrite=args.overwrite,
@@ -873,7 +892,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 #: Commands that guard their own outputs (monitor, simulate: --overwrite of their folder;
 #: baseline fit: --replace renames aside).
-_OWN_OUTPUTS = ("monitor", "simulate", "recover")
+_OWN_OUTPUTS = ("monitor", "simulate", "recover", "stack")
 
 
 def _output_files(args: argparse.Namespace) -> list:
@@ -920,7 +939,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "recover": _cmd_recover, "vehicle-frequencies": _cmd_vehicle_frequencies,
                 "modes": _cmd_modes, "sweep": _cmd_sweep,
                 "simulate": _cmd_simulate, "identify": _cmd_identify,
-                "monitor": _cmd_monitor,
+                "monitor": _cmd_monitor, "stack": _cmd_stack,
                 "baseline": _cmd_baseline}[args.command](args)
     except BridgeModalError as exc:
         sys.stderr.write(f"bridge-modal: error: {exc}\n")

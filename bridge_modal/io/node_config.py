@@ -77,6 +77,19 @@ def has_identifier_parameters(path: str | Path) -> bool:
         return False
 
 
+def has_monitor_parameters(path: str | Path) -> bool:
+    """Whether a config file is for the monitor: it has a ``bridge_modal_monitor`` section, or
+    a shared ``/**`` section with a parameter only the monitor has (an identifier's config
+    names the bridge too, for its guidance, and is not the monitor's)."""
+    try:
+        params, shared = _section(Path(path), NODE_NAME)
+    except BridgeModalError:
+        return False
+    if not shared:
+        return True
+    return any(k in DEFAULTS and k not in IDENTIFIER_PARAMETERS for k in params)
+
+
 def load_node_parameters(path: str | Path) -> dict[str, Any]:
     """The monitor's parameters in a ``--params-file`` YAML, flattened (raises
     BridgeModalError naming the file and the key). A shared ``/**`` section may also hold

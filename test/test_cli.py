@@ -71,3 +71,18 @@ def test_invalid_value_in_file(tmp_path: Path):
     r = run("solve", str(p))
     assert r.returncode == 2
     assert "vehicle 'A': cg_fraction: must lie in (0, 1), got 1.5" in r.stderr
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    # `bridge-modal solve … --json | head`: the pipe closes while the command still writes
+    # (far more than a pipe buffer's 64 KiB); no BrokenPipe traceback.
+    proc = subprocess.Popen([sys.executable, "-m", "bridge_modal", "solve",
+                             str(ROOT / "examples" / "three_span_paper.yaml"), "--modes", "3000",
+                             "--json"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.read(20)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=120)
+    assert "Traceback" not in err and "BrokenPipe" not in err
+    assert proc.returncode in (0, 141)

@@ -929,10 +929,25 @@ def _guard_outputs(args: argparse.Namespace) -> None:
         f.unlink()
 
 
+def _say_unusual_values() -> None:
+    """Values the solver handles but road vehicles do not have: one warning line each."""
+    import warnings
+    from bridge_modal.io.plausible import UnusualValue
+    shown = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, UnusualValue):
+            sys.stderr.write(f"bridge-modal: warning: {message}\n")
+        else:
+            shown(message, category, filename, lineno, file, line)
+    warnings.showwarning = show
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``bridge-modal``; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    _say_unusual_values()
     try:
         _guard_outputs(args)
         return {"solve": _cmd_solve, "replay": _cmd_replay, "report": _cmd_report,

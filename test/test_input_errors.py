@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 import pytest
 
 from bridge_modal import BridgeModalError, solve
@@ -119,3 +121,58 @@ def test_absurd_node_bridge_is_refused_by_name():
     with pytest.raises(BridgeModalError, match=r"bridge.flexural_rigidity\[0\]: 1e\+300"):
         MonitorSettings({"bridge.spans": [20.0], "bridge.flexural_rigidity": [1e300],
                          "bridge.mass_per_length": [1e4]})
+
+
+# --- two tiers: what the solver handles (refused outside) and what road vehicles have --------
+def _edge_cases():
+    from bridge_modal.io.plausible import VEHICLE_LIMITS
+    for key, (lo, hi) in VEHICLE_LIMITS.items():
+        yield key, lo * 1.0001
+        yield key, hi * 0.9999
+
+
+@pytest.mark.parametrize("key, value", list(_edge_cases()))
+def test_a_value_just_inside_each_limit_solves_as_the_independent_fe_does(key, value):
+    from bridge_modal.core.fe import solve_fe
+    from bridge_modal.io.plausible import UnusualValue
+    v = dict(ANCHOR_VEHICLE)
+    v[key] = value
+    data = {"bridge": {"spans": [25.0, 30.0, 25.0], "flexural_rigidity": 7.9586e10,
+                       "mass_per_length": 2.0e4}, "vehicles": [dict(id="T", x=20.0, **v)]}
+    with pytest.warns(UnusualValue, match=f"{key}: .* beyond road vehicles"):
+        sc = scenario_from_mapping(data)
+    exact = solve(sc, max_frequency_hz=30.0)
+    fe = solve_fe(sc, max_frequency_hz=30.0)
+    assert exact.count_verified
+    assert len(exact.frequencies_hz) == len(fe.frequencies_hz)
+    assert np.allclose(exact.frequencies_hz, fe.frequencies_hz, rtol=1e-4)
+
+
+@pytest.mark.parametrize("key, factor", [(k, f) for k in ("wheelbase", "body_mass",
+                                                          "tyre_stiffness_1") for f in (0, 1)])
+def test_a_value_just_outside_a_limit_is_refused_with_the_limit(key, factor):
+    from bridge_modal.io.plausible import VEHICLE_LIMITS
+    lo, hi = VEHICLE_LIMITS[key]
+    v = dict(id="T", x=3.0, **ANCHOR_VEHICLE)
+    v[key] = lo / 1.01 if factor == 0 else hi * 1.01
+    data = {"bridge": {"spans": [20.0], "flexural_rigidity": 1e10, "mass_per_length": 1e4},
+            "vehicles": [v]}
+    with pytest.raises(BridgeModalError, match=f"{key}: .* is outside the range this tool "
+                                               "handles"):
+        scenario_from_mapping(data)
+
+
+def test_an_unusual_vehicle_is_solved_with_one_warning_line(tmp_path):
+    import subprocess
+    import sys
+    import yaml
+    v = dict(ANCHOR_VEHICLE, wheelbase=70.0, body_pitch_inertia=1400.0 * 70.0 ** 2 / 12)
+    path = tmp_path / "long.yaml"
+    path.write_text(yaml.safe_dump({"bridge": {"spans": [25.0, 30.0, 25.0],
+                                               "flexural_rigidity": 7.9586e10,
+                                               "mass_per_length": 2.0e4},
+                                    "vehicles": [dict(id="special", x=5.0, **v)]}))
+    r = subprocess.run([sys.executable, "-m", "bridge_modal", "solve", str(path), "--json"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.count("\n") == 1 and "wheelbase: 70 is beyond road vehicles" in r.stderr

@@ -383,3 +383,16 @@ def test_a_subscriber_asking_for_a_qos_the_node_does_not_offer_is_said_on_the_st
                         "request a QoS" in h.solver_status().message, 10), h.solver_status()
     st = h.solver_status()
     assert st.level == DiagnosticStatus.WARN and "durability" in st.message
+
+
+def test_a_very_soft_light_vehicle_is_solved_and_said_not_dropped(h):
+    # Beyond road vehicles, inside what the solver handles: solved (the core solver's
+    # prediction), and no "parameters dropped".
+    soft = dict(TRUCK, body_mass=0.5, body_pitch_inertia=0.005, wheel_mass_1=0.05,
+                wheel_mass_2=0.05, suspension_stiffness_1=1.0, suspension_stiffness_2=1.0)
+    h.send_parameters({"kite": soft})
+    assert "kite" in h.node._traffic.params
+    h.send_layout(["kite"], [20.0], stamp=3.0)
+    h.wait_prediction(expected_bridge_hz([("kite", 20.0, soft)]))
+    st = h.solver_status()
+    assert st is None or "dropped" not in st.message

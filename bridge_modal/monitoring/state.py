@@ -162,10 +162,12 @@ class MonitorSettings:
 
 
 
-def parse_parameters(vid: str, values: Mapping[str, str], classes: Mapping[str, dict]
-                     ) -> dict[str, float]:
+def parse_parameters(vid: str, values: Mapping[str, str], classes: Mapping[str, dict],
+                     notes: list[str] | None = None) -> dict[str, float]:
     """Vehicle parameters from key/value strings (scenario keys, SI decimal strings) and/or a
-    ``class`` naming an entry of ``classes``; explicit keys override the class."""
+    ``class`` naming an entry of ``classes``; explicit keys override the class. A value the
+    solver handles but road vehicles do not have is solved, and said in ``notes`` (or warned
+    about: ``io.plausible``)."""
     params: dict[str, float] = {}
     unknown = [k for k in values if k not in VEHICLE_PARAMETER_KEYS and k != "class"]
     if unknown:
@@ -187,7 +189,7 @@ def parse_parameters(vid: str, values: Mapping[str, str], classes: Mapping[str, 
     if missing:
         raise BridgeModalError(f"vehicle {vid!r}: missing parameter {missing[0]!r} "
                                "(give it, or a class)")
-    check_vehicle(Vehicle(id=vid, x=0.0, **params))   # validates every value, naming it
+    check_vehicle(Vehicle(id=vid, x=0.0, **params), notes)   # validates every value, naming it
     return params
 
 
@@ -229,6 +231,8 @@ class TrafficState:
     _stamps: deque = field(default_factory=lambda: deque(maxlen=STAMP_MEDIAN))
     #: What the last layout's stamp said that is worth a WARN ("" when nothing).
     stamp_note: str = ""
+    #: Values beyond road vehicles announced since the caller last took them (one line each).
+    unusual: list[str] = field(default_factory=list)
 
     def clock_s(self, stamp_s: float) -> float:
         """The stamp time that forgetting goes by, after a layout stamped ``stamp_s``: the
@@ -253,7 +257,11 @@ class TrafficState:
         carry no stamp of their own), for forgetting the vehicle later."""
         if not isinstance(vid, str) or not vid:
             raise BridgeModalError("vehicle parameters: status name (vehicle id) is empty")
-        self.params[vid] = parse_parameters(vid, values, self.classes)
+        before = self.params.get(vid)
+        notes: list[str] = []
+        self.params[vid] = parse_parameters(vid, values, self.classes, notes)
+        if notes and before != self.params[vid]:
+            self.unusual.extend(notes)          # said once per new parameter set
         self.defaulted.discard(vid)
         self._new_defaults.pop(vid, None)
         if stamp_s is not None:

@@ -405,6 +405,9 @@ class MonitorWork:
                     problems.append(str(exc))
             if self._last_names is not None:
                 self._requeue()
+            unusual, self._traffic.unusual = self._traffic.unusual, []
+        for text in unusual:
+            self.get_logger().warning(text)
         if not problems:
             with self._lock:
                 self._meas.good("parameters")

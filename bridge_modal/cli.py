@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
 from typing import Sequence
 
@@ -929,6 +930,20 @@ def _guard_outputs(args: argparse.Namespace) -> None:
         f.unlink()
 
 
+def _stop_on_signals() -> list[int]:
+    """SIGTERM and SIGHUP stop a command as Ctrl-C does (a KeyboardInterrupt, so every
+    ``finally`` runs) instead of killing it mid-write; the signals received, for the exit
+    status. ``replay --publish`` and ``stack`` put their own handlers in place of these."""
+    received: list[int] = []
+
+    def stop(signum, _frame):
+        received.append(signum)
+        raise KeyboardInterrupt
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, stop)
+    return received
+
+
 def _say_unusual_values() -> None:
     """Values the solver handles but road vehicles do not have: one warning line each."""
     import warnings
@@ -948,6 +963,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     _say_unusual_values()
+    received = _stop_on_signals()
     try:
         _guard_outputs(args)
         return {"solve": _cmd_solve, "replay": _cmd_replay, "report": _cmd_report,
@@ -960,7 +976,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f"bridge-modal: error: {exc}\n")
         return 2
     except KeyboardInterrupt:
-        return 130
+        # Cut short by a signal: the commands' own cleanup has run (a bag being written gets
+        # its footer, temporary files are removed). Not 0: a batch job stopped half way must
+        # not look done to the script that ran it.
+        signum = received[-1] if received else signal.SIGINT
+        sys.stderr.write(f"bridge-modal: stopped by {signal.Signals(signum).name}\n")
+        return 128 + int(signum)
     except BrokenPipeError:
         # The reader went away (`… --json | head`): end quietly, as a shell tool does. stdout
         # is pointed at /dev/null so that the interpreter's own flush at exit stays silent.

@@ -225,3 +225,22 @@ def test_an_existing_output_is_refused_before_the_run_is_loaded(tmp_path):
     r = cli("simulate", str(run_file), "--out", str(tmp_path / "out"))
     assert r.returncode == 2 and "exists" in r.stderr
     assert (tmp_path / "out" / "run.mcap").read_bytes() == b"mine"
+
+
+def test_sigterm_stops_a_long_simulation_cleanly(tmp_path):
+    # Two hours at 100 Hz takes far longer than the signal: stopped at once, one line, status
+    # 128 + 15 (a job cut short is not a success), and no half-written file left behind.
+    import signal
+    import time
+    run_file = tmp_path / "run.yaml"
+    run_file.write_text(yaml.safe_dump(small_run(duration_s=7200.0, vehicles=[])))
+    proc = subprocess.Popen([sys.executable, "-m", "bridge_modal", "simulate", str(run_file),
+                             "--out", str(tmp_path / "out")], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    assert proc.poll() is None
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "stopped by SIGTERM" in err and "Traceback" not in err
+    assert list((tmp_path / "out").iterdir()) == [] if (tmp_path / "out").exists() else True

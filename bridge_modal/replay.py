@@ -175,6 +175,8 @@ class OfflineMonitor:
             except BridgeModalError as exc:
                 self._problem_found("WARN", f"identified modes dropped: {exc}", "identified")
                 return
+            if covered is None:
+                return                  # a window judged already
             if covered:
                 self.meas.good("identified")
                 self._emit("measurement", m.log_time_ns)

@@ -204,6 +204,34 @@ def test_a_corrupt_baseline_is_an_error_the_node_runs_and_the_file_is_kept(tmp_p
     assert path.read_bytes() == b'{"format": "bridge_modal.baseline", "version": 1, "base'
 
 
+def test_a_window_heard_twice_is_judged_once(tmp_path):
+    # A latched (transient-local) identifier is heard on both of the monitor's subscriptions:
+    # the window is collected for training once, not twice.
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    h = HealthHarness(**{"baseline_file": str(tmp_path / "b.json"),
+                         "baseline_training_windows": 500})
+    try:
+        latched = h.tester.create_publisher(
+            DiagnosticArray, "modal/identified_modes",
+            QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        assert h.spin_until(lambda: latched.get_subscription_count() >= 2, 10)
+        h.send_layout([], [], stamp=T0 - 1.0)
+        h.wait_prediction(BARE)
+        a, b = T0, T0 + WINDOW
+        h.send_temperature(a + WINDOW / 2, 10.0)
+        modes = [IdentifiedMode(float(f), 1e-3, 0.01, math.nan, 0.99, (1.0,), 10) for f in BARE]
+        statuses = identified_statuses("/id", int(a * 1e9), int(b * 1e9), modes, ["a"], 50.0)
+        latched.publish(DiagnosticArray(status=[status_message(s) for s in statuses]))
+        assert h.spin_until(lambda: h.health() is not None and
+                            h.value(h.health(), "training_windows") == "1", 10)
+        h.spin_until(lambda: False, 1.0)             # the second delivery has come meanwhile
+        assert h.value(h.health(), "training_windows") == "1"
+        assert "no prediction covers" not in (h.solver_status().message or "")
+    finally:
+        h.close()
+
+
 def test_a_device_as_baseline_file_is_an_error_and_the_node_runs():
     # /dev/zero reports size 0 and never ends: refused unread, not a MemoryError.
     h = HealthHarness(**{"baseline_file": "/dev/zero"})

@@ -147,6 +147,17 @@ def test_identifier_node_publishes_frequencies_and_names_a_silent_sensor():
         assert {kv.key: kv.value for kv in window.values}["sensors"] == "a,b,c"
         mode1 = {kv.key: kv.value for kv in got_modes[0].status[1].values}
         assert set(mode1) >= {"frequency_hz", "frequency_std_hz", "damping_ratio", "mpc"}
+        # A late joiner gets the latched windows (reliable, transient local).
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        late: list = []
+        tester.create_subscription(DiagnosticArray, "modal/identified_modes", late.append,
+                                   QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
+                                              durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        deadline = time.monotonic() + 10
+        while len(late) < len(got_modes) and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        assert len(late) == len(got_modes)
+        assert parse_identified(late[0].status).end_ns == win.end_ns
         def named() -> bool:
             return any("sensor dead: silent" in s.message and s.level == b"\x01"
                        for d in diags for s in d.status)

@@ -719,6 +719,9 @@ class MeasurementState:
         # Where and how much: each span's EI change from the judged windows (made at the
         # first window; sensitivities need the bridge only).
         self.spans: SpanTracker | None = None
+        # The identified windows judged lately (start ns, end ns, frequencies): a window that
+        # comes again (a latched history, a second subscription) is judged once.
+        self._judged: deque = deque(maxlen=64)
 
     def age_s(self, now_s: float) -> float:
         """Age of the last paired measurement (s; inf before the first)."""
@@ -815,12 +818,17 @@ class MeasurementState:
             self._pair(f, now_s, stats.mean_hz, stats, matched)
         return stats is not None
 
-    def identified(self, statuses: Sequence, now_s: float, shapes_at=None) -> bool:
+    def identified(self, statuses: Sequence, now_s: float, shapes_at=None) -> bool | None:
         """An identifier's ``modal/identified_modes`` message (its statuses) arrived at
         ``now_s``: judged over its window (see :meth:`stamped`); whether a prediction covers
-        it. Raises BridgeModalError, changing nothing, if the message is malformed."""
+        it, or None when this window was judged already (it came again: ignored). Raises
+        BridgeModalError, changing nothing, if the message is malformed."""
         win = parse_identified(statuses)
         f = validate_measured(win.frequencies_hz)
+        key = (win.start_ns, win.end_ns, tuple(float(x) for x in f))
+        if key in self._judged:
+            return None                # the same window again (heard on two subscriptions)
+        self._judged.append(key)
         return self.stamped(f, win.start_ns * 1e-9, win.end_ns * 1e-9, now_s, win.modes,
                             win.positions_m, shapes_at, win.weights)
 
@@ -848,6 +856,7 @@ class MeasurementState:
         new.measured_hz, new.measured_at_s = self.measured_hz, self.measured_at_s
         new.compared_hz, new.window, new.waiting = self.compared_hz, self.window, self.waiting
         new.matched = self.matched
+        new._judged = self._judged
         new.problem, new.problem_level = self.problem, self.problem_level
         new.problem_source = self.problem_source
         if self.spans is not None and self.spans.bridge == settings.bridge and \

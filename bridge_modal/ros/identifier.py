@@ -17,7 +17,8 @@ Topics (relative names; one node per bridge):
   each window, Hz, ascending (what ``modal_monitor`` reads).
 * out ``modal/identified_modes`` diagnostic_msgs/DiagnosticArray — the window (start, end) and,
   per mode, frequency, its standard deviation (or why it has none), damping, MPC and, with a
-  model, its bare mode and MAC (``io/identified.py``).
+  model, its bare mode and MAC (``io/identified.py``); reliable and transient local with the
+  last 20 windows, for a late joiner.
 * out ``/diagnostics`` — the identifier's own status: WARN naming a sensor that is silent, off
   rate, gappy or not finite; ERROR when a window could not be identified.
 """
@@ -32,7 +33,7 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
@@ -46,6 +47,10 @@ from bridge_modal.oma.windowing import NS, Window
 from bridge_modal.ros.messages import status_message
 
 NODE_NAME = "bridge_modal_identifier"
+#: The identified windows a late-joining monitor gets on arrival.
+IDENTIFIED_HISTORY = 20
+IDENTIFIED_QOS = QoSProfile(depth=IDENTIFIED_HISTORY, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 _TYPES = {"sensors": Parameter.Type.STRING_ARRAY, "sensor_positions_m": Parameter.Type.DOUBLE_ARRAY,
           "max_order": Parameter.Type.INTEGER, "modes": Parameter.Type.INTEGER,
           "bridge.spans": Parameter.Type.DOUBLE_ARRAY,
@@ -87,7 +92,10 @@ class ModalIdentifier(Node):
                                      lambda data, n=name: self._on_imu_cdr(n, data), qos,
                                      raw=True)
         self._pub_f = self.create_publisher(Float64MultiArray, "modal/measured_frequencies", 10)
-        self._pub_modes = self.create_publisher(DiagnosticArray, "modal/identified_modes", 10)
+        # One precious message per window: reliable, and latched for the last IDENTIFIED_HISTORY
+        # windows, so a monitor that (re)starts late still gets them.
+        self._pub_modes = self.create_publisher(DiagnosticArray, "modal/identified_modes",
+                                                IDENTIFIED_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_timer(1.0, self._publish_status)
         self._thread = threading.Thread(target=self._work, name="bridge_modal_oma", daemon=True)

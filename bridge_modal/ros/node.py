@@ -229,6 +229,13 @@ class MonitorWork:
                 qos_profile_sensor_data),
             sub(DiagnosticArray, "modal/identified_modes", self._on_identified,
                 qos_profile_sensor_data),
+            # The identifier latches its last windows: a monitor that starts late gets them
+            # here (a window heard on both subscriptions is judged once).
+            sub(DiagnosticArray, "modal/identified_modes", self._on_identified,
+                QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL),
+                event_callbacks=SubscriptionEventCallbacks(
+                    incompatible_qos=lambda event: None)),
             sub(Temperature, "environment/temperature", self._on_temperature,
                 qos_profile_sensor_data),
             srv(Trigger, "~/start_training", self._on_start_training),
@@ -439,6 +446,8 @@ class MonitorWork:
         except BridgeModalError as exc:
             self._report("WARN", f"identified modes dropped: {exc}", "identified")
             return
+        if covered is None:
+            return                      # a window judged already
         if not covered:
             self._report("WARN", "identified modes: no prediction covers their window",
                          "identified")

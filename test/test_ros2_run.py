@@ -67,6 +67,10 @@ def test_ros2_run(prefix, monkeypatch, sig, tmp_path):
     out, err = drive_and_stop(proc, sig)
     assert proc.returncode == 0, err
     assert "Traceback" not in err
+    # One line at start says what it listens to and publishes.
+    said = [line for line in (out + err).splitlines() if "listening to" in line]
+    assert len(said) == 1 and "/traffic/vehicle_positions" in said[0] and \
+        "/modal/predicted_frequencies" in said[0]
 
 
 def drive_and_stop(proc: subprocess.Popen, sig, ns: str = "") -> tuple[str, str]:

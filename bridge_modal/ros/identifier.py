@@ -100,6 +100,11 @@ class ModalIdentifier(Node):
         self.create_timer(1.0, self._publish_status)
         self._thread = threading.Thread(target=self._work, name="bridge_modal_oma", daemon=True)
         self._thread.start()
+        r = self.resolve_topic_name
+        self.get_logger().info(
+            "listening to " + ", ".join(r(f"sensors/{n}/imu") for n in self._settings.sensors)
+            + f"; publishing {r('modal/measured_frequencies')}, "
+              f"{r('modal/identified_modes')} and /diagnostics")
 
     def _values(self, override: dict | None = None) -> dict:
         vals = {}

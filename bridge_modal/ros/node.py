@@ -255,6 +255,13 @@ class MonitorWork:
         self._thread = threading.Thread(target=self._solve_loop, name="bridge_modal_solver",
                                         daemon=True)
         self._thread.start()
+        r = self.resolve_topic_name
+        self.get_logger().info(
+            f"listening to {r('traffic/vehicle_positions')}, "
+            f"{r('traffic/vehicle_parameters')}, {r('modal/measured_frequencies')}, "
+            f"{r('modal/identified_modes')}, {r('environment/temperature')}; publishing "
+            f"{r('modal/predicted_frequencies')} and /diagnostics"
+            + (f"; recording to {self._recorder.path}" if self._recorder else ""))
 
     def _incompatible(self, topic: str) -> PublisherEventCallbacks:
         """Say on the status (not only in rclpy's log) that a subscriber asks for a QoS this

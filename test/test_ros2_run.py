@@ -181,3 +181,20 @@ def test_namespaced_node_gets_its_parameters_and_warns_of_a_misspelt_one():
     _, err = drive_and_stop(proc, signal.SIGINT, ns="/bridge_a")
     assert proc.returncode == 0, err
     assert "parameter 'mdoes' is not one of this node's" in err
+
+
+def test_a_signal_while_the_node_is_being_built_stops_it_cleanly(monkeypatch):
+    # The stack forwards SIGINT to a monitor that may still be starting (slow under load):
+    # the signal lands inside the node's construction. Exit 0, no traceback from rclpy.
+    import signal as sig
+    from bridge_modal.ros import runner
+    made = []
+
+    def make_node():
+        os.kill(os.getpid(), sig.SIGINT)          # handled at once: only the flag is set
+        time.sleep(0.05)
+        node = rclpy.create_node("signalled_while_starting")
+        made.append(node)
+        return node
+    assert runner.run_node("signalled", make_node, ["signalled"]) == 0
+    assert made and not rclpy.ok()

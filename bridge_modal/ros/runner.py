@@ -68,8 +68,10 @@ def run_node(name: str, make_node: Callable[[], object], argv: Sequence[str] | N
     stopped: list[int] = []
 
     def stop(signum, _frame) -> None:
+        # Only the flag: the spin loop below looks at it every SIGNAL_LATENCY_S. Shutting the
+        # context down here raced a node still being built (a signal during start-up then
+        # ended in a traceback from inside rclpy); the finally below shuts it down.
         stopped.append(signum)
-        rclpy.try_shutdown()
 
     previous = {s: signal.signal(s, stop) for s in STOP_SIGNALS}
     node = None
@@ -89,6 +91,8 @@ def run_node(name: str, make_node: Callable[[], object], argv: Sequence[str] | N
         except (BridgeModalError, ParameterException) as exc:
             sys.stderr.write(f"{name}: error: {exc}\n")
             return 1
+        if stopped:
+            return 0                # stopped while starting: the node is destroyed below
         warn_undeclared(node)
         executor = SingleThreadedExecutor()
         executor.add_node(node)

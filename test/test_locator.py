@@ -106,3 +106,32 @@ def test_bad_locator_input_names_the_field():
         SpanLocator(S).update(0.0, [0.0, 0.0], [1.0, 1.0])
     with pytest.raises(BridgeModalError, match="modes"):
         ei_sensitivities(Scenario(UNEQUAL), 0)
+
+
+def test_a_call_stands_only_when_made_in_two_of_the_last_three_windows():
+    # The tracker, as the monitor feeds it (against the bare model): healthy windows with a
+    # 0.05 % scatter, then the middle span 3 % softer (its frequencies from the exact solver).
+    from bridge_modal import solve
+    from bridge_modal.monitoring.locator import SpanTracker
+    bare = np.array(solve(Scenario(UNEQUAL), modes=4).frequencies_hz)
+    ei = list(UNEQUAL.flexural_rigidity)
+    ei[1] *= 0.97
+    hurt = np.array(solve(Scenario(Bridge(UNEQUAL.spans, tuple(ei), UNEQUAL.mass_per_length)),
+                          modes=4).frequencies_hz)
+    rng = np.random.default_rng(5)
+    tr = SpanTracker(UNEQUAL, 4)
+    calls, raw = [], []
+    for i in range(12):
+        f = (bare if i < 8 else hurt) * (1 + rng.normal(0, 5e-4, 4))
+        e = tr.window(600.0 * i, 600.0 * (i + 1), f, bare)
+        calls.append(e.attribution)
+        raw.append(tr._calls[-1][0])
+        if raw[-1] != "none" and e.attribution == "none":
+            assert "candidate" in e.text
+    # Every call reported was made in at least two of the last three windows ...
+    for i, c in enumerate(calls):
+        if c != "none":
+            assert sum(r == c for r in raw[max(0, i - 2):i + 1]) >= 2
+    # ... a single-window call on the healthy bridge stays a candidate, the loss is called.
+    assert "span" not in calls[:8] and "span" in raw[:8]
+    assert calls[-3:] == ["span"] * 3 and tr.last.spans[0] == 1

@@ -41,7 +41,8 @@ Everything is deterministic; time is the windows' stamps, passed in.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
@@ -262,6 +263,8 @@ class SpanLocator:
 
 #: Windows of a mode before its scatter (and so its weight) is known, without a baseline.
 SCATTER_WINDOWS = 3
+#: A call stands when made in this many of the last CALL_WINDOWS windows used.
+CALL_PERSISTENCE, CALL_WINDOWS = 2, 3
 
 
 def robust_scatter(history: Sequence[float]) -> float:
@@ -287,7 +290,11 @@ class SpanTracker:
 
     A window that overlaps the last one used is skipped: the two share data, so their errors
     correlate and counting both would claim more evidence than there is (and make successive
-    differences, hence the learnt scatter, too small)."""
+    differences, hence the learnt scatter, too small).
+
+    A call (a span named, or a pattern) is reported only once the same call was made in
+    ``CALL_PERSISTENCE`` of the last ``CALL_WINDOWS`` windows used, as the alarms persist: one
+    window's call on a healthy bridge stays a candidate ("no change located; candidate: …")."""
 
     def __init__(self, bridge, modes: int, *, half_life_windows: float = 36.0):
         from bridge_modal.core.model import Scenario
@@ -306,6 +313,7 @@ class SpanTracker:
         self.last: SpanEstimate | None = None
         self._last_end = -math.inf
         self.skipped = 0
+        self._calls: deque = deque(maxlen=CALL_WINDOWS)
 
     def window(self, start_s: float, end_s: float, compensated_hz: Sequence[float],
                bare_hz: Sequence[float], baseline=None,
@@ -349,7 +357,15 @@ class SpanTracker:
             for k in np.flatnonzero(np.isfinite(d)):
                 self._history[k].append(float(d[k]))
                 std[k] = robust_scatter(self._history[k])
-        self.last = self.locator.update(end_s, d, std, corr, ref_cov)
+        raw = self.locator.update(end_s, d, std, corr, ref_cov)
+        call = (raw.attribution, raw.spans)
+        self._calls.append(call)
+        if raw.attribution != "none" and sum(c == call for c in self._calls) < CALL_PERSISTENCE:
+            raw = replace(raw, attribution="none", spans=(),
+                          text=f"no change located yet; candidate: {raw.text} (in "
+                               f"{sum(c == call for c in self._calls)} of the last "
+                               f"{len(self._calls)} windows; {CALL_PERSISTENCE} needed)")
+        self.last = raw
         return self.last
 
     def status(self, prefix: str) -> dict:

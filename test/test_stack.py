@@ -96,9 +96,17 @@ def test_the_stack_runs_both_nodes_in_a_namespace_and_stops_them_cleanly(tmp_pat
     try:
         want = {"/bridge_a/bridge_modal_monitor", "/bridge_a/bridge_modal_identifier"}
         assert t.spin_until(lambda: want <= t.nodes(), 30), t.nodes()
-        assert t.spin_until(lambda: t.pub.get_subscription_count() >= 1, 10)
-        t.pub.publish(JointState())                   # an empty deck: the bare bridge
-        assert t.spin_until(lambda: bool(t.got), 20)
+        assert t.spin_until(lambda: t.pub.get_subscription_count() >= 1 and
+                            t.node.count_publishers("/bridge_a/modal/predicted_frequencies")
+                            >= 1, 20)
+        # A car (the config's default class) moving along: each layout is new, so one that
+        # discovery still loses (best effort, a busy machine) is followed by another.
+        x = 1.0
+        while not t.got and x < 70.0:
+            t.pub.publish(JointState(name=["car"], position=[x]))
+            t.spin_until(lambda: bool(t.got), 1.0)
+            x += 1.0
+        assert t.got
         assert len(t.got[-1]) == 5
     finally:
         t.close()

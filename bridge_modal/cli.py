@@ -69,34 +69,22 @@ def _floats(text: str) -> list[float]:
     return out
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
+def _number_type(ok, what: str):
+    """An argparse type: a float for which ``ok(value)`` holds, else "expected {what}"."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return value
+    return parse
 
 
-def _unit_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number in 0…1, got {text!r}") from None
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"expected a number in 0…1, got {text!r}")
-    return value
-
-
-def _band_percent(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected per cent in (0, 50], got {text!r}") from None
-    if not 0.0 < value <= 50.0:
-        raise argparse.ArgumentTypeError(f"expected per cent in (0, 50], got {text!r}")
-    return value
+_positive_float = _number_type(lambda v: 0 < v < float("inf"), "a positive number")
+_unit_float = _number_type(lambda v: 0.0 <= v <= 1.0, "a number in 0…1")
+_band_percent = _number_type(lambda v: 0.0 < v <= 50.0, "per cent in (0, 50]")
 
 
 def build_parser() -> argparse.ArgumentParser:

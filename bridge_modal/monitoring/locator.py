@@ -263,6 +263,8 @@ class SpanLocator:
 
 #: Windows of a mode before its scatter (and so its weight) is known, without a baseline.
 SCATTER_WINDOWS = 3
+#: The most recent shifts per mode that the learnt scatter is taken from.
+SCATTER_HISTORY = 500
 #: A call stands when made in this many of the last CALL_WINDOWS windows used.
 CALL_PERSISTENCE, CALL_WINDOWS = 2, 3
 
@@ -308,7 +310,8 @@ class SpanTracker:
             self.problem = f"spans not located: {exc}"
         self.locator = SpanLocator(S, half_life_windows=half_life_windows) \
             if S is not None else None
-        self._history: list[list[float]] = [[] for _ in range(modes)]
+        # Bounded: a node runs for years, and the spread is re-taken each window.
+        self._history = [deque(maxlen=SCATTER_HISTORY) for _ in range(modes)]
         self.against = "the bare model"
         self.last: SpanEstimate | None = None
         self._last_end = -math.inf

@@ -87,6 +87,7 @@ def mast_study(png_dir: Path) -> None:
         s = summarise(res, lim.rate_per_window)
         print(f"{name:>22} {s.assessed:>9} {s.exceeded:>7} {s.alarm_windows:>9} "
               f"{s.episodes:>9} {s.rate_per_window:>12.4f} {lim.rate_per_window:>8.4f}")
+        print(f"{'':>22} {lim.calibration.promise(b.window_period_s)}")
         if model == "temperature":
             plot_control_chart(res, b, png_dir / "mast_control_chart.png",
                                title="guyed mast, 2-h windows after 2026-06-12 against a "
@@ -160,6 +161,7 @@ def year_study(path: Path, png_dir: Path, train_days: int = 150, damage_day: int
               f"{s.episodes:>8} {s.rate_per_window:>6.3f} {lim.rate_per_window:>6.3f} | "
               f"{before:>11.0%} {after:>10.0%} "
               f"{('%d days' % delay) if math.isfinite(delay) else 'never':>11}")
+        print(f"{'':>24} {lim.calibration.promise(b.window_period_s)}")
         if name == "traffic + temperature":
             chart = (res_d, b)
     res_d, b = chart

@@ -238,7 +238,14 @@ def build_parser() -> argparse.ArgumentParser:
         q.add_argument("--persistence", type=_positive_int, nargs=2, default=(2, 3),
                        metavar=("K", "N"), help="alarm when K of the last N windows exceed "
                                                 "(default 2 3)")
+        q.add_argument("--ewma-lambda", type=_unit_float, default=None, metavar="LAMBDA",
+                       help="the drift index's weight of the newest window (default: the "
+                            "config's, else 0.1; 0: no drift index)")
+        q.add_argument("--json", action="store_true", help="print one JSON object")
         if name == "fit":
+            q.add_argument("--refuse-unsupported", action="store_true",
+                           help="exit 2 (writing nothing) when the stated rate is below what "
+                                "the training holds")
             q.add_argument("--out", required=True, help="baseline file to write (JSON)")
             q.add_argument("--model", choices=("temperature", "factor", "mean"),
                            default="temperature", help="default temperature")
@@ -251,7 +258,23 @@ def build_parser() -> argparse.ArgumentParser:
             q.add_argument("--csv", help="write every window's residuals here")
             q.add_argument("--overwrite", action="store_true",
                            help="replace --chart and --csv if they exist")
-            q.add_argument("--json", action="store_true", help="print one JSON object")
+            q.add_argument("--intervention", action="append", default=[], metavar="TIME",
+                           help="a known intervention (maintenance, a new sensor) at this "
+                                "time (s or ISO): the drift index and persistence restart "
+                                "(repeatable)")
+
+    p = sub.add_parser("call", help="call a std_srvs/Trigger service of a running node (what "
+                                    "`ros2 service call NAME std_srvs/srv/Trigger` does)")
+    p.add_argument("service", help="e.g. /bridge_modal_monitor/record_intervention")
+    p.add_argument("--timeout", type=_positive_float, default=10.0,
+                   help="seconds to wait for the server (default 10)")
+    p = sub.add_parser("lifecycle", help="change or read a managed node's lifecycle state (what "
+                                         "`ros2 lifecycle set/get` does)")
+    p.add_argument("node", help="e.g. /bridge_modal_monitor")
+    p.add_argument("transition", choices=("get", "configure", "activate", "deactivate",
+                                          "cleanup", "shutdown"))
+    p.add_argument("--timeout", type=_positive_float, default=10.0,
+                   help="seconds to wait for the node (default 10)")
 
     p = sub.add_parser("stack", help="the identifier and the monitor as one supervised group "
                                      "(what launch/monitor.launch.py starts)")
@@ -746,6 +769,8 @@ def _health_settings(args, settings, modes: int, model: str = "temperature", fac
     base = settings.health if settings is not None else HealthSettings()
     return replace(base, model=model, factors=factors, false_alarm_days=args.false_alarm_days,
                    k=args.persistence[0], n=args.persistence[1], training_windows=0,
+                   ewma_lambda=base.ewma_lambda if args.ewma_lambda is None else
+                   args.ewma_lambda,
                    modes=max(modes, base.modes if settings is not None else modes)).check()
 
 
@@ -755,6 +780,7 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
     import numpy as np
     from bridge_modal.io.baseline_file import load_baseline, write_baseline
     from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline
+    from bridge_modal.io.windows_table import parse_time
     from bridge_modal.monitoring.health import (assess_series, check_baseline, limits_for,
                                                 summarise)
     b = load_baseline(args.baseline) if args.action == "check" else None
@@ -778,7 +804,19 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
                          bridge=hs.bridge if settings is not None else None,
                          tracking=tracking)
         lim = limits_for(b, hs)
+        cal = lim.calibration
+        promise = cal.promise(b.window_period_s)
+        if args.refuse_unsupported and not cal.supported:
+            raise BridgeModalError(f"--refuse-unsupported: {promise}; nothing written")
         write_baseline(out, b)
+        if args.json:
+            print(json.dumps({"out": str(out), "model": b.model, "windows": int(table.t_s.size),
+                              "window_period_s": b.window_period_s,
+                              "knot_c": b.knot_c if math.isfinite(b.knot_c) else None,
+                              "modes": list(b.modes),
+                              "t2_limit": lim.t2_limit(b.dof), "z_limit": lim.z_limit,
+                              "promise": promise, **cal.to_dict()}))
+            return 0
         knot = f", freezing knot at {b.knot_c:g} °C" if math.isfinite(b.knot_c) else ""
         print(f"{table.source}: {table.t_s.size} windows, one every "
               f"{b.window_period_s / 3600:.3g} h; {b.model} model{knot}")
@@ -798,7 +836,10 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
             print(line)
         print(f"limits for one false alarm per {hs.false_alarm_days:g} days with {hs.k} of "
               f"{hs.n} persistence: T² ≤ {lim.t2_limit(b.dof):.3g} ({b.dof} dof), "
-              f"|z| ≤ {lim.z_limit:.3g} per mode")
+              f"|z| ≤ {lim.z_limit:.3g} per mode; calibrated on the training's "
+              f"cross-validated residuals (lag-1 correlation {cal.lag1_correlation:.2f}): "
+              + ", ".join(f"{c.alarm} {c.method} (×{c.kappa:.2f})" for c in cal.alarms))
+        print(promise)
         print(f"wrote {out}")
         return 0
     cols = list(table.modes)
@@ -814,8 +855,10 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
     F = np.full((table.t_s.size, max(cols)), np.nan)
     for j, k in enumerate(cols):
         F[:, k - 1] = table.frequency_hz[:, j]
-    results = assess_series(b, hs, table.t_s, F, table.temperature_c)
+    interventions = [parse_time(x, "--intervention") for x in args.intervention]
+    results = assess_series(b, hs, table.t_s, F, table.temperature_c, interventions)
     lim = limits_for(b, hs)
+    cal = lim.calibration
     summ = summarise(results, lim.rate_per_window)
     days = (table.t_s[-1] - table.t_s[0]) / 86400.0 if table.t_s.size > 1 else 0.0
     if args.csv:
@@ -834,7 +877,10 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
            "first_alarm_s": None if math.isnan(summ.first_alarm_s) else summ.first_alarm_s,
            "rate_per_window": summ.rate_per_window,
            "stated_rate_per_window": summ.stated_rate_per_window, "days": days,
-           "lost_windows": summ.lost_windows, "lost_modes": list(summ.lost_modes)}
+           "lost_windows": summ.lost_windows, "lost_modes": list(summ.lost_modes),
+           "supported_rate_per_window": cal.to_dict()["supported_rate_per_window"],
+           "rate_interval_per_window": cal.to_dict()["rate_interval_per_window"],
+           "promise": cal.promise(b.window_period_s), "interventions_s": interventions}
     if args.json:
         print(json.dumps(doc))
         return 0
@@ -844,6 +890,7 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
           f"{summ.alarm_windows} windows in {summ.episodes} episode(s)")
     print(f"alarm rate per window: {summ.rate_per_window:.4f} (stated "
           f"{summ.stated_rate_per_window:.4f}, one per {hs.false_alarm_days:g} days)")
+    print(cal.promise(b.window_period_s))
     if summ.lost_modes:
         first_lost = next(a for a in results if a.lost)
         print(f"modes lost (not identified while the others were, for longer than a healthy "
@@ -854,6 +901,20 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
     if args.csv:
         print(f"wrote {args.csv}")
     return 0
+
+
+def _cmd_call(args: argparse.Namespace) -> int:
+    from bridge_modal.ros.call import call_trigger
+    ok, message = call_trigger(args.service, args.timeout)
+    print(f"{'success' if ok else 'failed'}: {message}")
+    return 0 if ok else 1
+
+
+def _cmd_lifecycle(args: argparse.Namespace) -> int:
+    from bridge_modal.ros.call import lifecycle
+    ok, state = lifecycle(args.node, args.transition, args.timeout)
+    print(f"{'' if ok else 'transition refused; '}state: {state}")
+    return 0 if ok else 1
 
 
 def _cmd_stack(args: argparse.Namespace) -> int:
@@ -958,7 +1019,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "recover": _cmd_recover, "vehicle-frequencies": _cmd_vehicle_frequencies,
                 "modes": _cmd_modes, "sweep": _cmd_sweep,
                 "simulate": _cmd_simulate, "identify": _cmd_identify,
-                "monitor": _cmd_monitor, "stack": _cmd_stack,
+                "monitor": _cmd_monitor, "stack": _cmd_stack, "call": _cmd_call,
+                "lifecycle": _cmd_lifecycle,
                 "baseline": _cmd_baseline}[args.command](args)
     except BridgeModalError as exc:
         sys.stderr.write(f"bridge-modal: error: {exc}\n")

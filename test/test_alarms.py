@@ -181,11 +181,18 @@ def test_a_small_persistent_shift_is_caught_by_the_drift_index_when_it_should():
     S = base.residual_cov
     shift = np.array([1.5 * np.sqrt(S[0, 0]), 0.0, 0.0])
     N = min(base.windows)
+    # The drift index's limit is the χ²(3) quantile at its share of the stated rate (below
+    # what 200 windows hold, so the model's), and its variance that of an EWMA of AR(1)
+    # residuals with the training's lag-1 correlation ρ.
+    cal = h.limits.calibration
+    assert cal.alarms[2].method == "model"
     limit = stats.chi2.isf(base.window_period_s / (days * 86400) / 3, 3)
+    rho, a = cal.lag1_correlation, 1 - lam
+    scale = lam / (2 - lam) * (1 + a * rho) / (1 - a * rho) + (1 + rho) / ((1 - rho) * N)
     expected_first = None
     for k in range(1, 200):
         zk = shift * (1 - (1 - lam) ** k)
-        if zk @ np.linalg.solve(S * (lam / (2 - lam) + 1 / N), zk) > limit:
+        if zk @ np.linalg.solve(S * scale, zk) > limit:
             expected_first = k
             break
     first = None

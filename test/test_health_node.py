@@ -243,3 +243,48 @@ def test_a_device_as_baseline_file_is_an_error_and_the_node_runs():
         assert st.level == bytes([2]) and "not a regular file" in st.message
     finally:
         h.close()
+
+
+def test_an_intervention_through_the_pip_only_cli_and_the_promise_on_the_status(tmp_path):
+    # `bridge-modal call` is the pip-only `ros2 service call … std_srvs/srv/Trigger`.
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    from test_node import DOMAIN
+    path = tmp_path / "baseline.json"
+    rng = np.random.default_rng(5)
+    h = HealthHarness(**{"baseline_file": str(path), "baseline_training_windows": 40})
+    try:
+        h.send_layout([], [], stamp=T0 - 1.0)
+        h.wait_prediction(BARE)
+        temps = 10.0 + 12.0 * np.sin(np.arange(41) / 6.0)
+        for i, T in enumerate(temps):
+            st = h.send_window(i, healthy_hz(T, rng), T)
+        values = {kv.key: kv.value for kv in st.values}
+        assert values["state"] == "MONITORING"
+        # 40 windows hold no rate near one false alarm per 30 days: said on the status.
+        assert values["promise"].startswith("promise NOT verified") and \
+            "promise NOT verified" in st.message
+        assert float(values["supported_rate_per_window"]) > float(
+            values["stated_rate_per_window"])
+        lo, hi = (float(x) for x in values["rate_interval_per_window"].split("…"))
+        assert 0 <= lo <= hi <= 1
+        exe = Path(sys.executable).parent / "bridge-modal"
+        proc = subprocess.Popen([str(exe), "call", "/bridge_modal_monitor/record_intervention",
+                                 "--timeout", "30"], env={**os.environ,
+                                                          "ROS_DOMAIN_ID": str(DOMAIN)},
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert h.spin_until(lambda: proc.poll() is not None, 60)
+        out, err = proc.communicate()
+        assert proc.returncode == 0, err
+        assert out.startswith("success: intervention at") and "new training segment" in out
+        st = h.send_window(60, healthy_hz(12.0, rng), 12.0)
+        assert h.value(st, "state") == "TRAINING" and h.value(st, "training_windows") == "1"
+        # No server: one line naming the service, exit 2.
+        r = subprocess.run([str(exe), "call", "/nobody/here", "--timeout", "1"],
+                           env={**os.environ, "ROS_DOMAIN_ID": str(DOMAIN)},
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and "/nobody/here" in r.stderr
+    finally:
+        h.close()

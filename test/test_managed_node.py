@@ -208,3 +208,32 @@ def test_managed_monitor_runs_as_a_program_and_stops_cleanly_on_sigterm(tmp_path
         proc.send_signal(signal.SIGTERM)
         out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
+
+
+def test_lifecycle_transitions_through_the_pip_only_cli(tmp_path):
+    # `bridge-modal lifecycle NODE TRANSITION` is the pip-only `ros2 lifecycle set/get`.
+    import os
+    exe = Path(sys.executable).parent / "managed_monitor"
+    cli = Path(sys.executable).parent / "bridge-modal"
+    env = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN)}
+    proc = subprocess.Popen([str(exe), "--ros-args", "-p", f"bridge.spans:={SPANS}",
+                             "-p", "bridge.flexural_rigidity:=[1e11]",
+                             "-p", "bridge.mass_per_length:=[1e4]"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        def run(*args):
+            return subprocess.run([str(cli), "lifecycle", NAME, *args, "--timeout", "30"],
+                                  env=env, capture_output=True, text=True, timeout=120)
+        r = run("get")
+        assert r.returncode == 0 and r.stdout.strip() == "state: unconfigured", r.stderr
+        r = run("configure")
+        assert r.returncode == 0 and r.stdout.strip() == "state: inactive", r.stderr
+        r = run("configure")                                # not offered by inactive
+        assert r.returncode == 1 and "refused" in r.stdout and "inactive" in r.stdout
+        r = run("activate")
+        assert r.returncode == 0 and r.stdout.strip() == "state: active", r.stderr
+    finally:
+        import signal
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err

@@ -152,8 +152,18 @@ class BaselineStore:
         return str(written)
 
 
+    def retire_training(self) -> None:
+        """Set an unfinished training's log aside (a known intervention starts a new one):
+        renamed to a dated name, never deleted."""
+        if self.training_path.exists():
+            os.rename(self.training_path, _aside(self.training_path, "set-aside"))
+
+
 class ReadOnlyStore(BaselineStore):
     """A baseline read, never written (the offline replay): no training log, no saving."""
+
+    def retire_training(self) -> None:
+        return None
 
     def training_windows(self) -> None:
         return None

@@ -60,8 +60,12 @@ class Limits:
     Attributes:
         rate_per_window: the stated false-alarm rate per window (1).
         k, n: persistence (alarm when k of the last n windows exceed).
-        q_t2, q_mode: per-window exceedance probability of T² and of one mode (1).
+        q_t2, q_mode, q_drift: the window exceeds when the Gaussian p-value of its T², of
+            one mode's z, or of its drift index is below this (1): the Gaussian limits'
+            values, or the calibrated ones (:mod:`~bridge_modal.monitoring.calibration`).
         training_windows: N of the formulas (the fewest any mode had).
+        calibration: how the q were set and what they promise (None: Gaussian, not
+            calibrated).
     """
 
     rate_per_window: float
@@ -70,6 +74,8 @@ class Limits:
     q_t2: float
     q_mode: float
     training_windows: int
+    q_drift: float = math.nan
+    calibration: object = None
 
     @classmethod
     def of(cls, period_s: float, false_alarm_days: float, k: int, n: int, modes: int,
@@ -79,7 +85,7 @@ class Limits:
         share = r / 3.0
         q = exceed_probability(share, k, n)
         q_mode = exceed_probability(share / modes, k, n)
-        return cls(r, k, n, q, q_mode, int(training_windows))
+        return cls(r, k, n, q, q_mode, int(training_windows), share)
 
     def t2_limit(self, p: int) -> float:
         """The T² limit for p residuals (NaN when p is 0 or the training is too short)."""
@@ -95,7 +101,8 @@ class Limits:
         if p < 1 or not 0 < lam < 1:
             return math.nan
         from scipy import stats
-        return float(stats.chi2.isf(self.rate_per_window / 3.0, p))
+        q = self.q_drift if math.isfinite(self.q_drift) else self.rate_per_window / 3.0
+        return float(stats.chi2.isf(q, p))
 
     @property
     def z_limit(self) -> float:
@@ -103,6 +110,15 @@ class Limits:
         from scipy import stats
         N = self.training_windows
         return float(math.sqrt(1 + 1 / N) * stats.t.isf(self.q_mode / 2.0, N - 1))
+
+
+def ewma_scale(lam: float, rho: float, training_windows: int) -> float:
+    """Var(EWMA) / Σ for AR(1) residuals of lag-1 correlation ``rho`` (0: independent
+    windows): ``λ/(2−λ) · (1+(1−λ)ρ)/(1−(1−λ)ρ)``, plus the baseline's own error, the mean of
+    ``training_windows`` correlated windows: ``(1+ρ)/((1−ρ) N)``."""
+    a = 1.0 - lam
+    return lam / (2.0 - lam) * (1 + a * rho) / (1 - a * rho) + \
+        (1 + rho) / ((1 - rho) * max(1, training_windows))
 
 
 class Persistence:
@@ -137,10 +153,14 @@ class Persistence:
 class Ewma:
     """The drift index's state: a multivariate EWMA of the residual vector (module doc)."""
 
-    def __init__(self, m: int, lam: float, training_windows: int):
+    def __init__(self, m: int, lam: float, training_windows: int, rho: float = 0.0):
         self.lam = float(lam)
         self.z = np.zeros(m)
-        self.scale = self.lam / (2.0 - self.lam) + 1.0 / max(1, training_windows)
+        self.scale = ewma_scale(self.lam, rho, training_windows)
+
+    def reset(self) -> None:
+        """Forget the running mean (a known intervention: maintenance, a new sensor)."""
+        self.z[:] = 0.0
 
     def push(self, residual: np.ndarray) -> np.ndarray:
         """One window's residuals (Hz; NaN: mode missing — its average decays towards 0, i.e.

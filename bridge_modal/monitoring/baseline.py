@@ -128,6 +128,11 @@ class Baseline:
         tracking: how untracked (slot) inputs were tracked to modes — ``{"references_hz":
             [...], "match_percent": p, "min_mpc": x}`` — so that a check tracks them the same
             way (None: the inputs were tracked already).
+        cv_t_s, cv_residuals_hz: the training windows' stamps (s), (n,), and their
+            cross-validated residuals (Hz, NaN where not predicted), (n, m), outliers
+            included: the healthy windows the baseline did not see, on which the alarm limits
+            are calibrated (:mod:`~bridge_modal.monitoring.calibration`); empty in a file
+            from before this was kept.
     """
 
     model: str
@@ -149,6 +154,8 @@ class Baseline:
     found: tuple[int, ...] = ()
     longest_miss: tuple[int, ...] = ()
     tracking: dict | None = None
+    cv_t_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cv_residuals_hz: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def dof(self) -> int:
@@ -230,7 +237,9 @@ class Baseline:
                 "t_range_s": nums(self.t_range_s), "cv_rms_hz": nums(self.cv_rms_hz),
                 "raw_std_hz": nums(self.raw_std_hz), "bridge": self.bridge,
                 "training_windows": int(self.training_windows), "found": list(self.found),
-                "longest_miss": list(self.longest_miss), "tracking": self.tracking}
+                "longest_miss": list(self.longest_miss), "tracking": self.tracking,
+                "cv_t_s": nums(self.cv_t_s),
+                "cv_residuals_hz": [nums(r) for r in self.cv_residuals_hz]}
 
     def miss_share(self, j: int) -> float:
         """How often a healthy window misses mode column ``j`` (1): Laplace's rule of
@@ -290,7 +299,8 @@ def baseline_from_dict(d: object, where: str = "baseline") -> Baseline:
                      d.get("bridge"), int(d.get("training_windows") or 0),
                      tuple(int(x) for x in d.get("found") or ()),
                      tuple(int(x) for x in d.get("longest_miss") or ()),
-                     _tracking(d.get("tracking"), where))
+                     _tracking(d.get("tracking"), where),
+                     *_cv(d, m, where))
     except (KeyError, TypeError, ValueError) as exc:
         raise BridgeModalError(f"{where}: malformed ({type(exc).__name__}: {exc})") from None
     if not b.window_period_s > 0:
@@ -307,6 +317,26 @@ def baseline_from_dict(d: object, where: str = "baseline") -> Baseline:
         raise BridgeModalError(f"{where}: tracking.references_hz: expected {m} frequencies, "
                                f"got {len(b.tracking['references_hz'])}")
     return b
+
+
+def _cv(d: dict, m: int, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """The calibration windows (``cv_t_s``, ``cv_residuals_hz``), validated; empty when the
+    file has none."""
+    t, r = d.get("cv_t_s") or [], d.get("cv_residuals_hz") or []
+    if not isinstance(t, list) or not isinstance(r, list) or len(t) != len(r):
+        raise BridgeModalError(f"{where}: cv_t_s / cv_residuals_hz: expected two lists of "
+                               "the same length")
+    if not t:
+        return np.zeros(0), np.zeros((0, m))
+    try:
+        ts = np.array([np.nan if v is None else v for v in t], dtype=float)
+        R = np.array([[np.nan if v is None else v for v in row] for row in r], dtype=float)
+    except (TypeError, ValueError):
+        raise BridgeModalError(f"{where}: cv_residuals_hz: expected rows of numbers") from None
+    if R.shape != (ts.size, m) or not np.all(np.isfinite(ts)) or np.any(np.diff(ts) < 0):
+        raise BridgeModalError(f"{where}: cv_residuals_hz: expected {ts.size} rows of {m} and "
+                               "ascending finite cv_t_s")
+    return ts, R
 
 
 def _tracking(d: object, where: str) -> dict | None:
@@ -510,7 +540,7 @@ def fit_baseline(data: TrainingSet, model: str = "temperature", *, factors: int 
                     tuple(int(n_j - k) for n_j, k in zip(counts, kept)), trange, period,
                     (float(t[0]), float(t[-1])), cv_rms, raw_std, bridge, int(n),
                     tuple(int(c) for c in counts), _longest_miss(F),
-                    _tracking(tracking, "tracking"))
+                    _tracking(tracking, "tracking"), t.copy(), np.asarray(res, float))
 
 
 def _longest_miss(F: np.ndarray) -> tuple[int, ...]:

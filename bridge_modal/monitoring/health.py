@@ -187,10 +187,35 @@ def check_baseline(baseline: Baseline, settings: HealthSettings, where: str) -> 
     return baseline
 
 
-def limits_for(baseline: Baseline, settings: HealthSettings) -> Limits:
-    """The alarm limits of ``baseline`` at the settings' stated rate and persistence."""
-    return Limits.of(baseline.window_period_s, settings.false_alarm_days, settings.k,
-                     settings.n, len(baseline.modes), min(baseline.windows))
+def limits_for(baseline: Baseline, settings: HealthSettings,
+               later_t_s: Sequence[float] = (), later_residual_hz=None) -> Limits:
+    """The alarm limits of ``baseline`` at the settings' stated rate and persistence,
+    calibrated on its cross-validated training residuals and on ``later_residual_hz``
+    (windows, modes of the baseline; Hz) judged against it during a later training segment
+    at ``later_t_s`` (s) — see :mod:`~bridge_modal.monitoring.calibration`. A baseline that
+    keeps no calibration windows gets the Gaussian limits, flagged as not verified."""
+    from bridge_modal.monitoring import calibration as cal
+    gauss = Limits.of(baseline.window_period_s, settings.false_alarm_days, settings.k,
+                      settings.n, len(baseline.modes), min(baseline.windows))
+    t = np.concatenate([baseline.cv_t_s, np.asarray(later_t_s, float)])
+    m = len(baseline.modes)
+    R = np.concatenate([baseline.cv_residuals_hz.reshape(-1, m),
+                        np.asarray(later_residual_hz if later_residual_hz is not None else
+                                   np.zeros((0, m)), float).reshape(-1, m)])
+    if t.size == 0:
+        none = cal.Calibration(gauss.rate_per_window, math.inf, (0.0, 1.0), 0, 0.0, (), "none")
+        return replace(gauss, calibration=none)
+    order = np.argsort(t, kind="stable")
+    t, R = t[order], R[order]
+    rho = cal.lag1_correlation(t, R, np.sqrt(np.diag(baseline.residual_cov)),
+                               baseline.window_period_s)
+    lam = settings.ewma_lambda
+    sc = cal.scores(baseline, R, rho, settings.k, settings.n, lam)
+    source = "cross-validated training residuals" + (
+        f" and {len(later_t_s)} windows of a later training" if len(later_t_s) else "")
+    c = cal.calibrate(sc, gauss.rate_per_window, rho, t.size, source)
+    return replace(gauss, q_t2=c.alarms[0].q, q_mode=c.alarms[1].q, q_drift=c.alarms[2].q,
+                   calibration=c)
 
 
 class HealthMonitor:
@@ -228,10 +253,53 @@ class HealthMonitor:
         self.baseline = baseline
         self._t2 = Persistence(s.k, s.n)
         self._modes = [Persistence(s.k, s.n) for _ in baseline.modes]
-        self._ewma = Ewma(len(baseline.modes), s.ewma_lambda, min(baseline.windows)) \
+        self._ewma = Ewma(len(baseline.modes), s.ewma_lambda, min(baseline.windows),
+                          self.limits.calibration.lag1_correlation) \
             if s.ewma_lambda > 0 else None
         self._missed = [0] * len(baseline.modes)
         self._lost_after = lost_after(baseline, self.limits.rate_per_window)
+        # Windows judged against this baseline during a later training segment: healthy by
+        # the operator's word and unseen by the fit, so they calibrate the limits further.
+        self._later: list[tuple[float, np.ndarray]] = []
+        self._calibrated_on = 0
+
+    def _recalibrate(self) -> None:
+        """Limits from the training's residuals and the later windows so far (the EWMA's
+        state is kept; its scale follows the new lag-1 correlation)."""
+        b = self.baseline
+        self.limits = limits_for(b, self.settings, [t for t, _ in self._later],
+                                 np.array([r for _, r in self._later]))
+        self._calibrated_on = len(self._later)
+        if self._ewma is not None:
+            self._ewma.scale = Ewma(1, self._ewma.lam, min(b.windows),
+                                    self.limits.calibration.lag1_correlation).scale
+
+    def intervention(self, end_s: float, new_training: bool = True) -> str:
+        """A known intervention (maintenance, a new sensor) at ``end_s`` (s): the drift
+        index and the persistence counts start again from nothing and, with
+        ``new_training``, a new training segment starts (windows of an unfinished training
+        are set aside: they describe the bridge before the intervention). The baseline in
+        use keeps judging."""
+        s = self.settings
+        if self._ewma is not None:
+            self._ewma.reset()
+        self._t2 = Persistence(s.k, s.n)
+        self._modes = [Persistence(s.k, s.n) for _ in (self.baseline.modes if self.baseline
+                                                        else ())]
+        self._missed = [0] * len(self._modes)
+        if not new_training:
+            return f"intervention at {end_s:.3f} s: drift index and persistence reset"
+        dropped = len(self.training) if self.training is not None else 0
+        if self.store is not None and hasattr(self.store, "retire_training"):
+            try:
+                self.store.retire_training()
+            except OSError as exc:
+                self.problem, self.problem_level = (f"training log not set aside: "
+                                                    f"{exc.strerror}"), "ERROR"
+        self.training = []
+        return (f"intervention at {end_s:.3f} s: drift index and persistence reset; a new "
+                f"training segment started" + (f" ({dropped} windows of the unfinished one "
+                                               "set aside)" if dropped else ""))
 
     def start_training(self, resume: Sequence[tuple[float, Sequence[float], float]] = ()
                        ) -> str:
@@ -371,6 +439,11 @@ class HealthMonitor:
                    f"mode {b.modes[j]}, {self._ewma.z[j] / expected[j] * 100:+.2f} %)"
                    + ("" if level != "ERROR" else "; " + msg))
             level = "ERROR"
+        if self.training is not None and np.isfinite(r).any():
+            self._later.append((float(end_s), np.array(r, float)))
+            del self._later[:-MAX_TRAINING]
+            if len(self._later) >= max(self._calibrated_on + 10, 1.05 * self._calibrated_on):
+                self._recalibrate()
         if lost:
             n_tr = b.training_windows
             msg = "; ".join(
@@ -416,6 +489,18 @@ class HealthMonitor:
                   ("persistence", f"{self.settings.k} of {self.settings.n}"),
                   ("ewma_lambda", f"{self.settings.ewma_lambda:g}"),
                   ("false_alarm_rate_per_window", f"{lim.rate_per_window:.6g}" if lim else "")]
+        cal = lim.calibration if lim is not None else None
+        if cal is not None:
+            promise = cal.promise(b.window_period_s)
+            lo, hi = cal.rate_interval_per_window
+            values += [("stated_rate_per_window", f"{cal.stated_rate_per_window:.6g}"),
+                       ("supported_rate_per_window", _fmt(cal.supported_rate_per_window)),
+                       ("rate_interval_per_window", f"{lo:.4g}…{hi:.4g}"),
+                       ("calibration", ", ".join(f"{c.alarm} {c.method}" for c in cal.alarms)
+                        or cal.source),
+                       ("promise", promise)]
+            if not cal.supported:
+                text = f"{text}; {promise}"   # never silently promised
         if a is not None:
             values += [("window_end_s", f"{a.end_s:.9f}"),
                        ("temperature_c", _fmt(a.temperature_c)), ("t2", _fmt(a.t2)),
@@ -437,6 +522,9 @@ class HealthMonitor:
             new.use(self.baseline)
         new.training, new.problem, new.problem_level = (self.training, self.problem,
                                                        self.problem_level)
+        if self.baseline is not None and self._later:
+            new._later = list(self._later)
+            new._recalibrate()
         return new
 
 
@@ -485,13 +573,19 @@ def open_health(settings: HealthSettings, store: Store | None
 
 
 def assess_series(baseline: Baseline, settings: HealthSettings, t_s: Sequence[float],
-                  frequency_hz: np.ndarray, temperature_c: Sequence[float]) -> list[Assessment]:
+                  frequency_hz: np.ndarray, temperature_c: Sequence[float],
+                  interventions_s: Sequence[float] = ()) -> list[Assessment]:
     """Judge a series of windows in time order against ``baseline`` (stamps s; frequencies
-    Hz per window and monitored mode 1…m, as the node would have them; temperatures °C)."""
+    Hz per window and monitored mode 1…m, as the node would have them; temperatures °C).
+    At each of ``interventions_s`` (s) the drift index and the persistence restart (no
+    training segment offline: the windows after it are judged, not learnt)."""
     h = HealthMonitor(replace(settings, training_windows=0), baseline)
     F = np.asarray(frequency_hz, float)
+    pending = sorted(float(x) for x in interventions_s)
     out = []
     for i, t in enumerate(np.asarray(t_s, float)):
+        while pending and pending[0] <= t:
+            h.intervention(pending.pop(0), new_training=False)
         T = float(temperature_c[i])
         out.append(h.assess(float(t), F[i], WindowTemperature(T, int(math.isfinite(T)))))
     return out

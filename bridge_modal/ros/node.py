@@ -23,6 +23,8 @@ Topics (relative names, so namespaces and remaps work; one node per bridge):
   °C, one or more sensors (told apart by header.frame_id); the baseline's input.
 * service ``~/start_training``, ``~/stop_training`` std_srvs/Trigger — collect healthy windows,
   then fit the baseline and save it to ``baseline_file``.
+* service ``~/record_intervention`` std_srvs/Trigger — a known intervention (maintenance, a new
+  sensor): the drift index and persistence restart, and a new training segment starts.
 * out ``modal/predicted_frequencies`` std_msgs/Float64MultiArray — the loaded frequencies of
   the ``modes`` lowest bridge modes (each bare mode's loaded counterpart), Hz, ascending.
 * out ``/diagnostics`` diagnostic_msgs/DiagnosticArray — solver status and one status per mode.
@@ -239,7 +241,8 @@ class MonitorWork:
             sub(Temperature, "environment/temperature", self._on_temperature,
                 qos_profile_sensor_data),
             srv(Trigger, "~/start_training", self._on_start_training),
-            srv(Trigger, "~/stop_training", self._on_stop_training)]
+            srv(Trigger, "~/stop_training", self._on_stop_training),
+            srv(Trigger, "~/record_intervention", self._on_intervention)]
         self._pub_pred = pub(Float64MultiArray, "modal/predicted_frequencies", 10,
                              event_callbacks=self._incompatible("modal/predicted_frequencies"))
         self._pub_diag = pub(DiagnosticArray, "/diagnostics", 10,
@@ -483,6 +486,12 @@ class MonitorWork:
             return (f"baseline fitted ({b.model} model{knot}, {min(b.windows)} windows) and "
                     f"saved to {health.settings.baseline_file}")
         return self._training_service("stop_training", stop, response)
+
+    def _on_intervention(self, request, response):
+        # The node's clock (sim time under a replay) stamps the intervention.
+        now_s = self.get_clock().now().nanoseconds * 1e-9
+        return self._training_service("record_intervention",
+                                      lambda h: h.intervention(now_s), response)
 
     def _training_service(self, name: str, action, response):
         """Run ``action(health)`` for a std_srvs/Trigger call: its text is the answer; a

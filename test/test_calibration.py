@@ -225,3 +225,25 @@ def test_the_readme_states_the_promise_in_the_statuss_words():
         assert text.startswith(head) and head in flat
         for part in parts:
             assert part in text and part in flat
+
+
+def test_a_training_resumed_after_a_restart_calibrates_as_before(tmp_path):
+    # The later windows' calibration lives in the training log: a node restarted mid-segment
+    # has the same limits as the one that ran on.
+    from bridge_modal.monitoring.health import open_health
+    rng = np.random.default_rng(8)
+    t, F, T = heavy(rng, 900)
+    b = fit_baseline(TrainingSet.of(t[:300], F[:300], T[:300]))
+    store = BaselineStore(tmp_path / "b.json")
+    write_baseline(store.path, b)
+    s = HealthSettings(baseline_file=str(store.path), false_alarm_days=per_day(0.02), modes=3)
+    h, *_ = open_health(s, store)
+    h.start_training()
+    for i in range(300, 900):
+        h.assess(t[i], F[i], WindowTemperature(T[i], 1))
+    h._recalibrate()
+    again, *_ = open_health(s, store)
+    assert again.state == "TRAINING" and len(again.training) == 600
+    assert again.limits.calibration.windows == h.limits.calibration.windows == 900
+    assert again.limits.q_t2 == pytest.approx(h.limits.q_t2)
+    assert again.limits.q_mode == pytest.approx(h.limits.q_mode)

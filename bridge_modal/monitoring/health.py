@@ -310,6 +310,19 @@ class HealthMonitor:
                                    "collected)")
         self.training = [(float(t), tuple(float(x) for x in f), float(T))
                          for t, f, T in resume][-MAX_TRAINING:]
+        b = self.baseline
+        if b is not None and self.training:
+            # Windows of a training resumed after a restart were judged against this baseline:
+            # they calibrate it again, as they did before the restart.
+            cols = [k - 1 for k in b.modes]
+            for t, f, T in self.training:
+                if len(f) <= max(cols) or (b.needs_temperature and not math.isfinite(T)):
+                    continue
+                r = b.residuals(np.asarray(f, float)[cols], T)
+                if np.isfinite(r).any():
+                    self._later.append((t, r))
+            if self._later:
+                self._recalibrate()
         return f"training started ({len(self.training)} windows collected)"
 
     def training_set(self) -> TrainingSet:

@@ -14,10 +14,13 @@ export OPENBLAS_NUM_THREADS ?= 1
 
 install: $(STAMP)
 
-$(STAMP): requirements.txt requirements-nodeps.txt setup.py bridge_modal/core/_wwkernel.c bridge_modal/twin/_vbikernel.c
+$(STAMP): requirements.txt requirements-nodeps.txt requirements-colcon.txt setup.py bridge_modal/core/_wwkernel.c bridge_modal/twin/_vbikernel.c
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps -r requirements-nodeps.txt
+	rm -rf $(VENV)/colcon
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --target $(VENV)/colcon \
+	    -r requirements-colcon.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	$(PY) setup.py --quiet build_ext --inplace
 	touch $(STAMP)

@@ -28,7 +28,10 @@ from bridge_modal.monitoring.health import HealthMonitor, open_health
 from bridge_modal.monitoring.state import stamp_ns
 from bridge_modal.report import Row
 
-PREFIX = "/bridge_modal_monitor"
+#: The replayed monitor's node name and full name (its statuses' name prefix and default
+#: hardware_id, as the node writes them).
+PREFIX = "bridge_modal_monitor"
+FULL_NAME = "/bridge_modal_monitor"
 
 
 def topic_kind(topic: str, type_name: str) -> str:
@@ -256,6 +259,7 @@ class OfflineMonitor:
                 "header": {"stamp": {"sec": t_ns // 10**9, "nanosec": t_ns % 10**9},
                            "frame_id": ""},
                 "status": diagnostics_report(PREFIX, p, s, ms.measured_hz, age,
+                                             hardware_id=s.bridge_id or FULL_NAME,
                                              compared_hz=ms.compared_hz, problem=ms.problem,
                                              problem_level=ms.problem_level,
                                              solve_time=False, window=ms.window,

@@ -198,3 +198,63 @@ def test_a_signal_while_the_node_is_being_built_stops_it_cleanly(monkeypatch):
         return node
     assert runner.run_node("signalled", make_node, ["signalled"]) == 0
     assert made and not rclpy.ok()
+
+
+COLCON = Path(sys.executable).parent.parent / "colcon"     # .venv/colcon (make install)
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory) -> Path:
+    """The package built by real colcon (from PyPI, requirements-colcon.txt) in a fresh
+    workspace: src/bridge_modal is a copy of this tree's sources."""
+    import shutil
+    if not (COLCON / "colcon_core").is_dir():
+        pytest.skip(f"colcon is not installed at {COLCON} (make install puts it there)")
+    ws = tmp_path_factory.mktemp("ws")
+    skip = {".venv", ".git", "out", "build", "log", "install", "bridge_modal.egg-info",
+            "__pycache__", ".pytest_cache", ".hypothesis"}
+    shutil.copytree(ROOT, ws / "src" / "bridge_modal", ignore=lambda d, names: [
+        n for n in names if n in skip or n.endswith(".so")])
+    env = dict(os.environ, PYTHONPATH=str(COLCON))
+    r = subprocess.run([sys.executable, "-m", "colcon", "build", "--event-handlers",
+                        "console_direct-"], cwd=ws, env=env, capture_output=True, text=True,
+                       timeout=900, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return ws / "install" / "bridge_modal"
+
+
+def test_a_colcon_workspace_install_runs_from_anywhere(workspace, tmp_path, monkeypatch):
+    # As a ROS user has it after `colcon build` and `source install/setup.bash`: the package
+    # found through the ament index, the node started from another folder with the installed
+    # config, the CLI in lib/bridge_modal run on an installed example.
+    site = next((workspace / "lib").glob("python3*/site-packages"))
+    # Both C kernels built and installed (the solver's and the twin's).
+    assert len(list((site / "bridge_modal" / "core").glob("_wwkernel*.so"))) == 1
+    assert len(list((site / "bridge_modal" / "twin").glob("_vbikernel*.so"))) == 1
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(workspace))
+    env = dict(os.environ, PYTHONPATH=str(site), ROS_DOMAIN_ID=str(DOMAIN))
+    where = subprocess.run([sys.executable, "-c", "import bridge_modal; "
+                            "print(bridge_modal.__file__)"], cwd=tmp_path, env=env,
+                           capture_output=True, text=True, timeout=60)
+    assert Path(where.stdout.strip()).is_relative_to(site), where.stdout
+    exe = resolve_like_ros2run("bridge_modal", "modal_monitor")
+    assert exe.parent == workspace / "lib" / "bridge_modal"
+    config = workspace / "share" / "bridge_modal" / "config" / "three_span_paper.yaml"
+    proc = subprocess.Popen([str(exe), "--ros-args", "--params-file", str(config)],
+                            cwd=tmp_path, env=env, stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out, err = drive_and_stop(proc, signal.SIGTERM)
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    # The installed CLI on the installed example answers as the source tree's does.
+    cli = workspace / "lib" / "bridge_modal" / "bridge-modal"
+    example = workspace / "share" / "bridge_modal" / "examples" / "three_span_paper.yaml"
+    installed = subprocess.run([str(cli), "solve", str(example), "--json"], cwd=tmp_path,
+                               env=env, capture_output=True, text=True, timeout=120)
+    assert installed.returncode == 0, installed.stderr
+    source = subprocess.run([str(Path(sys.executable).parent / "bridge-modal"), "solve",
+                             str(ROOT / "examples" / "three_span_paper.yaml"), "--json"],
+                            capture_output=True, text=True, timeout=120)
+    import json
+    a, b = ([m["frequency_hz"] for m in json.loads(r.stdout)["modes"]]
+            for r in (installed, source))
+    assert a == b and len(a) >= 3

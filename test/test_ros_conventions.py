@@ -229,6 +229,32 @@ def test_two_bridges_on_one_graph_record_and_report_only_their_own_statuses(tmp_
     assert main(["report", str(path), "--csv", str(tmp_path / "r.csv")]) == 0
 
 
+def test_statuses_are_named_as_diagnostic_updater_names_them_with_the_bridge_id(tmp_path):
+    from rclpy.parameter import Parameter
+    # diagnostic_updater: name "<node name>: <task>" (no namespace, no leading slash),
+    # hardware_id the device — here the bridge_id parameter. The recording keeps this
+    # node's own statuses by both.
+    from bridge_modal.io.bag import read_bag
+    path = tmp_path / "a.mcap"
+    h = Harness(record_path=str(path), bridge_id="A12 river crossing")
+    try:
+        h.send_layout([], [], stamp=8.0)
+        h.wait_prediction(expected_bridge_hz([]))
+        assert h.spin_until(lambda: h.solver_status() is not None, 5)
+        names = {st.name for d in h.diagnostics for st in d.status
+                 if st.hardware_id == "A12 river crossing"}
+        assert "bridge_modal_monitor: solver" in names
+        assert {f"bridge_modal_monitor: mode {k}" for k in range(1, 4)} <= names
+        assert not any(n.startswith("/") for n in names)
+        r = h.node.set_parameters([Parameter("bridge_id", value="other")])[0]
+        assert not r.successful and "bridge_id" in r.reason
+    finally:
+        h.close()
+    ids = {st.hardware_id for m in read_bag(path) if m.topic == "/diagnostics"
+           for st in m.message.status}
+    assert ids == {"A12 river crossing"}
+
+
 def test_report_of_a_bag_with_two_monitors_asks_which_and_gives_each_its_own(tmp_path):
     from bridge_modal.cli import main
     from bridge_modal.io.bag import QoS, BagWriter

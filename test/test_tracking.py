@@ -72,3 +72,19 @@ def test_a_split_bridge_mode_is_still_found(heavy_layout):
     # What the node publishes is the same, from its windowed solve.
     got, _ = Predictor(BRIDGE, 5).predict(heavy_layout)
     assert np.allclose(got, np.sort(f), rtol=1e-9)
+
+
+def test_an_empty_deck_is_the_bare_bridge_exactly():
+    # No traffic shift where 0 is meant: nobody on the deck, or a vehicle still off it, is
+    # the bare bridge (its frequencies, not another solve's 1e-14 away); the vehicle off the
+    # deck is named as left out.
+    from bridge_modal.core.indices import viinf_percent
+    from conftest import half_car
+    p = Predictor(BRIDGE, 5)
+    got, _ = p.predict(Scenario(BRIDGE, ()))
+    assert got == p.bare_hz
+    got, res = p.predict(Scenario(BRIDGE, (half_car("late", -40.0),)))
+    assert got == p.bare_hz and "late" in res.vehicles_left_out
+    assert [viinf_percent(a, b) for a, b in zip(got, p.bare_hz)] == [0.0] * 5
+    loaded, _ = p.predict(Scenario(BRIDGE, (half_car("on", 20.0),)))
+    assert all(a != b for a, b in zip(loaded, p.bare_hz))

@@ -470,7 +470,8 @@ class HealthMonitor:
                           t2_limit, p, zl, n_train, drift, drift_limit,
                           tuple(b.modes[j] for j in lost))
 
-    def status(self, prefix: str, assessment: Assessment | None) -> dict:
+    def status(self, prefix: str, assessment: Assessment | None,
+               hardware_id: str = "") -> dict:
         """The ``<prefix>: health`` diagnostics status (dict as in ``diagnostics_report``)."""
         a = assessment
         state = self.state
@@ -524,7 +525,8 @@ class HealthMonitor:
             for k, (r, z) in enumerate(zip(a.residual_hz, a.z), 1):
                 values += [(f"residual_hz_{k}", _fmt(r)), (f"z_{k}", _fmt(z))]
         return {"level": LEVELS[level], "name": f"{prefix}: health", "message": text,
-                "hardware_id": prefix, "values": [{"key": k, "value": v} for k, v in values]}
+                "hardware_id": hardware_id or prefix,
+                "values": [{"key": k, "value": v} for k, v in values]}
 
 
     def with_settings(self, settings: HealthSettings) -> "HealthMonitor":

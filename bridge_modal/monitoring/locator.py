@@ -371,16 +371,17 @@ class SpanTracker:
         self.last = raw
         return self.last
 
-    def status(self, prefix: str) -> dict:
+    def status(self, prefix: str, hardware_id: str = "") -> dict:
         """The ``<prefix>: spans`` diagnostics status: OK while no change is located, WARN
         when a span (or a pattern) is; per span the estimate, σ and z."""
         e = self.last
         if self.locator is None:
             return {"level": 0, "name": f"{prefix}: spans", "message": self.problem,
-                    "hardware_id": prefix, "values": []}
+                    "hardware_id": hardware_id or prefix, "values": []}
         if e is None:
             return {"level": 0, "name": f"{prefix}: spans",
-                    "message": "waiting for identified windows", "hardware_id": prefix,
+                    "message": "waiting for identified windows",
+                    "hardware_id": hardware_id or prefix,
                     "values": []}
         level = 0 if e.attribution == "none" else 1
         values = [("against", self.against), ("attribution", e.attribution),
@@ -397,7 +398,8 @@ class SpanTracker:
                                                          e.identifiability.indistinct)))
             values.append(("condition", _fmt(e.identifiability.condition)))
         return {"level": level, "name": f"{prefix}: spans",
-                "message": f"against {self.against}: {e.text}", "hardware_id": prefix,
+                "message": f"against {self.against}: {e.text}",
+                "hardware_id": hardware_id or prefix,
                 "values": [{"key": k, "value": v} for k, v in values]}
 
 

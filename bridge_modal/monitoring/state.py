@@ -22,12 +22,13 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Mapping, Sequence
 
 import numpy as np
 
 from bridge_modal.core.indices import traffic_compensated, viinf_percent
+from bridge_modal.core.layout import build_layout
 from bridge_modal.core.model import VEHICLE_PARAMETER_KEYS, Bridge, Scenario, Vehicle
 from bridge_modal.core.results import ModalResult, deflections_at
 from bridge_modal.core.tracking import Tracker
@@ -58,7 +59,7 @@ DEFAULTS: dict[str, object] = {
     "baseline_file": "", "baseline_model": "temperature", "baseline_factors": 1,
     "false_alarm_days": 30.0, "alarm_persistence": [2, 3], "ewma_lambda": 0.1,
     "baseline_training_windows": 0,
-    "temperature_timeout_s": 3600.0,
+    "temperature_timeout_s": 3600.0, "bridge_id": "",
 }
 
 #: The longest measurement window the monitor keeps predictions for (s): two hours.
@@ -141,6 +142,11 @@ class MonitorSettings:
         self.timeout = num("measurement_timeout_s")
         self.window = num("measurement_window_s")
         self.record_path = values["record_path"]
+        bid = values["bridge_id"]
+        if not isinstance(bid, str) or len(bid) > 200 or not bid.isprintable():
+            raise BridgeModalError(f"bridge_id: expected printable text of at most 200 "
+                                   f"characters, got {bid!r}")
+        self.bridge_id = bid
         self.temperature_timeout = num("temperature_timeout_s")
         persistence = values["alarm_persistence"]
         if not (isinstance(persistence, (list, tuple)) and len(persistence) == 2 and
@@ -465,6 +471,7 @@ class Predictor:
         self.modes = modes
         bare = solve(Scenario(bridge), modes=modes, n_samples=self.SAMPLES)
         self._bare_modes = bare.modes
+        self._bare_result = bare
         self._tracker = Tracker(bridge, bare.modes)
         self.bare_hz = tuple(float(f) for f in bare.frequencies_hz)
         # Windows around the bare frequencies, merged where they overlap.
@@ -494,6 +501,13 @@ class Predictor:
         """(predicted frequencies in Hz, ascending, one per bare mode; result) for
         ``scenario``. Raises BridgeModalError if a bare mode has no loaded counterpart even
         in the full spectrum."""
+        layout = build_layout(scenario) if scenario.vehicles else None
+        if layout is None or not layout.vehicles:
+            # An empty deck (nobody, or everybody off it) is the bare bridge: its own solve, so
+            # that the traffic shift is 0 exactly, not the 1e-14 two solves' roots differ by.
+            left = layout.left_out if layout is not None else ()
+            return self.bare_hz, replace(self._bare_result, vehicles_left_out={
+                lo.id: lo.reason for lo in left})
         result = solve(scenario, windows_hz=self.windows_hz, warm_start=self._last,
                        n_samples=self.SAMPLES)
         answer = self._answer(result)
@@ -1043,7 +1057,8 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
                        matched: Sequence | None = None, health: HealthMonitor | None = None,
                        assessment: Assessment | None = None,
                        defaulted: Sequence[str] = (),
-                       spans: SpanTracker | None = None) -> list[dict]:
+                       spans: SpanTracker | None = None,
+                       hardware_id: str = "") -> list[dict]:
     """The content of the monitor's ``/diagnostics`` array, free of ROS: one solver status and
     one status per predicted mode (the measurement judged against ``compared_hz``, the
     prediction current when it arrived; see :func:`compare`), each a dict with the fields of
@@ -1055,7 +1070,9 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
     limit in ``assessment`` instead of the fixed percentages: TRAINING — STALE — until a
     baseline exists). ``defaulted``: vehicles modelled as the default class (no parameters
     came for them). ``spans``: the per-span locator, whose ``<prefix>: spans`` status comes
-    last once it has judged a window."""
+    last once it has judged a window. Names are ``<prefix>: task`` as diagnostic_updater
+    writes them (``prefix``: the node's name); ``hardware_id`` is the bridge's id (empty: the
+    prefix)."""
     r = prediction.result if prediction else None
     level = problem_level if problem else (
         LEVELS["OK"] if r is None or r.count_verified else LEVELS["WARN"])
@@ -1076,10 +1093,11 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
                    ("measurement_window_layouts", str(window.layouts)),
                    ("measurement_window_coverage", f"{window.coverage:.4f}"),
                    ("measurement_window_weighting", window.weighting)]
+    hw = hardware_id or prefix
     out = [{"level": level, "name": f"{prefix}: solver", "message": message,
-            "hardware_id": prefix, "values": [{"key": k, "value": v} for k, v in values]}]
+            "hardware_id": hw, "values": [{"key": k, "value": v} for k, v in values]}]
     if health is not None:
-        out.append(health.status(prefix, assessment))
+        out.append(health.status(prefix, assessment, hw))
     if prediction is None:
         return out
     for st in compare(prediction.predicted_hz, prediction.bare_hz, measured_hz, measured_age_s,
@@ -1103,8 +1121,8 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
                 values += [("baseline_hz", a.expected_hz[k]), ("residual_hz", a.residual_hz[k]),
                            ("z", a.z[k]), ("z_limit", a.z_limit)]
         out.append({"level": LEVELS[level], "name": f"{prefix}: mode {st.index}",
-                    "message": text, "hardware_id": prefix,
+                    "message": text, "hardware_id": hw,
                     "values": [{"key": k, "value": _fmt(v)} for k, v in values]})
     if spans is not None and (spans.last is not None or spans.problem):
-        out.append(spans.status(prefix))
+        out.append(spans.status(prefix, hw))
     return out

@@ -185,9 +185,10 @@ class ModalIdentifier(Node):
             level, text = self._status
             skipped = list(self._assembler.skipped[-3:])
             nxt = self._assembler.next_end_ns
-        prefix = self.get_fully_qualified_name()
-        st = {"level": max(level, 1 if skipped else 0), "name": f"{prefix}: identifier",
-              "message": text, "hardware_id": prefix,
+        # Named as diagnostic_updater names a task; the full name keeps it apart on the graph.
+        st = {"level": max(level, 1 if skipped else 0),
+              "name": f"{self.get_name()}: identifier", "message": text,
+              "hardware_id": self.get_fully_qualified_name(),
               "values": [{"key": "windows", "value": str(self._windows)},
                          {"key": "next_window_end_ns", "value": "" if nxt is None else str(nxt)},
                          {"key": "skipped_windows", "value": " | ".join(skipped)}]}

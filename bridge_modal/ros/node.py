@@ -64,7 +64,7 @@ from bridge_modal.ros.recorder import Recorder
 
 NODE_NAME = "bridge_modal_monitor"
 #: Parameters that can only be given at start (files the node opens once).
-READ_ONLY = ("record_path", "baseline_file")
+READ_ONLY = ("record_path", "baseline_file", "bridge_id")
 #: History kept for vehicle announcements (one message per vehicle is common): a late joiner
 #: gets up to this many from a transient-local publisher that holds them.
 PARAMETERS_DEPTH = 5000
@@ -107,6 +107,9 @@ PARAMETERS = (
      "> 0: with no baseline, train at start and fit after this many windows"),
     ("temperature_timeout_s", Parameter.Type.DOUBLE,
      "a temperature sensor silent this long before a window's end is stale, s"),
+    ("bridge_id", Parameter.Type.STRING,
+     "the bridge's id: hardware_id of every /diagnostics status (empty: the node's full "
+     "name; set at start)"),
 )
 
 
@@ -199,7 +202,7 @@ class MonitorWork:
                 stem, dot, ext = path.rpartition(".")
                 path = (f"{stem}.{len(self._recordings) + 1}.{ext}" if dot and "/" not in ext
                         else f"{path}.{len(self._recordings) + 1}")
-            self._recorder = Recorder(self, path)
+            self._recorder = Recorder(self, path, hardware_id=self._hardware_id())
             self._recordings.append(str(self._recorder.path))
         # Parameters are latched (transient local): a late joiner gets every announcement the
         # publisher still holds, up to this depth. A transient-local reader does not match a
@@ -487,6 +490,12 @@ class MonitorWork:
                     f"saved to {health.settings.baseline_file}")
         return self._training_service("stop_training", stop, response)
 
+    def _hardware_id(self) -> str:
+        """The statuses' hardware_id: the bridge_id parameter, else the node's full name
+        (unique on the graph, so two monitors' statuses on the global /diagnostics stay
+        apart)."""
+        return self._settings.bridge_id or self.get_fully_qualified_name()
+
     def _on_intervention(self, request, response):
         # The node's clock (sim time under a replay) stamps the intervention.
         now_s = self.get_clock().now().nanoseconds * 1e-9
@@ -588,7 +597,8 @@ class MonitorWork:
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status_message(st) for st in diagnostics_report(
-            self.get_fully_qualified_name(), pred, s, measured, age, compared_hz=against,
+            self.get_name(), pred, s, measured, age, compared_hz=against,
+            hardware_id=self._hardware_id(),
             problem=problem, problem_level=problem_level, window=window, matched=matched,
             health=health, assessment=assessment, defaulted=defaulted, spans=spans)]
         self._publish(self._pub_diag, arr)

@@ -58,14 +58,16 @@ class Recorder:
     :attr:`failed` then says why, once in the log, and what was flushed before stays readable
     (``bridge-modal recover`` makes it an indexed file)."""
 
-    def __init__(self, node: Node, path: str, flush_interval_s: float = FLUSH_INTERVAL_S):
+    def __init__(self, node: Node, path: str, flush_interval_s: float = FLUSH_INTERVAL_S,
+                 hardware_id: str = ""):
         self.failed = ""
         self._logger = node.get_logger()
         self._clock = node.get_clock()
         # /diagnostics is global: on a graph with two bridges it carries both monitors'
-        # statuses. Only this node's own (its hardware_id) are recorded.
+        # statuses. Only this node's own (its hardware_id, its name before ": ") are recorded.
         self._diagnostics = node.resolve_topic_name("/diagnostics")
-        self._own = node.get_fully_qualified_name()
+        self._own = hardware_id or node.get_fully_qualified_name()
+        self._own_name = node.get_name() + ": "
         self._writer = BagWriter(path, metadata={"bridge_modal": {
             "recorded_by": node.get_fully_qualified_name()}}, overwrite=False)
         self.path = self._writer.path
@@ -114,7 +116,8 @@ class Recorder:
     def _own_statuses(self, data: bytes) -> bytes | None:
         """The /diagnostics message with only this node's statuses (None: none of them)."""
         msg = deserialize_message(data, DiagnosticArray)
-        mine = [st for st in msg.status if st.hardware_id == self._own]
+        mine = [st for st in msg.status if st.hardware_id == self._own and
+                st.name.startswith(self._own_name)]
         if len(mine) == len(msg.status):
             return data
         if not mine:

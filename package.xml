@@ -32,6 +32,12 @@
   <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-colcon-common-extensions</test_depend>
+  <!-- Test dependencies with no rosdep key: rosbags (an independent MCAP/CDR reader, the
+       oracle of our bags) and koma-python (the OMA oracle); pinned in requirements.txt and
+       requirements-nodeps.txt, installed by `make install` (pip). Likewise the two -pip keys
+       above stand for mcap and mcap-ros2-support from PyPI. -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -35,6 +35,10 @@ setup(
     # Pinned in requirements.txt; rclpy and the message packages come from ROS (or its wheels).
     install_requires=["numpy", "scipy", "PyYAML", "mcap", "mcap-ros2-support", "matplotlib",
                       "tqdm"],
+    # What the tests need beyond that (pinned in requirements*.txt; rosdep keys or notes in
+    # package.xml).
+    extras_require={"test": ["pytest", "hypothesis", "rosbags", "koma-python", "colcon-core",
+                             "colcon-ros"]},
     zip_safe=False,
     maintainer="bridge_modal developers",
     maintainer_email="bridge-modal@example.com",

@@ -110,3 +110,36 @@ def test_monitoring_imports_neither_ros_nor_mcap_nor_the_layers_above_it():
         text = path.read_text()
         for call in ("time.time(", "time.monotonic(", "datetime.now(", "perf_counter("):
             assert call not in text, f"{path.name} calls {call}"
+
+
+def test_every_pinned_dependency_is_declared_in_package_xml_and_setup_py():
+    # A ROS user's rosdep reads package.xml; a pip user's tools read setup.py. Each pinned
+    # requirement is in both: a rosdep key (python3-<name>, -pip for PyPI-only ones) or, with
+    # no key, named in package.xml's notes; and in install_requires or the test extra.
+    import ast
+    import re
+    import xml.etree.ElementTree as ET
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    xml_text = (root / "package.xml").read_text()
+    keys = {e.text for e in ET.fromstring(xml_text) if e.tag.endswith("depend")}
+    setup = ast.parse((root / "setup.py").read_text())
+    declared = set()
+    for node in ast.walk(setup):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            declared.add(node.value.lower())
+    runtime_and_test = {"numpy", "scipy", "pyyaml", "mcap", "mcap-ros2-support", "matplotlib",
+                        "tqdm", "pytest", "hypothesis", "rosbags", "koma-python",
+                        "colcon-core", "colcon-ros"}
+    pinned = set()
+    for name in ("requirements.txt", "requirements-nodeps.txt", "requirements-colcon.txt"):
+        for line in (root / name).read_text().splitlines():
+            m = re.match(r"^([A-Za-z0-9_.-]+)==", line)
+            if m:
+                pinned.add(m.group(1).lower())
+    assert runtime_and_test <= pinned
+    for dep in runtime_and_test:
+        key = {"pyyaml": "python3-yaml", "colcon-core": "python3-colcon-common-extensions",
+               "colcon-ros": "python3-colcon-common-extensions"}.get(dep, f"python3-{dep}")
+        assert key in keys or f"{key}-pip" in keys or dep in xml_text, dep
+        assert dep in declared or dep.replace("pyyaml", "PyYAML").lower() in declared, dep

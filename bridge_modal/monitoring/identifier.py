@@ -49,10 +49,12 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "bridge.flexural_rigidity": (None, "EI per span (or one for all), N·m²"),
     "bridge.mass_per_length": (None, "mass per length per span (or one for all), kg/m"),
     "modes": (5, "bare modes the model guides (with a bridge)"),
+    "bridge_id": ("", "the bridge's id: hardware_id of the /diagnostics status (empty: the "
+                      "node's full name; set at start)"),
 }
 #: Parameters fixed once the node runs.
 READ_ONLY = ("sensors", "sensor_positions_m", "bridge.spans", "bridge.flexural_rigidity",
-             "bridge.mass_per_length", "modes")
+             "bridge.mass_per_length", "modes", "bridge_id")
 
 
 class IdentifierSettings:
@@ -66,6 +68,11 @@ class IdentifierSettings:
         v.update(values)
         #: The parameters as given (with the defaults filled in).
         self.values: dict[str, object] = dict(v)
+        bid = v.get("bridge_id") or ""
+        if not isinstance(bid, str) or len(bid) > 200 or not bid.isprintable():
+            raise BridgeModalError(f"bridge_id: expected printable text of at most 200 "
+                                   f"characters, got {bid!r}")
+        self.bridge_id = bid
         self.sensors = list(v["sensors"])
         if not self.sensors or len(set(self.sensors)) != len(self.sensors) or not all(
                 isinstance(s, str) and s and all(c.isalnum() or c == "_" for c in s)

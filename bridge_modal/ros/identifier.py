@@ -53,6 +53,7 @@ IDENTIFIED_QOS = QoSProfile(depth=IDENTIFIED_HISTORY, reliability=ReliabilityPol
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 _TYPES = {"sensors": Parameter.Type.STRING_ARRAY, "sensor_positions_m": Parameter.Type.DOUBLE_ARRAY,
           "max_order": Parameter.Type.INTEGER, "modes": Parameter.Type.INTEGER,
+          "bridge_id": Parameter.Type.STRING,
           "bridge.spans": Parameter.Type.DOUBLE_ARRAY,
           "bridge.flexural_rigidity": Parameter.Type.DOUBLE_ARRAY,
           "bridge.mass_per_length": Parameter.Type.DOUBLE_ARRAY}
@@ -188,7 +189,7 @@ class ModalIdentifier(Node):
         # Named as diagnostic_updater names a task; the full name keeps it apart on the graph.
         st = {"level": max(level, 1 if skipped else 0),
               "name": f"{self.get_name()}: identifier", "message": text,
-              "hardware_id": self.get_fully_qualified_name(),
+              "hardware_id": self._settings.bridge_id or self.get_fully_qualified_name(),
               "values": [{"key": "windows", "value": str(self._windows)},
                          {"key": "next_window_end_ns", "value": "" if nxt is None else str(nxt)},
                          {"key": "skipped_windows", "value": " | ".join(skipped)}]}

@@ -199,6 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="identification window, s (without --identifier-config; default 600, "
                         "or a third of a shorter recording)")
     p.add_argument("--baseline", help="baseline file: levels from its per-mode limits")
+    p.add_argument("--history", metavar="FILE",
+                   help="also keep every judged window in this SQLite window history (created, "
+                        "or appended to: the same windows are not stored twice)")
     p.add_argument("--max-solve-rate", type=float, metavar="HZ",
                    help="solves per second of layout time (default: the config's "
                         "max_solve_rate_hz, as the node; 2 is enough for window statistics)")
@@ -262,6 +265,15 @@ def build_parser() -> argparse.ArgumentParser:
                            help="a known intervention (maintenance, a new sensor) at this "
                                 "time (s or ISO): the drift index and persistence restart "
                                 "(repeatable)")
+
+    p = sub.add_parser("history", help="a monitor's window history (history_file): summary, "
+                                       "trend plot, CSV")
+    p.add_argument("file", help="the SQLite history the node (history_file) or `monitor "
+                                "--history` wrote")
+    p.add_argument("--png", help="write the trend plot here")
+    p.add_argument("--csv", help="write every window here")
+    p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = sub.add_parser("call", help="call a std_srvs/Trigger service of a running node (what "
                                     "`ros2 service call NAME std_srvs/srv/Trigger` does)")
@@ -671,7 +683,7 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
                 bar.update(1)
                 yield m
         run = monitor_recording(args.bags, settings, ident, outputs=files[1], progress=stream,
-                                max_solve_rate_hz=args.max_solve_rate)
+                                max_solve_rate_hz=args.max_solve_rate, history=args.history)
     elapsed = time.perf_counter() - t0
     for bag in args.bags:
         _warn_damaged(bag, run.damaged, "judged")
@@ -903,6 +915,72 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_history(args: argparse.Namespace) -> int:
+    import math
+    import numpy as np
+    from bridge_modal.io.history import read_history
+    h = read_history(args.file)
+    n = h.end_s.size
+    levels = {lv: h.level.count(lv) for lv in ("OK", "WARN", "ERROR", "STALE") if lv in h.level}
+    found = np.sum(np.isfinite(h.frequency_hz), axis=0)
+    median = [float(np.nanmedian(h.frequency_hz[:, k])) if found[k] else math.nan
+              for k in range(h.frequency_hz.shape[1])]
+    last = {}
+    if h.span_change_percent.size:
+        ok = np.flatnonzero(np.isfinite(h.span_change_percent).any(axis=1))
+        if ok.size:
+            i = int(ok[-1])
+            last = {"window_end_s": float(h.end_s[i]),
+                    "ei_change_percent": [None if not math.isfinite(v) else float(v)
+                                          for v in h.span_change_percent[i]],
+                    "std_percent": [None if not math.isfinite(v) else float(v)
+                                    for v in h.span_std_percent[i]]}
+    if args.csv:
+        import csv
+        from pathlib import Path
+        Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
+        with open(args.csv, "w" if args.overwrite else "x", newline="") as fh:
+            w = csv.writer(fh)
+            m, s = h.frequency_hz.shape[1], h.span_change_percent.shape[1]
+            w.writerow(["window_start_s", "window_end_s", "temperature_c", "level"]
+                       + [f"compensated_hz_{k + 1}" for k in range(m)]
+                       + [f"z_{k + 1}" for k in range(m)]
+                       + [f"ei_change_percent_{j}" for j in range(s)]
+                       + [f"std_percent_{j}" for j in range(s)])
+            cell = lambda v: "" if not math.isfinite(v) else f"{v:.10g}"  # noqa: E731
+            for i in range(n):
+                w.writerow([f"{h.start_s[i]:.9f}", f"{h.end_s[i]:.9f}", cell(h.temperature_c[i]),
+                            h.level[i]] + [cell(v) for v in h.frequency_hz[i]]
+                           + [cell(v) for v in h.z[i]]
+                           + [cell(v) for v in h.span_change_percent[i]]
+                           + [cell(v) for v in h.span_std_percent[i]])
+    if args.png:
+        from bridge_modal.report import plot_history
+        plot_history(h, args.png, title=args.file)
+    doc = {"windows": n, "first_end_s": float(h.end_s[0]) if n else None,
+           "last_end_s": float(h.end_s[-1]) if n else None, "levels": levels,
+           "modes_found": [int(x) for x in found],
+           "median_compensated_hz": [None if not math.isfinite(v) else v for v in median],
+           "last_span_estimate": last, "bridge": h.bridge}
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    days = (h.end_s[-1] - h.end_s[0]) / 86400.0 if n > 1 else 0.0
+    print(f"{args.file}: {n} windows over {days:.2f} days; levels: "
+          + ", ".join(f"{k} {v}" for k, v in levels.items()))
+    for k, (c, f) in enumerate(zip(found, median), 1):
+        print(f"  mode {k}: found in {c} windows, median compensated "
+              + ("—" if not math.isfinite(f) else f"{f:.4f} Hz"))
+    if last:
+        print("  latest span estimate: " + ", ".join(
+            f"span {j}: " + ("—" if c is None else f"{c:+.2f} ± {sd:.2f} %")
+            for j, (c, sd) in enumerate(zip(last["ei_change_percent"], last["std_percent"]))))
+    for name in ("csv", "png"):
+        if getattr(args, name):
+            print(f"wrote {getattr(args, name)}")
+    return 0
+
+
 def _cmd_call(args: argparse.Namespace) -> int:
     from bridge_modal.ros.call import call_trigger
     ok, message = call_trigger(args.service, args.timeout)
@@ -1020,7 +1098,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "modes": _cmd_modes, "sweep": _cmd_sweep,
                 "simulate": _cmd_simulate, "identify": _cmd_identify,
                 "monitor": _cmd_monitor, "stack": _cmd_stack, "call": _cmd_call,
-                "lifecycle": _cmd_lifecycle,
+                "lifecycle": _cmd_lifecycle, "history": _cmd_history,
                 "baseline": _cmd_baseline}[args.command](args)
     except BridgeModalError as exc:
         sys.stderr.write(f"bridge-modal: error: {exc}\n")

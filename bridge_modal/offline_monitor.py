@@ -221,13 +221,16 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
                       identifier: IdentifierSettings, *,
                       outputs: str | os.PathLike | None = None,
                       progress: Callable[[Iterable], Iterable] | None = None,
-                      max_solve_rate_hz: float | None = None) -> MonitorRun:
+                      max_solve_rate_hz: float | None = None,
+                      history: str | os.PathLike | None = None) -> MonitorRun:
     """Run the identifier and the monitor over the recording ``paths`` (one or more MCAP
     bags, merged by log time); write what the nodes would publish to ``outputs`` (MCAP).
     ``max_solve_rate_hz``: the node's solve-rate cap (``monitoring.SolveSchedule``) on the
     recording's log time (default: the monitor config's ``max_solve_rate_hz``, as the node;
     0: every layout). Two a second moved the window predictions of bag 5 by ≤ 0.13 % and
-    those of docs/your-own-bridge.md by ≤ 0.02 % against every layout (10 a second)."""
+    those of docs/your-own-bridge.md by ≤ 0.02 % against every layout (10 a second).
+    ``history``: also keep every judged window in this SQLite window history (``io.history``;
+    appended to when it exists — the same windows are not stored twice)."""
     if max_solve_rate_hz is None:
         max_solve_rate_hz = settings.max_rate
     if not paths:
@@ -245,6 +248,14 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
             type_name, qos = TOPICS[topic]
             writer.add_topic(topic if topic.startswith("/") else "/" + topic, type_name, qos)
     monitor = OfflineMonitor(settings, writer, max_solve_rate_hz=max_solve_rate_hz)
+    if history:
+        from bridge_modal.io.history import HistoryWriter, WindowHistory
+        try:
+            monitor.meas.history = HistoryWriter(WindowHistory(history, settings.bridge))
+        except BaseException:
+            if writer is not None:
+                writer.close()
+            raise
     ident = WindowIdentifier(identifier)
     asm = identifier.assembler()
     wanted = set(identifier.sensors)
@@ -279,6 +290,8 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
     finally:
         if writer is not None:
             writer.close()
+        if monitor.meas.history is not None:
+            monitor.meas.history.history.close()
     if run.messages == 0:
         raise BridgeModalError(f"monitor: {str(paths[0])!r} holds no messages")
     run.skipped = list(asm.skipped)

@@ -253,3 +253,36 @@ def plot_control_chart(assessments: Sequence, baseline, path: str | os.PathLike,
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_history(h, path: str | os.PathLike, *, title: str = "") -> None:
+    """A PNG of a window history (``io.history.HistoryTable``): top, each mode's
+    traffic-compensated frequency relative to its median (%); bottom, each span's EI change
+    with its ±2σ band (%) — the trend over the months the file holds."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    t = (h.end_s - h.end_s[0]) / 86400.0 if h.end_s.size else h.end_s
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(12, 7), sharex=True)
+    for k in range(h.frequency_hz.shape[1]):
+        f = h.frequency_hz[:, k]
+        if np.isfinite(f).any():
+            ax1.plot(t, (f / np.nanmedian(f) - 1) * 100, ".", ms=3, label=f"mode {k + 1}")
+    ax1.set_ylabel("compensated − median (%)")
+    ax1.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
+    ax1.set_title(title or "window history")
+    for j in range(h.span_change_percent.shape[1]):
+        c, sd = h.span_change_percent[:, j], h.span_std_percent[:, j]
+        ok = np.isfinite(c) & np.isfinite(sd)
+        if ok.any():
+            line, = ax2.plot(t[ok], c[ok], lw=1.2, label=f"span {j}")
+            ax2.fill_between(t[ok], c[ok] - 2 * sd[ok], c[ok] + 2 * sd[ok],
+                             color=line.get_color(), alpha=0.2, lw=0)
+    ax2.axhline(0.0, color="0.4", lw=0.8)
+    ax2.set_ylabel("EI change (%), ±2σ")
+    ax2.set_xlabel("days since the first window")
+    ax2.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -218,10 +218,18 @@ def load_bag(path: str | os.PathLike, settings) -> WindowTable:
 
 def load_windows(paths: Sequence[str | os.PathLike], settings=None, **csv_options
                  ) -> WindowTable:
-    """Every input's windows, joined in time order (bags need ``settings``)."""
+    """Every input's windows, joined in time order: tracked or slot CSVs, window histories
+    (``io.history``) and bags (which need ``settings``)."""
     tables = []
+    from bridge_modal.io.history import is_history, read_history
     for p in paths:
-        if str(p).endswith(".mcap"):
+        if is_history(p):
+            # A monitor's window history: the traffic-compensated frequencies it judged.
+            h = read_history(p)
+            tables.append(WindowTable(h.end_s, h.frequency_hz, h.temperature_c,
+                                      tuple(range(1, h.frequency_hz.shape[1] + 1)), (),
+                                      str(p)))
+        elif str(p).endswith(".mcap"):
             if settings is None:
                 raise BridgeModalError(f"{str(p)!r}: a bag needs --config (the monitor's "
                                        "node config)")

@@ -59,7 +59,7 @@ DEFAULTS: dict[str, object] = {
     "baseline_file": "", "baseline_model": "temperature", "baseline_factors": 1,
     "false_alarm_days": 30.0, "alarm_persistence": [2, 3], "ewma_lambda": 0.1,
     "baseline_training_windows": 0,
-    "temperature_timeout_s": 3600.0, "bridge_id": "",
+    "temperature_timeout_s": 3600.0, "bridge_id": "", "history_file": "",
 }
 
 #: The longest measurement window the monitor keeps predictions for (s): two hours.
@@ -147,6 +147,10 @@ class MonitorSettings:
             raise BridgeModalError(f"bridge_id: expected printable text of at most 200 "
                                    f"characters, got {bid!r}")
         self.bridge_id = bid
+        hist = values["history_file"]
+        if not isinstance(hist, str):
+            raise BridgeModalError(f"history_file: expected a path, got {hist!r}")
+        self.history_file = hist
         self.temperature_timeout = num("temperature_timeout_s")
         persistence = values["alarm_persistence"]
         if not (isinstance(persistence, (list, tuple)) and len(persistence) == 2 and
@@ -736,6 +740,8 @@ class MeasurementState:
         # The identified windows judged lately (start ns, end ns, frequencies): a window that
         # comes again (a latched history, a second subscription) is judged once.
         self._judged: deque = deque(maxlen=64)
+        # Where each judged window is kept (``io.history.HistoryWriter``; None: nowhere).
+        self.history = None
 
     def age_s(self, now_s: float) -> float:
         """Age of the last paired measurement (s; inf before the first)."""
@@ -752,11 +758,11 @@ class MeasurementState:
         self.waiting = None
         if window is None or self.bare_hz is None:
             return
-        comp = self.compensated()
+        statuses = self._statuses()
+        comp = np.array([m.compensated_hz for m in statuses])
+        temperature = self.temperatures.window(window.start_s, window.end_s)
         if self.health is not None:
-            self.assessment = self.health.assess(window.end_s, comp,
-                                                 self.temperatures.window(window.start_s,
-                                                                          window.end_s))
+            self.assessment = self.health.assess(window.end_s, comp, temperature)
         if self.spans is None:
             self.spans = SpanTracker(self.settings.bridge, self.settings.modes)
         a, h = self.assessment, self.health
@@ -764,20 +770,36 @@ class MeasurementState:
             a.end_s == window.end_s and a.state == "MONITORING"
         self.spans.window(window.start_s, window.end_s, comp, self.bare_hz,
                           h.baseline if judged else None, a.expected_hz if judged else None)
+        if self.history is not None:
+            # The evidence kept (io.history): a store that fails is reported, and keeps what
+            # it could not write for the next window; the monitoring goes on.
+            problem = self.history.write(
+                window.start_s, window.end_s,
+                temperature.mean_c if temperature is not None else math.nan,
+                [m.measured_hz for m in statuses], list(self.compared_hz), list(self.bare_hz),
+                list(comp), a if a is not None and a.end_s == window.end_s else None,
+                self.spans.last if self.spans.last is not None and
+                self.spans.last.end_s == window.end_s else None)
+            if problem:
+                self.report("WARN", problem, "history")
+            else:
+                self.good("history")
 
     @property
     def span_estimate(self) -> SpanEstimate | None:
         """The latest per-span estimate (None before the first judged window)."""
         return self.spans.last if self.spans is not None else None
 
+    def _statuses(self) -> list:
+        s = self.settings
+        return compare(self.compared_hz, self.bare_hz, self.measured_hz, 0.0,
+                       warn_percent=s.warn, error_percent=s.error, timeout_s=math.inf,
+                       matched=self.matched)
+
     def compensated(self) -> np.ndarray:
         """The last paired measurement's traffic-compensated frequency per bare mode (Hz:
         measured × bare ÷ compared; NaN where no mode matched or it was traffic-split)."""
-        s = self.settings
-        st = compare(self.compared_hz, self.bare_hz, self.measured_hz, 0.0,
-                     warn_percent=s.warn, error_percent=s.error, timeout_s=math.inf,
-                     matched=self.matched)
-        return np.array([m.compensated_hz for m in st])
+        return np.array([m.compensated_hz for m in self._statuses()])
 
     def temperature(self, stamp_s: float, value_c: float, sensor: str = "") -> None:
         """A temperature reading (stamp s, °C); BridgeModalError (nothing kept) if it is not
@@ -871,6 +893,7 @@ class MeasurementState:
         new.compared_hz, new.window, new.waiting = self.compared_hz, self.window, self.waiting
         new.matched = self.matched
         new._judged = self._judged
+        new.history = self.history
         new.problem, new.problem_level = self.problem, self.problem_level
         new.problem_source = self.problem_source
         if self.spans is not None and self.spans.bridge == settings.bridge and \

@@ -64,7 +64,7 @@ from bridge_modal.ros.recorder import Recorder
 
 NODE_NAME = "bridge_modal_monitor"
 #: Parameters that can only be given at start (files the node opens once).
-READ_ONLY = ("record_path", "baseline_file", "bridge_id")
+READ_ONLY = ("record_path", "baseline_file", "bridge_id", "history_file")
 #: History kept for vehicle announcements (one message per vehicle is common): a late joiner
 #: gets up to this many from a transient-local publisher that holds them.
 PARAMETERS_DEPTH = 5000
@@ -107,6 +107,9 @@ PARAMETERS = (
      "> 0: with no baseline, train at start and fit after this many windows"),
     ("temperature_timeout_s", Parameter.Type.DOUBLE,
      "a temperature sensor silent this long before a window's end is stale, s"),
+    ("history_file", Parameter.Type.STRING,
+     "every judged window kept in this SQLite file, one per bridge (empty: off; set at "
+     "start)"),
     ("bridge_id", Parameter.Type.STRING,
      "the bridge's id: hardware_id of every /diagnostics status (empty: the node's full "
      "name; set at start)"),
@@ -182,9 +185,20 @@ class MonitorWork:
                 self.get_logger().warning(text)
             elif text:
                 self.get_logger().info(text)
+        history, history_problem = None, ""
+        if settings.history_file:
+            from bridge_modal.io.history import HistoryWriter, WindowHistory
+            try:
+                history = HistoryWriter(WindowHistory(settings.history_file, settings.bridge))
+            except (BridgeModalError, OSError) as exc:
+                history_problem = f"{exc}; monitoring goes on without a history"
+                self.get_logger().error(history_problem)
         with self._lock:
             self._settings = settings
             self._meas = MeasurementState(settings, health)
+            self._meas.history = history
+            if history_problem:
+                self._meas.report("ERROR", history_problem, "history")
             self._reset_state(settings)
             # Layout stamps in integer ns (exact).
             self._pending: tuple[int, object] | None = None
@@ -298,7 +312,14 @@ class MonitorWork:
             self._recorder.close()
             self._recorder = None
 
+    def _close_history(self) -> None:
+        meas = getattr(self, "_meas", None)
+        if meas is not None and meas.history is not None:
+            meas.history.history.close()
+            meas.history = None
+
     def _release(self) -> None:
+        self._close_history()
         with self._lock:
             self._settings = self._meas = self._prediction = None
             self._traffic = self._predictor = self._schedule = None
@@ -631,6 +652,7 @@ class ModalMonitor(MonitorWork, Node):
 
     def destroy_node(self) -> None:
         self._deactivate()
+        self._close_history()
         super().destroy_node()
 
 

@@ -1,0 +1,182 @@
+"""The window history (io/history.py): one SQLite file per bridge, one transaction per window,
+rows only added, foreign files left byte for byte; read back by plain SQL (an independent
+reader), by the baseline fit and by `bridge-modal history`; written by the node over DDS."""
+
+from __future__ import annotations
+
+import json
+import math
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bridge_modal.core.model import Bridge
+from bridge_modal.errors import BridgeModalError
+from bridge_modal.io.history import (HistoryWriter, WindowHistory, WindowRecord, read_history)
+
+BRIDGE = Bridge((25.0, 30.0, 25.0), 7.9586e10, 2.0e4)
+CLI = Path(sys.executable).parent / "bridge-modal"
+
+
+def record(i: int, f=(4.2, 6.2, 7.9), T=10.0, spans=(0.1, -0.2, 0.3)) -> WindowRecord:
+    n = len(f)
+    return WindowRecord(i * 600_000_000_000, (i + 1) * 600_000_000_000, T, "OK", "MONITORING",
+                        tuple(f), tuple(f), tuple(f), tuple(x * (1 + 1e-3 * i) for x in f),
+                        (0.001,) * n, (0.5,) * n, ("OK",) * n, tuple(spans), (0.4,) * 3,
+                        (0.25,) * 3, "none")
+
+
+def test_windows_round_trip_once_each_and_are_only_ever_added(tmp_path):
+    path = tmp_path / "h.sqlite"
+    h = WindowHistory(path, BRIDGE)
+    assert [h.append(record(i)) for i in range(3)] == [True] * 3
+    assert h.append(record(1)) is False                  # the same window again: once
+    h.close()
+    # An independent reader: plain SQL.
+    con = sqlite3.connect(path)
+    assert con.execute("SELECT count(*) FROM windows").fetchone() == (3,)
+    assert con.execute("SELECT compensated_hz FROM modes m JOIN windows w ON m.window_id = "
+                       "w.id WHERE w.end_ns = ? AND m.mode = 2",
+                       (2 * 600_000_000_000,)).fetchone()[0] == pytest.approx(6.2 * 1.001)
+    before = con.execute("SELECT * FROM modes ORDER BY window_id, mode").fetchall()
+    con.close()
+    # Reopened (a restart): appended to, earlier rows untouched.
+    h = WindowHistory(path, BRIDGE)
+    assert h.append(record(7, T=math.nan))
+    h.close()
+    con = sqlite3.connect(path)
+    rows = con.execute("SELECT * FROM modes ORDER BY window_id, mode").fetchall()
+    assert rows[:len(before)] == before and len(rows) == len(before) + 3
+    assert con.execute("SELECT temperature_c FROM windows WHERE end_ns = ?",
+                       (8 * 600_000_000_000,)).fetchone() == (None,)
+    con.close()
+    t = read_history(path)
+    assert t.end_s.tolist() == [600.0, 1200.0, 1800.0, 4800.0]
+    assert t.frequency_hz.shape == (4, 3) and math.isnan(t.temperature_c[-1])
+    assert t.span_change_percent[0].tolist() == [0.1, -0.2, 0.3]
+
+
+def test_a_window_is_all_or_nothing(tmp_path):
+    path = tmp_path / "h.sqlite"
+    h = WindowHistory(path, BRIDGE)
+    h.append(record(0))
+    bad = record(1, spans=(0.1, 0.2, 0.3))
+    bad = WindowRecord(**{**bad.__dict__, "span_std_percent": (0.4,)})   # fails mid-window
+    with pytest.raises(IndexError):
+        h.append(bad)
+    h.close()
+    con = sqlite3.connect(path)
+    assert con.execute("SELECT count(*) FROM windows").fetchone() == (1,)
+    assert con.execute("SELECT count(*) FROM modes").fetchone() == (3,)
+    assert con.execute("SELECT count(*) FROM spans").fetchone() == (3,)
+    con.close()
+
+
+@pytest.mark.parametrize("kind", ["text", "other_sqlite", "other_bridge", "directory"])
+def test_a_foreign_or_corrupt_file_is_one_line_and_left_as_it_is(tmp_path, kind):
+    path = tmp_path / "h.sqlite"
+    if kind == "text":
+        path.write_text("window_end_s,f\n1,2\n")
+    elif kind == "other_sqlite":
+        con = sqlite3.connect(path)
+        con.execute("CREATE TABLE notes (x TEXT)")
+        con.commit()
+        con.close()
+    elif kind == "other_bridge":
+        WindowHistory(path, Bridge((30.0,), 1e10, 1e4)).close()
+    else:
+        path.mkdir()
+    before = None if kind == "directory" else path.read_bytes()
+    with pytest.raises(BridgeModalError) as exc:
+        WindowHistory(path, BRIDGE)
+    assert "\n" not in str(exc.value) and str(path) in str(exc.value)
+    assert ("left as it is" in str(exc.value))
+    if before is not None:
+        assert path.read_bytes() == before
+    r = subprocess.run([str(CLI), "history", str(path)], capture_output=True, text=True)
+    if kind == "other_bridge":
+        assert r.returncode == 0 and "0 windows" in r.stdout    # a history: any bridge's reads
+    else:
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    if before is not None:
+        assert path.read_bytes() == before
+
+
+def test_a_failing_store_keeps_the_windows_and_writes_them_when_it_comes_back(tmp_path):
+    path = tmp_path / "h.sqlite"
+    w = HistoryWriter(WindowHistory(path, BRIDGE))
+    f = [4.2, 6.2, 7.9]
+    assert w.write(0.0, 600.0, 10.0, f, f, f, f) == ""
+    w.history.close()                                 # the disk goes away
+    problem = w.write(600.0, 1200.0, 10.0, f, f, f, f)
+    assert "not written" in problem and "1 window(s) kept" in problem
+    problem = w.write(1200.0, 1800.0, 10.0, f, f, f, f)
+    assert "2 window(s) kept" in problem
+    w.history = WindowHistory(path, BRIDGE)           # back
+    assert w.write(1800.0, 2400.0, 10.0, f, f, f, f) == "" and not w.pending
+    assert read_history(path).end_s.tolist() == [600.0, 1200.0, 1800.0, 2400.0]
+
+
+def test_a_baseline_is_fitted_from_a_history_and_the_cli_summarises_it(tmp_path):
+    rng = np.random.default_rng(2)
+    path = tmp_path / "h.sqlite"
+    h = WindowHistory(path, BRIDGE)
+    T = 10 + 8 * np.sin(np.arange(200) / 20)
+    for i in range(200):
+        f = np.array([4.2, 6.2, 7.9]) * (1 - 0.002 * (T[i] - 10)) * (1 + rng.normal(0, 5e-4, 3))
+        h.append(WindowRecord(i * 600_000_000_000, (i + 1) * 600_000_000_000, float(T[i]),
+                              "STALE", "", tuple(f), tuple(f), (4.2, 6.2, 7.9), tuple(f),
+                              (math.nan,) * 3, (math.nan,) * 3, ("STALE",) * 3))
+    h.close()
+    r = subprocess.run([str(CLI), "baseline", "fit", str(path), "--out",
+                        str(tmp_path / "b.json"), "--json"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    b = json.loads((tmp_path / "b.json").read_text())["baseline"]
+    slopes = np.array([c[1] for c in b["coefficients"]])
+    assert np.allclose(slopes, -0.002 * np.array([4.2, 6.2, 7.9]), rtol=0.1)   # the truth
+    r = subprocess.run([str(CLI), "history", str(path), "--json", "--png",
+                        str(tmp_path / "h.png")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["windows"] == 200 and doc["modes_found"] == [200, 200, 200]
+    assert doc["bridge"]["spans"] == [25.0, 30.0, 25.0]
+    assert (tmp_path / "h.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_node_keeps_every_judged_window_and_refuses_a_foreign_file(tmp_path):
+    pytest.importorskip("rclpy")
+    from test_health_node import BARE, HealthHarness, healthy_hz
+    path = tmp_path / "h.sqlite"
+    rng = np.random.default_rng(4)
+    h = HealthHarness(history_file=str(path), baseline_file=str(tmp_path / "b.json"))
+    try:
+        h.send_layout([], [], stamp=1_780_300_000.0)
+        h.wait_prediction(BARE)
+        for i in range(3):
+            h.send_window(i, healthy_hz(10.0, rng), 10.0)
+    finally:
+        h.close()
+    con = sqlite3.connect(path)
+    assert con.execute("SELECT count(*) FROM windows").fetchone() == (3,)
+    got = [r[0] for r in con.execute("SELECT bare_hz FROM modes m JOIN windows w ON "
+                                     "m.window_id = w.id WHERE w.id = 1 ORDER BY mode")]
+    con.close()
+    assert np.allclose(got, BARE, rtol=1e-12)
+    foreign = tmp_path / "notes.sqlite"
+    foreign.write_bytes(b"SQLite format 3\x00" + b"\x00" * 200)
+    before = foreign.read_bytes()
+    h = HealthHarness(history_file=str(foreign))
+    try:
+        h.send_layout([], [], stamp=1_780_300_000.0)
+        h.wait_prediction(BARE)
+        assert h.spin_until(lambda: h.solver_status() is not None and
+                            "monitoring goes on without a history" in h.solver_status().message,
+                            10), h.solver_status()
+        assert h.solver_status().level == bytes([2])
+    finally:
+        h.close()
+    assert foreign.read_bytes() == before

@@ -60,19 +60,20 @@ def recording(path: Path, minutes: float, seed: int, span: int | None, loss: flo
     return path
 
 
-def judge(bag: Path, baseline_file: str | None):
+def judge(bag: Path, baseline_file: str | None, traffic_aware: bool = True):
     settings = load_monitor_settings(CONFIG)
     if baseline_file:
         settings.health = replace(settings.health, baseline_file=baseline_file)
     ident = identifier_from_recording([bag], settings, window_s=WINDOW_S)
     ident = IdentifierSettings({**ident.values, "window_overlap": 0.0})
-    return monitor_recording([bag], settings, ident, max_solve_rate_hz=2.0)
+    return monitor_recording([bag], settings, ident, max_solve_rate_hz=2.0,
+                             traffic_aware=traffic_aware)
 
 
 def case(job) -> dict:
-    name, minutes, seed, span, loss, folder, baseline_file = job
+    name, minutes, seed, span, loss, folder, baseline_file, aware = job
     bag = recording(Path(folder) / f"{name}.mcap", minutes, seed, span, loss)
-    run = judge(bag, baseline_file)
+    run = judge(bag, baseline_file, aware)
     out = {"name": name, "span": span}
     if baseline_file is None:
         # The training run: each window's compensated frequency per bare mode.
@@ -104,9 +105,12 @@ def main(argv=None) -> int:
     ap.add_argument("--minutes", type=float, default=60.0)
     ap.add_argument("--loss", type=float, default=0.02)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--whole-windows", action="store_true",
+                    help="identify whole windows (as before the traffic-aware identification)")
     a = ap.parse_args(argv)
+    aware = not a.whole_windows
     with tempfile.TemporaryDirectory() as folder:
-        train = case(("training", a.minutes, 11, None, 0.0, folder, None))
+        train = case(("training", a.minutes, 11, None, 0.0, folder, None, aware))
         F = np.array(train["F"])
         keep = [j for j in range(F.shape[1]) if np.isfinite(F[:, j]).sum() >= 12]
         base = fit_baseline(TrainingSet.of(train["t"], F[:, keep], None,
@@ -117,13 +121,14 @@ def main(argv=None) -> int:
         print(f"baseline: mean model from {len(train['t'])} windows of {WINDOW_S:g} s "
               f"(modes {list(base.modes)}, found {list(base.found)}); residual σ per mode "
               + ", ".join(f"{x:.2f} %" for x in sd))
-        jobs = [("healthy", a.minutes, 12, None, a.loss, folder, bfile)] + [
-            (f"span {s} −{100 * a.loss:g} %", a.minutes, 12, s, a.loss, folder, bfile)
+        jobs = [("healthy", a.minutes, 12, None, a.loss, folder, bfile, aware)] + [
+            (f"span {s} −{100 * a.loss:g} %", a.minutes, 12, s, a.loss, folder, bfile, aware)
             for s in range(3)]
         with ProcessPoolExecutor(a.jobs) as ex:
             rows = list(ex.map(case, jobs))
     print(f"\n{a.minutes:g} min of flowing traffic per case, windows of {WINDOW_S:g} s; the "
-          "damage from the start")
+          "damage from the start; "
+          + ("traffic-aware identification (the empty deck)" if aware else "whole windows"))
     print(f"{'case':<14} {'attribution':<11} {'named':<8} {'one span (%)':>14} "
           f"{'per span (%) ± σ':<40} {'named for good':>15} {'wrong calls':>12}")
     for r in rows:

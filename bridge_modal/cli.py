@@ -199,6 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="identification window, s (without --identifier-config; default 600, "
                         "or a third of a shorter recording)")
     p.add_argument("--baseline", help="baseline file: levels from its per-mode limits")
+    p.add_argument("--whole-windows", action="store_true",
+                   help="identify every window whole (default: from the samples when the "
+                        "recorded traffic left the deck empty, when there are enough)")
     p.add_argument("--history", metavar="FILE",
                    help="also keep every judged window in this SQLite window history (created, "
                         "or appended to: the same windows are not stored twice)")
@@ -683,7 +686,8 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
                 bar.update(1)
                 yield m
         run = monitor_recording(args.bags, settings, ident, outputs=files[1], progress=stream,
-                                max_solve_rate_hz=args.max_solve_rate, history=args.history)
+                                max_solve_rate_hz=args.max_solve_rate, history=args.history,
+                                traffic_aware=not args.whole_windows)
     elapsed = time.perf_counter() - t0
     for bag in args.bags:
         _warn_damaged(bag, run.damaged, "judged")

@@ -46,7 +46,8 @@ _SHORT = 3
 
 WINDOW_FIELDS = ("window_start_s", "window_end_s", "mode", "bare_hz", "predicted_hz",
                  "predicted_min_hz", "predicted_max_hz", "identified_hz", "std_hz",
-                 "damping_ratio", "mac", "error_percent", "compensated_hz", "level", "reason")
+                 "damping_ratio", "mac", "error_percent", "compensated_hz", "level", "reason",
+                 "segments")
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,8 @@ class WindowMode:
         compensated_hz: identified × bare ÷ predicted, the traffic-free figure to trend (Hz).
         level: OK, WARN, ERROR or STALE (with a baseline: its per-mode alarm level).
         reason: why a mode is STALE, or what its level means against a baseline.
+        segments: which part of the window was identified ("empty deck: …", "whole
+            window …"; "" when the traffic was not used).
     """
 
     window_start_s: float
@@ -85,6 +88,7 @@ class WindowMode:
     compensated_hz: float
     level: str
     reason: str
+    segments: str = ""
 
 
 @dataclass(frozen=True)
@@ -222,7 +226,8 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
                       outputs: str | os.PathLike | None = None,
                       progress: Callable[[Iterable], Iterable] | None = None,
                       max_solve_rate_hz: float | None = None,
-                      history: str | os.PathLike | None = None) -> MonitorRun:
+                      history: str | os.PathLike | None = None,
+                      traffic_aware: bool = True) -> MonitorRun:
     """Run the identifier and the monitor over the recording ``paths`` (one or more MCAP
     bags, merged by log time); write what the nodes would publish to ``outputs`` (MCAP).
     ``max_solve_rate_hz``: the node's solve-rate cap (``monitoring.SolveSchedule``) on the
@@ -230,7 +235,9 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
     0: every layout). Two a second moved the window predictions of bag 5 by ≤ 0.13 % and
     those of docs/your-own-bridge.md by ≤ 0.02 % against every layout (10 a second).
     ``history``: also keep every judged window in this SQLite window history (``io.history``;
-    appended to when it exists — the same windows are not stored twice)."""
+    appended to when it exists — the same windows are not stored twice). ``traffic_aware``:
+    identify each window from the samples when the recording's traffic left the deck empty,
+    when there are enough of them (``oma/quiet.py``), else from the whole window."""
     if max_solve_rate_hz is None:
         max_solve_rate_hz = settings.max_rate
     if not paths:
@@ -277,7 +284,8 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
                 nxt = asm.next_end_ns
                 if nxt is not None and s[0] >= nxt:
                     for w in asm.ready():
-                        _judge(run, monitor, ident, w, m.log_time_ns, modes, writer)
+                        _judge(run, monitor, ident, w, m.log_time_ns, modes, writer,
+                               traffic_aware)
                 continue
             kind = topic_kind(m.topic, m.type_name)
             if kind in ("measured", "identified"):
@@ -312,8 +320,11 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
 
 
 def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w: Window,
-           now_ns: int, modes: int, writer: BagWriter | None) -> None:
-    """Identify window ``w`` and hand it to the monitor as the node's message at ``now_ns``."""
+           now_ns: int, modes: int, writer: BagWriter | None, traffic_aware: bool = True
+           ) -> None:
+    """Identify window ``w`` and hand it to the monitor as the node's message at ``now_ns``
+    (``traffic_aware``: from the empty-deck samples when there are enough, see
+    ``WindowIdentifier.identify``)."""
     run.windows += 1
     t0 = run.t0_ns
     ws, we = (w.start_ns - t0) * 1e-9, (w.end_ns - t0) * 1e-9
@@ -324,8 +335,10 @@ def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w:
             run.rows.append(WindowMode(ws, we, k + 1, bare[k], *(math.nan,) * 9, "STALE",
                                        reason))
 
+    occupied = monitor.occupancy.mask(w.start_ns, ident.settings.fs, w.acc.shape[0]) \
+        if traffic_aware and ident.settings.traffic_aware else None
     try:
-        result = ident.identify(w, IDENTIFIER_PREFIX)
+        result = ident.identify(w, IDENTIFIER_PREFIX, occupied)
     except Exception as exc:  # noqa: BLE001 - one bad window must not end the run
         text = f"window {ws:.1f}…{we:.1f} s not identified: {exc}"
         run.failed.append(text)
@@ -349,6 +362,8 @@ def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w:
         return
     meas = monitor.meas
     win = meas.window
+    segments = next((v["value"] for v in result.statuses[0]["values"]
+                     if v["key"] == "segments"), "")
     a = meas.assessment if meas.health is not None else None
     est = meas.span_estimate
     if est is not None and (not run.spans or run.spans[-1] is not est):
@@ -374,7 +389,7 @@ def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w:
             win.max_hz[k] if win is not None and k < len(win.max_hz) else math.nan,
             st.measured_hz, md.frequency_std_hz if md else math.nan,
             md.damping_ratio if md else math.nan, mac, st.deviation_percent,
-            st.compensated_hz, level, reason))
+            st.compensated_hz, level, reason, segments))
 
 
 def write_windows_csv(rows: Sequence[WindowMode], path: str | os.PathLike) -> None:

@@ -25,7 +25,9 @@ from bridge_modal.monitoring import (MeasurementState, MonitorSettings, Predicti
                                      SolveSchedule, TrafficState, compare,
                                      diagnostics_report, validate_measured)
 from bridge_modal.monitoring.health import HealthMonitor, open_health
-from bridge_modal.monitoring.state import stamp_ns
+from bridge_modal.monitoring.identifier import DeckOccupancy
+from bridge_modal.monitoring.state import MAX_WINDOW_S, stamp_ns
+from bridge_modal.core.layout import build_layout
 from bridge_modal.report import Row
 
 #: The replayed monitor's node name and full name (its statuses' name prefix and default
@@ -102,6 +104,8 @@ class OfflineMonitor:
             if level != "OK":
                 self.result.problems.append(text)
         self.meas = MeasurementState(settings, health)
+        # When a vehicle was on the deck: for traffic-aware identification (offline_monitor).
+        self.occupancy = DeckOccupancy(keep_s=MAX_WINDOW_S)
         self.last_layout: tuple[list, list, float] | None = None
         self.t0_ns: int | None = None
         self._writer = writer
@@ -159,6 +163,7 @@ class OfflineMonitor:
         elif kind == "positions":
             stamp = stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
             self.last_layout = (list(msg.name), list(msg.position), stamp)
+            self.occupancy.add(stamp, self._occupied(list(msg.name), list(msg.position)))
             if self._schedule is None:
                 self._solve(*self.last_layout, m.log_time_ns)
                 return
@@ -207,6 +212,16 @@ class OfflineMonitor:
             if self.meas.plain(f, m.log_time_ns * 1e-9, layout_s, self.prediction,
                                solve_pending=False):
                 self._emit("measurement", m.log_time_ns)
+
+    def _occupied(self, names: list, positions: list) -> bool:
+        """Whether a layout puts any vehicle on the deck (a vehicle the monitor cannot model
+        yet counts as on it: the deck is empty only when that is known)."""
+        if not names:
+            return False
+        try:
+            return bool(build_layout(self.traffic.scenario(names, positions)).vehicles)
+        except BridgeModalError:
+            return True
 
     def _solve(self, names: list, positions: list, layout_ns: int, t_ns: int,
                retry: bool = False) -> None:

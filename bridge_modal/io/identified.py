@@ -67,11 +67,12 @@ def identified_statuses(prefix: str, start_ns: int, end_ns: int, modes: Sequence
                         problems: Sequence[str] = (),
                         positions_m: Sequence[float] = (),
                         excitation: Sequence[float] = (),
-                        excitation_block_s: float = 0.0) -> list[dict]:
+                        excitation_block_s: float = 0.0, segments: str = "") -> list[dict]:
     """Statuses of one window (dicts with the fields of DiagnosticStatus; ``modes`` are
     :class:`~bridge_modal.oma.IdentifiedMode`, their shapes at ``sensors``, which stand at
     ``positions_m``; ``excitation``: the response's mean square per block of
-    ``excitation_block_s`` from the window's start, ``oma.excitation_profile``)."""
+    ``excitation_block_s`` from the window's start, ``oma.excitation_profile``; ``segments``:
+    which part of the window was identified, in words)."""
     level = 1 if problems else 0
     text = "; ".join(problems) if problems else f"{len(modes)} mode(s) identified"
     window = [("window_start_ns", str(int(start_ns))), ("window_end_ns", str(int(end_ns))),
@@ -79,6 +80,8 @@ def identified_statuses(prefix: str, start_ns: int, end_ns: int, modes: Sequence
               ("sample_rate_hz", _fmt(sample_rate_hz)), ("sensors", ",".join(sensors)),
               ("sensor_positions_m", ",".join(_fmt(float(x)) for x in positions_m)),
               ("modes", str(len(modes)))]
+    if segments:
+        window.append(("segments", segments))
     if len(excitation):
         window += [("excitation_block_s", _fmt(float(excitation_block_s))),
                    ("excitation_ms2", ",".join(f"{float(v):.4g}" for v in excitation))]

@@ -21,6 +21,8 @@ import math
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
+import numpy as np
+
 from bridge_modal.core.model import Bridge, Scenario
 from bridge_modal.core.results import deflections_at
 from bridge_modal.errors import BridgeModalError
@@ -28,6 +30,7 @@ from bridge_modal.io.identified import identified_statuses
 from bridge_modal.io.plausible import check_bridge
 from bridge_modal.oma import Guide, IdentifiedMode, excitation_profile, identify
 from bridge_modal.oma.excitation import BLOCK_S as EXCITATION_BLOCK_S
+from bridge_modal.oma.quiet import quiet_samples, runs
 from bridge_modal.oma.windowing import Window, WindowAssembler
 from bridge_modal.solver import solve
 
@@ -51,6 +54,10 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "modes": (5, "bare modes the model guides (with a bridge)"),
     "bridge_id": ("", "the bridge's id: hardware_id of the /diagnostics status (empty: the "
                       "node's full name; set at start)"),
+    "traffic_aware": (True, "with a bridge: identify from the samples when traffic/"
+                            "vehicle_positions left the deck empty, when there are enough"),
+    "vehicle_length_m": (20.0, "traffic-aware: the wheelbase assumed for a vehicle whose own "
+                               "was not announced on traffic/vehicle_parameters, m"),
 }
 #: Parameters fixed once the node runs.
 READ_ONLY = ("sensors", "sensor_positions_m", "bridge.spans", "bridge.flexural_rigidity",
@@ -114,6 +121,11 @@ class IdentifierSettings:
             raise BridgeModalError(f"max_order: must be an integer in 2…400, got "
                                    f"{v['max_order']!r}")
         self.silence_s = num("silence_timeout_s", 0.0, 86400.0)
+        if not isinstance(v["traffic_aware"], bool):
+            raise BridgeModalError(f"traffic_aware: expected true or false, got "
+                                   f"{v['traffic_aware']!r}")
+        self.traffic_aware = v["traffic_aware"]
+        self.vehicle_length = num("vehicle_length_m", 0.0, 100.0)
         keys = ("bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length")
         given = [k for k in keys if v[k] is not None and len(v[k])]
         self.bridge: Bridge | None = None
@@ -188,18 +200,87 @@ class WindowIdentifier:
         self.model = (BareModel(settings.bridge, settings.modes)
                       if settings.bridge is not None else None)
 
-    def identify(self, w: Window, prefix: str) -> WindowResult:
+    def identify(self, w: Window, prefix: str, occupied: np.ndarray | None = None
+                 ) -> WindowResult:
         """Identify window ``w`` and give its statuses under ``prefix`` (the node's name).
-        Raises BridgeModalError (or numpy/scipy's errors on a degenerate window)."""
+        ``occupied``: per sample of the window, whether a vehicle was on the deck (from the
+        traffic; None: not known). When the deck was empty long enough (``quiet_enough``),
+        only those samples are identified — the bare bridge, free of the traffic's blur
+        (``oma/quiet.py``) — and the excitation weights are zero wherever a vehicle was on, so
+        that the monitor's window prediction is the bare bridge's too. Raises
+        BridgeModalError (or numpy/scipy's errors on a degenerate window)."""
         s = self.settings
         pos = dict(zip(s.sensors, s.positions))
         positions = [pos[n] for n in w.sensors]
-        modes = identify(w.acc, s.fs, f_min_hz=s.f_min, f_max_hz=s.f_max,
+        acc, segments, keep = w.acc, "", None
+        if occupied is not None:
+            keep = quiet_samples(occupied, s.fs)
+            quiet_s, window_s = keep.sum() / s.fs, acc.shape[0] / s.fs
+            if quiet_s >= quiet_enough_s(window_s):
+                acc = acc[keep]
+                segments = (f"empty deck: {quiet_s:.0f} s of {window_s:.0f} s in "
+                            f"{runs(keep)} segment(s)")
+            else:
+                segments = (f"whole window (the deck was empty {quiet_s:.0f} s of "
+                            f"{window_s:.0f} s: too little alone)")
+                keep = None
+        modes = identify(acc, s.fs, f_min_hz=s.f_min, f_max_hz=s.f_max,
                          max_order=s.max_order,
                          guide=self.model.guide(positions) if self.model else None)
         # How hard the deck rang, second by second: the monitor weights its prediction by it
-        # (see oma/excitation.py).
+        # (see oma/excitation.py). Identified from the empty deck alone, only the seconds
+        # wholly empty weigh.
         profile = excitation_profile(w.acc, s.fs, f_min_hz=s.f_min, f_max_hz=s.f_max)
+        if keep is not None:
+            n = max(1, int(round(EXCITATION_BLOCK_S * s.fs)))
+            starts = np.arange(0, keep.size, n)
+            whole = np.minimum.reduceat(keep.astype(np.int8), starts).astype(bool)
+            profile = np.where(whole, profile, 0.0)
         statuses = identified_statuses(prefix, w.start_ns, w.end_ns, modes, w.sensors, s.fs,
-                                       w.problems, positions, profile, EXCITATION_BLOCK_S)
+                                       w.problems, positions, profile, EXCITATION_BLOCK_S,
+                                       segments)
         return WindowResult(w, tuple(modes), statuses)
+
+
+def quiet_enough_s(window_s: float) -> float:
+    """Empty-deck time a window needs to be identified from it alone (s): a fifth of the
+    window, and at least 30 s (SSI needs many periods of the lowest mode) — or the whole of
+    most (95 %) of a shorter window."""
+    return min(0.95 * float(window_s), max(30.0, 0.2 * window_s))
+
+
+class DeckOccupancy:
+    """When a vehicle was on the deck, from the traffic layouts (stamp time, ns): between
+    two layouts the deck counts as occupied if it was at either (a vehicle entering between
+    them is on at the second). Layouts older than ``keep_s`` are forgotten."""
+
+    def __init__(self, keep_s: float = 7200.0):
+        from collections import deque
+        self._t: deque = deque()
+        self._on: deque = deque()
+        self._keep_ns = int(keep_s * 1e9)
+
+    def add(self, stamp_ns: int, occupied: bool) -> None:
+        """One layout: at ``stamp_ns``, whether any vehicle was on the deck."""
+        if self._t and stamp_ns < self._t[-1]:
+            return                      # out of order: the timeline stays monotonic
+        self._t.append(int(stamp_ns))
+        self._on.append(bool(occupied))
+        while len(self._t) > 2 and self._t[1] < stamp_ns - self._keep_ns:
+            self._t.popleft()
+            self._on.popleft()
+
+    def mask(self, start_ns: int, sample_rate_hz: float, n: int) -> np.ndarray | None:
+        """Per sample of a window starting at ``start_ns`` with ``n`` samples, whether the
+        deck was occupied; None when no layout came before the window began, or none after
+        it ended (not known)."""
+        if not self._t:
+            return None
+        t = np.asarray(self._t, np.int64)
+        on = np.asarray(self._on, bool)
+        ts = start_ns + np.round(np.arange(n) * (1e9 / sample_rate_hz)).astype(np.int64)
+        if t[0] > ts[0] or t[-1] < ts[-1]:
+            return None
+        i = np.searchsorted(t, ts, side="right") - 1
+        nxt = np.minimum(i + 1, t.size - 1)
+        return on[i] | on[nxt]

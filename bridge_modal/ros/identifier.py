@@ -25,6 +25,7 @@ Topics (relative names; one node per bridge):
 
 from __future__ import annotations
 
+import math
 import threading
 from typing import Sequence
 
@@ -35,13 +36,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import Imu
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import imu_sample
 from bridge_modal.monitoring.identifier import PARAMETERS as IDENTIFIER_PARAMETERS
-from bridge_modal.monitoring.identifier import (READ_ONLY, IdentifierSettings,
+from bridge_modal.monitoring.identifier import (READ_ONLY, DeckOccupancy, IdentifierSettings,
                                                 WindowIdentifier)
 from bridge_modal.oma.windowing import NS, Window
 from bridge_modal.ros.messages import status_message
@@ -53,7 +54,7 @@ IDENTIFIED_QOS = QoSProfile(depth=IDENTIFIED_HISTORY, reliability=ReliabilityPol
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 _TYPES = {"sensors": Parameter.Type.STRING_ARRAY, "sensor_positions_m": Parameter.Type.DOUBLE_ARRAY,
           "max_order": Parameter.Type.INTEGER, "modes": Parameter.Type.INTEGER,
-          "bridge_id": Parameter.Type.STRING,
+          "bridge_id": Parameter.Type.STRING, "traffic_aware": Parameter.Type.BOOL,
           "bridge.spans": Parameter.Type.DOUBLE_ARRAY,
           "bridge.flexural_rigidity": Parameter.Type.DOUBLE_ARRAY,
           "bridge.mass_per_length": Parameter.Type.DOUBLE_ARRAY}
@@ -92,6 +93,21 @@ class ModalIdentifier(Node):
             self.create_subscription(Imu, f"sensors/{name}/imu",
                                      lambda data, n=name: self._on_imu_cdr(n, data), qos,
                                      raw=True)
+        # Traffic-aware identification: when the deck was empty (with a bridge to say where
+        # the deck is). Positions as the monitor hears them (best effort hears both kinds of
+        # publisher); wheelbases from the announcements, latched or not.
+        self._occupancy = DeckOccupancy(keep_s=4 * self._settings.window_s + 60.0)
+        self._wheelbase: dict[str, float] = {}
+        if self._settings.bridge is not None:
+            self.create_subscription(JointState, "traffic/vehicle_positions",
+                                     self._on_positions,
+                                     QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
+                                                history=HistoryPolicy.KEEP_LAST, depth=100))
+            for durability in (DurabilityPolicy.TRANSIENT_LOCAL, DurabilityPolicy.VOLATILE):
+                self.create_subscription(
+                    DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
+                    QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=durability,
+                               history=HistoryPolicy.KEEP_LAST, depth=5000))
         self._pub_f = self.create_publisher(Float64MultiArray, "modal/measured_frequencies", 10)
         # One precious message per window: reliable, and latched for the last IDENTIFIED_HISTORY
         # windows, so a monitor that (re)starts late still gets them.
@@ -104,6 +120,9 @@ class ModalIdentifier(Node):
         r = self.resolve_topic_name
         self.get_logger().info(
             "listening to " + ", ".join(r(f"sensors/{n}/imu") for n in self._settings.sensors)
+            + (f", {r('traffic/vehicle_positions')} and {r('traffic/vehicle_parameters')} "
+               "(traffic-aware)" if self._settings.bridge is not None and
+               self._settings.traffic_aware else "")
             + f"; publishing {r('modal/measured_frequencies')}, "
               f"{r('modal/identified_modes')} and /diagnostics")
 
@@ -127,6 +146,30 @@ class ModalIdentifier(Node):
             self._settings, self._identifier = new, ident
             self._assembler = new.assembler()      # windows restart with new rules
         return SetParametersResult(successful=True)
+
+    def _on_positions(self, msg: JointState) -> None:
+        stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+        deck = sum(self._settings.bridge.spans)
+        with self._lock:
+            wb, default = self._wheelbase, self._settings.vehicle_length
+            try:
+                on = any(x + wb.get(n, default) >= 0.0 and x <= deck
+                         for n, x in zip(msg.name, msg.position))
+            except TypeError:
+                on = True                    # unreadable: the deck is not known to be empty
+            self._occupancy.add(stamp, on or len(msg.name) != len(msg.position))
+
+    def _on_parameters(self, msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            for kv in st.values:
+                if kv.key == "wheelbase":
+                    try:
+                        wb = float(kv.value)
+                    except ValueError:
+                        continue
+                    if math.isfinite(wb) and 0.0 < wb <= 100.0:
+                        with self._lock:
+                            self._wheelbase[st.name] = wb
 
     def _on_imu_cdr(self, name: str, data: bytes) -> None:
         sample = imu_sample(data)
@@ -160,8 +203,12 @@ class ModalIdentifier(Node):
                     return
                 w = self._queue.pop(0)
                 ident = self._identifier
+                occupied = (self._occupancy.mask(w.start_ns, self._settings.fs,
+                                                 w.acc.shape[0])
+                            if self._settings.traffic_aware and self._settings.bridge is not None
+                            else None)
             try:
-                result = ident.identify(w, self.get_fully_qualified_name())
+                result = ident.identify(w, self.get_fully_qualified_name(), occupied)
             except Exception as exc:  # noqa: BLE001 - a bad window must not stop the node
                 with self._lock:
                     self._status = (2, f"window ending {w.end_ns} not identified: {exc}")

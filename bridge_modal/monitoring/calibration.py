@@ -34,6 +34,10 @@ stands (for the drift index, the χ² with the AR(1) variance: "model").
 the number of clusters, not of windows: n_eff = n · (clusters / exceedances) beyond the 90 %
 quantile of ``M`` (the runs estimator of the extremal index).
 
+Where all three alarms are calibrated on the windows' own quantiles, their shares are then
+widened together until the union of the alarms meets the stated rate on the calibration
+windows (exceedances of the three coincide, so three thirds alarm less often than the whole).
+
 **What the training supports**: the smallest rate each alarm's share of which has
 ``SUPPORT_EXCEEDANCES`` effective windows beyond it, 3 · 8 / n_eff for the least-sampled
 alarm. Eight clusters hold a tail share within a factor of two nine times in ten (the
@@ -381,6 +385,8 @@ def calibrate(sc: Scores, stated_rate: float, rho: float, windows: int,
         out.append(AlarmCalibration(name, share, math.exp(-g), math.exp(-theta), method,
                                     kappa, neff, s_min))
     live = [c for c in out if c.effective_windows > 0]
+    if live and all(c.method == "empirical" for c in live):
+        out = _joint(sc, out, stated_rate)
     # A rate per window is at most 1: a training that holds nothing below it says 1.
     supported = min(1.0, 3.0 * max((c.supported_share for c in live), default=math.inf))
     alarm = np.zeros(sc.m[0].shape, bool)
@@ -394,6 +400,49 @@ def calibrate(sc: Scores, stated_rate: float, rho: float, windows: int,
     lo, hi = rate_interval(int(alarm[have_any].sum()), int(have_any.sum()), neff_all)
     return Calibration(stated_rate, supported, (lo, hi), int(windows), rho, tuple(out),
                        source)
+
+
+def _union_rate(sc: Scores, thetas: list[float]) -> float:
+    """The share of calibration windows in alarm by any alarm at these thresholds."""
+    alarm = np.zeros(sc.m[0].shape, bool)
+    have = np.zeros(alarm.shape, bool)
+    for M, th in zip(sc.m, thetas):
+        have |= ~np.isnan(M)
+        alarm |= np.nan_to_num(M, nan=-np.inf) > th
+    return float(alarm[have].mean()) if have.any() else 0.0
+
+
+def _joint(sc: Scores, cals: list[AlarmCalibration], stated_rate: float
+           ) -> list[AlarmCalibration]:
+    """Where every alarm is calibrated on its own quantiles, the three shares are widened
+    together (by one factor c in 1…3) until the *union* of the alarms, not the sum of their
+    shares, meets the stated rate on the calibration windows: a window that trips one alarm
+    tends to trip another, so three thirds alarm less often than the whole."""
+    live = [i for i, c in enumerate(cals) if c.effective_windows > 0]
+
+    def thetas(c: float) -> list[float]:
+        th = [math.inf] * len(cals)
+        for i in live:
+            th[i] = conformal_threshold(sc.m[i], min(0.999, c * cals[i].share))
+        return th
+    lo, hi = 1.0, 3.0
+    if _union_rate(sc, thetas(lo)) > stated_rate:
+        return cals
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        if _union_rate(sc, thetas(mid)) <= stated_rate:
+            lo = mid
+        else:
+            hi = mid
+    th = thetas(lo)
+    out = list(cals)
+    for i in live:
+        c = cals[i]
+        g = -math.log(c.gaussian_q) if c.gaussian_q > 0 else 1.0
+        out[i] = AlarmCalibration(c.alarm, c.share, c.gaussian_q, math.exp(-th[i]),
+                                  "empirical", th[i] / g if g > 0 else 1.0,
+                                  c.effective_windows, c.supported_share)
+    return out
 
 
 def tail_threshold(m_stat: np.ndarray, share: float) -> float:

@@ -248,6 +248,10 @@ def test_statuses_are_named_as_diagnostic_updater_names_them_with_the_bridge_id(
         assert not any(n.startswith("/") for n in names)
         r = h.node.set_parameters([Parameter("bridge_id", value="other")])[0]
         assert not r.successful and "bridge_id" in r.reason
+        # The recorder hears /diagnostics over DDS like anyone: on a busy machine, wait until
+        # it has written some before closing.
+        writer = h.node._recorder._writer
+        assert h.spin_until(lambda: writer._sequence.get("/diagnostics", 0) >= 2, 20)
     finally:
         h.close()
     ids = {st.hardware_id for m in read_bag(path) if m.topic == "/diagnostics"

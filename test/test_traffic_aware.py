@@ -128,6 +128,16 @@ def test_identifier_node_hears_the_traffic_and_says_which_segments_it_used():
                and time.monotonic() < deadline):
             ex.spin_once(timeout_sec=0.05)
         t0 = 1_780_300_800 * NS
+        # Best effort: the first layouts can be lost while discovery completes; send an
+        # empty one until the node has it.
+        deadline = time.monotonic() + 20
+        while not node._occupancy._t and time.monotonic() < deadline:
+            js = JointState()
+            js.header.stamp.sec, js.header.stamp.nanosec = divmod(t0 - NS, NS)
+            pos.publish(js)
+            for _ in range(10):
+                ex.spin_once(timeout_sec=0.01)
+        assert node._occupancy._t
         for k in range(4200):
             t = t0 + k * NS // 100
             if k % 10 == 0:                        # layouts at 10 Hz, as a traffic system

@@ -10,6 +10,9 @@ from bridge_modal.errors import BridgeModalError
 TRANSITIONS = {"configure": "TRANSITION_CONFIGURE", "cleanup": "TRANSITION_CLEANUP",
                "activate": "TRANSITION_ACTIVATE", "deactivate": "TRANSITION_DEACTIVATE",
                "shutdown": None}
+#: The state each transition leads to.
+TARGETS = {"configure": "inactive", "cleanup": "unconfigured", "activate": "active",
+           "deactivate": "inactive", "shutdown": "finalized"}
 
 
 def _call(srv_type, name: str, request, timeout_s: float, idempotent: bool = False):
@@ -81,5 +84,11 @@ def lifecycle(node: str, transition: str, timeout_s: float = 10.0) -> tuple[bool
         return False, state
     req = ChangeState.Request()
     req.transition.id = getattr(Transition, key)
-    ok = bool(_call(ChangeState, f"{node}/change_state", req, timeout_s).success)
+    try:
+        ok = bool(_call(ChangeState, f"{node}/change_state", req, timeout_s).success)
+    except BridgeModalError:
+        # Unanswered (a request in the discovery gap is carried out, its answer lost): the
+        # state says whether it happened.
+        after = lifecycle(node, "get", timeout_s)[1]
+        return after == TARGETS[transition], after
     return ok, lifecycle(node, "get", timeout_s)[1]

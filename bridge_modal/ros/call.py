@@ -90,5 +90,5 @@ def lifecycle(node: str, transition: str, timeout_s: float = 10.0) -> tuple[bool
         # Unanswered (a request in the discovery gap is carried out, its answer lost): the
         # state says whether it happened.
         after = lifecycle(node, "get", timeout_s)[1]
-        return after == TARGETS[transition], after
+        return after == TARGETS[transition] and after != state, after
     return ok, lifecycle(node, "get", timeout_s)[1]

@@ -65,7 +65,8 @@ def judge(bag: Path, baseline_file: str | None, traffic_aware: bool = True):
     if baseline_file:
         settings.health = replace(settings.health, baseline_file=baseline_file)
     ident = identifier_from_recording([bag], settings, window_s=WINDOW_S)
-    ident = IdentifierSettings({**ident.values, "window_overlap": 0.0})
+    ident = IdentifierSettings({**ident.values, "window_overlap": 0.0,
+                                "traffic_aware": traffic_aware})
     return monitor_recording([bag], settings, ident, max_solve_rate_hz=2.0,
                              traffic_aware=traffic_aware)
 

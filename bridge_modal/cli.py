@@ -200,8 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "or a third of a shorter recording)")
     p.add_argument("--baseline", help="baseline file: levels from its per-mode limits")
     p.add_argument("--whole-windows", action="store_true",
-                   help="identify every window whole (default: from the samples when the "
-                        "recorded traffic left the deck empty, when there are enough)")
+                   help="identify every window whole even where the identifier config sets "
+                        "traffic_aware: true")
     p.add_argument("--history", metavar="FILE",
                    help="also keep every judged window in this SQLite window history (created, "
                         "or appended to: the same windows are not stored twice)")

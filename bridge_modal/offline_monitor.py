@@ -362,8 +362,7 @@ def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w:
         return
     meas = monitor.meas
     win = meas.window
-    segments = next((v["value"] for v in result.statuses[0]["values"]
-                     if v["key"] == "segments"), "")
+    segments = result.segments
     a = meas.assessment if meas.health is not None else None
     est = meas.span_estimate
     if est is not None and (not run.spans or run.spans[-1] is not est):

@@ -18,3 +18,7 @@
       flexural_rigidity: [7.9586e+10]      # N·m²
       mass_per_length: [2.0e+4]            # kg/m
     modes: 5
+    # Identify each window from the moments the deck was empty (traffic/vehicle_positions):
+    # on this bridge it removes the traffic's blur (docs/oma.md); opt-in, as on fresh bridges
+    # with a low first mode it can lose that mode.
+    traffic_aware: true

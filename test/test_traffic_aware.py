@@ -113,7 +113,8 @@ def test_identifier_node_hears_the_traffic_and_says_which_segments_it_used():
         Parameter("window_overlap", value=0.0), Parameter("f_min_hz", value=2.0),
         Parameter("f_max_hz", value=40.0), Parameter("bridge.spans", value=[5.0]),
         Parameter("bridge.flexural_rigidity", value=[1e7]),
-        Parameter("bridge.mass_per_length", value=[100.0]), Parameter("modes", value=2)])
+        Parameter("bridge.mass_per_length", value=[100.0]), Parameter("modes", value=2),
+        Parameter("traffic_aware", value=True)])
     tester = rclpy.create_node("traffic_aware_tester", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)

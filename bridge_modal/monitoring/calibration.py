@@ -389,26 +389,27 @@ def calibrate(sc: Scores, stated_rate: float, rho: float, windows: int,
         out = _joint(sc, out, stated_rate)
     # A rate per window is at most 1: a training that holds nothing below it says 1.
     supported = min(1.0, 3.0 * max((c.supported_share for c in live), default=math.inf))
-    alarm = np.zeros(sc.m[0].shape, bool)
-    for c, M in zip(out, sc.m):
-        with np.errstate(invalid="ignore"):
-            alarm |= np.nan_to_num(M, nan=-np.inf) > -math.log(max(c.q, 1e-300))
-    have_any = np.zeros(alarm.shape, bool)
-    for M in sc.m:
-        have_any |= ~np.isnan(M)
+    alarm, have_any = _union(sc, [-math.log(max(c.q, 1e-300)) for c in out])
     neff_all = min((c.effective_windows for c in live), default=0.0)
     lo, hi = rate_interval(int(alarm[have_any].sum()), int(have_any.sum()), neff_all)
     return Calibration(stated_rate, supported, (lo, hi), int(windows), rho, tuple(out),
                        source)
 
 
-def _union_rate(sc: Scores, thetas: list[float]) -> float:
-    """The share of calibration windows in alarm by any alarm at these thresholds."""
+def _union(sc: Scores, thetas: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    """Per calibration window: in alarm by any alarm at these thresholds (surprise), and
+    judged by any."""
     alarm = np.zeros(sc.m[0].shape, bool)
     have = np.zeros(alarm.shape, bool)
     for M, th in zip(sc.m, thetas):
         have |= ~np.isnan(M)
         alarm |= np.nan_to_num(M, nan=-np.inf) > th
+    return alarm, have
+
+
+def _union_rate(sc: Scores, thetas: list[float]) -> float:
+    """The share of calibration windows in alarm by any alarm at these thresholds."""
+    alarm, have = _union(sc, thetas)
     return float(alarm[have].mean()) if have.any() else 0.0
 
 

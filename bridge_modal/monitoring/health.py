@@ -26,7 +26,7 @@ from typing import Protocol, Sequence
 import numpy as np
 
 from bridge_modal.errors import BridgeModalError
-from bridge_modal.monitoring.alarms import Ewma, Limits, Persistence
+from bridge_modal.monitoring.alarms import Ewma, Limits, Persistence, ewma_scale
 from bridge_modal.monitoring.levels import LEVELS
 from bridge_modal.monitoring.baseline import MODELS, Baseline, TrainingSet, fit_baseline
 from bridge_modal.monitoring.temperature import WindowTemperature
@@ -271,8 +271,8 @@ class HealthMonitor:
                                  np.array([r for _, r in self._later]))
         self._calibrated_on = len(self._later)
         if self._ewma is not None:
-            self._ewma.scale = Ewma(1, self._ewma.lam, min(b.windows),
-                                    self.limits.calibration.lag1_correlation).scale
+            self._ewma.scale = ewma_scale(self._ewma.lam, self.limits.calibration.lag1_correlation,
+                                          min(b.windows))
 
     def intervention(self, end_s: float, new_training: bool = True) -> str:
         """A known intervention (maintenance, a new sensor) at ``end_s`` (s): the drift

@@ -54,8 +54,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "modes": (5, "bare modes the model guides (with a bridge)"),
     "bridge_id": ("", "the bridge's id: hardware_id of the /diagnostics status (empty: the "
                       "node's full name; set at start)"),
-    "traffic_aware": (True, "with a bridge: identify from the samples when traffic/"
-                            "vehicle_positions left the deck empty, when there are enough"),
+    "traffic_aware": (False, "with a bridge: identify from the samples when traffic/"
+                             "vehicle_positions left the deck empty, when there are enough "
+                             "(opt-in: on fresh bridges it lost the lowest mode, docs/oma.md)"),
     "vehicle_length_m": (20.0, "traffic-aware: the wheelbase assumed for a vehicle whose own "
                                "was not announced on traffic/vehicle_parameters, m"),
 }
@@ -156,12 +157,14 @@ class IdentifierSettings:
 
 @dataclass(frozen=True)
 class WindowResult:
-    """One identified window: its modes, and the ``modal/identified_modes`` statuses (dicts
-    with the fields of ``diagnostic_msgs/DiagnosticStatus``)."""
+    """One identified window: its modes, the ``modal/identified_modes`` statuses (dicts
+    with the fields of ``diagnostic_msgs/DiagnosticStatus``), and which samples were
+    identified (``segments``, in words; "" when the traffic was not used)."""
 
     window: Window
     modes: tuple[IdentifiedMode, ...]
     statuses: list[dict]
+    segments: str = ""
 
 
 class BareModel:
@@ -239,7 +242,7 @@ class WindowIdentifier:
         statuses = identified_statuses(prefix, w.start_ns, w.end_ns, modes, w.sensors, s.fs,
                                        w.problems, positions, profile, EXCITATION_BLOCK_S,
                                        segments)
-        return WindowResult(w, tuple(modes), statuses)
+        return WindowResult(w, tuple(modes), statuses, segments)
 
 
 def quiet_enough_s(window_s: float) -> float:

@@ -22,13 +22,12 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
 
 from bridge_modal.core.indices import traffic_compensated, viinf_percent
-from bridge_modal.core.layout import build_layout
 from bridge_modal.core.model import VEHICLE_PARAMETER_KEYS, Bridge, Scenario, Vehicle
 from bridge_modal.core.results import ModalResult, deflections_at
 from bridge_modal.core.tracking import Tracker
@@ -505,15 +504,15 @@ class Predictor:
         """(predicted frequencies in Hz, ascending, one per bare mode; result) for
         ``scenario``. Raises BridgeModalError if a bare mode has no loaded counterpart even
         in the full spectrum."""
-        layout = build_layout(scenario) if scenario.vehicles else None
-        if layout is None or not layout.vehicles:
-            # An empty deck (nobody, or everybody off it) is the bare bridge: its own solve, so
-            # that the traffic shift is 0 exactly, not the 1e-14 two solves' roots differ by.
-            left = layout.left_out if layout is not None else ()
-            return self.bare_hz, replace(self._bare_result, vehicles_left_out={
-                lo.id: lo.reason for lo in left})
+        # An empty deck (nobody, or everybody off it) is the bare bridge: its frequencies are
+        # the bare solve's, so that the traffic shift is 0 exactly, not the 1e-14 by which two
+        # solves' roots differ.
+        if not scenario.vehicles:
+            return self.bare_hz, self._bare_result
         result = solve(scenario, windows_hz=self.windows_hz, warm_start=self._last,
                        n_samples=self.SAMPLES)
+        if not result.vehicles_on_deck:
+            return self.bare_hz, result
         answer = self._answer(result)
         if answer is None:
             # One window over the whole band: it still skips the clusters of vehicle modes far

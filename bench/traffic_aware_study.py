@@ -12,9 +12,11 @@ classes) at 12–25 m/s. Ten-minute windows, half overlapping.
   frequency over the window).
 * **empty deck** (``oma/quiet.py``, ``monitoring.DeckOccupancy``): the samples when no vehicle
   was on the deck, from the traffic layouts at 10 Hz as a bag carries them (between two
-  layouts the deck counts as occupied if it was at either), runs of at least 2 s, joined; used
-  when they add up to a fifth of the window. The deck is then the bare bridge, so the
-  identified frequency is compared with the bare one.
+  layouts the deck counts as occupied if it was at either), runs of at least 2 s; used
+  when they add up to a fifth of the window — the runs *joined* end to end (the first form),
+  or kept *apart* at their true times (``oma.identify(use=…)``: correlations from pairs of
+  used samples at their true lag; what the identifier does now).
+  The deck is then the bare bridge, so the identified frequency is compared with the bare one.
 
 Reported per mode: mean (bias) and standard deviation (spread) of identified − reference (%),
 and in how many windows the mode was found; at 5 and 10 vehicles a minute, and with the
@@ -73,7 +75,7 @@ def study(minutes: float, per_minute: float, loss: float, seed: int):
             resp.vehicles[j].vehicle.moved_to(float(x_sol[i, j])) for j in js)))
         hist.add(float(t), f)
     bare = np.array(pred.bare_hz[:MODES])
-    whole, empty, quiet_share = [], [], []
+    whole, empty, joined, quiet_share = [], [], [], []
     end = WINDOW_S
     while end <= run.duration_s + 1e-9:
         sl = slice(int(round((end - WINDOW_S) * fs)), int(round(end * fs)))
@@ -86,12 +88,16 @@ def study(minutes: float, per_minute: float, loss: float, seed: int):
         keep = quiet_samples(mask, fs)
         quiet_share.append(keep.mean())
         if keep.sum() / fs >= quiet_enough_s(WINDOW_S):
-            me = oma.identify(a[keep], fs, f_min_hz=2.0, f_max_hz=20.0)
+            me = oma.identify(a, fs, use=keep, f_min_hz=2.0, f_max_hz=20.0)
             empty.append(measured(me, bare, shapes) / bare - 1)
+            mj = oma.identify(a[keep], fs, f_min_hz=2.0, f_max_hz=20.0)
+            joined.append(measured(mj, bare, shapes) / bare - 1)
         else:
             empty.append(np.full(MODES, np.nan))
+            joined.append(np.full(MODES, np.nan))
         end += STEP_S
-    return np.array(whole) * 100, np.array(empty) * 100, float(np.mean(quiet_share)), run
+    return (np.array(whole) * 100, np.array(empty) * 100, np.array(joined) * 100,
+            float(np.mean(quiet_share)), run)
 
 
 def table(name: str, rows: np.ndarray, ref: np.ndarray | None = None) -> str:
@@ -113,15 +119,16 @@ def main() -> None:
     head = f"{'':>40} | " + " | ".join(f"{'mode ' + str(k + 1) + ': bias  std found':>19}"
                                        for k in range(MODES))
     for per_minute, seed in ((5.0, 11), (10.0, 21)):
-        whole, empty, share, _ = study(a.minutes, per_minute, 0.0, seed)
+        whole, empty, joined, share, _ = study(a.minutes, per_minute, 0.0, seed)
         print(f"\nhealthy, {per_minute:g} vehicles a minute, {a.minutes:g} min, "
               f"{len(whole)} windows of {WINDOW_S:g} s; the deck empty (runs ≥ 2 s) "
               f"{share:.0%} of the time ({time.perf_counter() - t0:.0f} s)")
         print(head)
         print(table("whole window − window prediction (%)", whole))
-        print(table("empty deck − bare (%)", empty))
+        print(table("empty deck, runs joined − bare (%)", joined))
+        print(table("empty deck, runs apart − bare (%)", empty))
     # Damage: the middle span's EI 2 % low; the exact solver's bare shift is the oracle.
-    whole, empty, share, run = study(a.minutes / 2, 5.0, 0.02, 31)
+    whole, empty, joined, share, run = study(a.minutes / 2, 5.0, 0.02, 31)
     healthy = solve(Scenario(twin.load_run(run_dict(1.0, 0.0, 1)).bridge), modes=MODES)
     from bridge_modal.core.model import Bridge
     b = run.bridge
@@ -133,7 +140,8 @@ def main() -> None:
           f"shift {', '.join(f'{s:+.3f}' for s in shift)} %; identified (empty deck) − "
           "healthy bare, minus that shift (%)")
     print(head)
-    print(table("empty deck: (identified/bare − 1) − shift", empty, shift))
+    print(table("runs joined: (identified/bare − 1) − shift", joined, shift))
+    print(table("runs apart: (identified/bare − 1) − shift", empty, shift))
     print(table("whole window: (identified/pred. − 1) − shift", whole, shift))
     print(f"\n{time.perf_counter() - t0:.0f} s")
 

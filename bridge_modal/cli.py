@@ -200,8 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "or a third of a shorter recording)")
     p.add_argument("--baseline", help="baseline file: levels from its per-mode limits")
     p.add_argument("--whole-windows", action="store_true",
-                   help="identify every window whole even where the identifier config sets "
-                        "traffic_aware: true")
+                   help="identify every window whole (traffic_aware, on by default with a "
+                        "bridge, off)")
     p.add_argument("--history", metavar="FILE",
                    help="also keep every judged window in this SQLite window history (created, "
                         "or appended to: the same windows are not stored twice)")

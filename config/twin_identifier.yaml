@@ -19,6 +19,6 @@
       mass_per_length: [2.0e+4]            # kg/m
     modes: 5
     # Identify each window from the moments the deck was empty (traffic/vehicle_positions):
-    # on this bridge it removes the traffic's blur (docs/oma.md); opt-in, as on fresh bridges
-    # with a low first mode it can lose that mode.
+    # it removes the traffic's blur (docs/oma.md). The default with a bridge; false: whole
+    # windows.
     traffic_aware: true

@@ -60,11 +60,55 @@ def test_the_empty_deck_identifies_the_bare_bridge_under_flowing_traffic():
     a = resp.acceleration_m_s2
     keep = quiet_samples(occ.mask(0, 50.0, a.shape[0]), 50.0)
     assert keep.sum() / 50.0 >= quiet_enough_s(600.0)
-    modes = oma.identify(a[keep], 50.0, f_min_hz=2.0, f_max_hz=20.0)
+    modes = oma.identify(a, 50.0, use=keep, f_min_hz=2.0, f_max_hz=20.0)
     bare = solve(Scenario(run.bridge), modes=4).frequencies_hz
     for f in bare:
         got = min((m.frequency_hz for m in modes), key=lambda g: abs(g - f))
         assert abs(got / f - 1) < 0.002, (f, got)         # the study: spread ≤ 0.05 %
+
+
+def test_correlations_with_gaps_take_each_lag_from_pairs_truly_that_far_apart():
+    # The oracle: the products summed by hand over the pairs whose two samples are both used
+    # (within one run, or across a gap at the true time lag, never as the false neighbours
+    # that joining the runs end to end would make).
+    rng = np.random.default_rng(3)
+    y = rng.standard_normal((40, 2))
+    use = np.zeros(40, bool)
+    use[2:12] = use[15:19] = use[25:38] = True
+    R = oma.ssi.correlations(y, 6, use)
+    for k in range(7):
+        pairs = [t for t in range(40 - k) if use[t] and use[t + k]]
+        want = sum(np.outer(y[t + k], y[t]) for t in pairs) / len(pairs)
+        assert np.allclose(R[k], want, rtol=1e-10, atol=1e-12), k
+    # All used: the plain unbiased correlations.
+    assert np.allclose(oma.ssi.correlations(y, 6, np.ones(40, bool)),
+                       oma.ssi.correlations(y, 6), rtol=1e-10, atol=1e-12)
+    with pytest.raises(ValueError, match="5 lags apart"):
+        oma.ssi.correlations(y, 6, np.arange(40) < 5)     # no pair of used samples 5 apart
+
+
+def test_a_fresh_bridge_with_a_low_first_mode_is_found_from_its_empty_deck():
+    # Unseen bridge 402 (two spans, lowest mode 1.36 Hz): with its empty-deck runs joined end
+    # to end mode 1 was lost; kept apart, every visible mode is found near the exact bare one.
+    from bridge_modal.twin import unseen
+    run = twin.load_run(unseen.unseen_run(402, "flow", str(ROOT / "config" /
+                                                           "vehicle_classes.yaml")))
+    resp = twin.simulate(run)
+    truth = unseen.truth(run)
+    wb = np.array([v.vehicle.wheelbase for v in resp.vehicles])
+    occ = DeckOccupancy()
+    t = np.arange(0.0, run.duration_s + 1e-9, 0.1)
+    x = resp.vehicle_x_m(t)
+    for i, ti in enumerate(t):
+        occ.add(int(round(ti * 1e9)), bool(((x[i] + wb >= 0) &
+                                            (x[i] <= run.deck_length_m)).any()))
+    a, fs = resp.acceleration_m_s2, run.sample_rate_hz
+    keep = quiet_samples(occ.mask(0, fs, a.shape[0]), fs)
+    modes = oma.identify(a, fs, use=keep, guide=oma.Guide(truth.bare_hz, truth.shapes))
+    assert len(truth.bare_hz) == 5 and truth.bare_hz[0] < 1.5
+    for k, f in enumerate(truth.bare_hz):
+        got = [m.frequency_hz for m in modes if m.bare_mode == truth.modes[k]]
+        assert got and abs(got[0] / f - 1) < 0.006, (f, got)   # the study: ≤ 0.3 %
 
 
 @pytest.mark.parametrize("whole", [False, True], ids=["traffic-aware", "whole windows"])

@@ -54,9 +54,9 @@ PARAMETERS: dict[str, tuple[object, str]] = {
     "modes": (5, "bare modes the model guides (with a bridge)"),
     "bridge_id": ("", "the bridge's id: hardware_id of the /diagnostics status (empty: the "
                       "node's full name; set at start)"),
-    "traffic_aware": (False, "with a bridge: identify from the samples when traffic/"
-                             "vehicle_positions left the deck empty, when there are enough "
-                             "(opt-in: on fresh bridges it lost the lowest mode, docs/oma.md)"),
+    "traffic_aware": (True, "with a bridge: identify from the samples when traffic/"
+                            "vehicle_positions left the deck empty, when there are enough "
+                            "(false: always the whole window)"),
     "vehicle_length_m": (20.0, "traffic-aware: the wheelbase assumed for a vehicle whose own "
                                "was not announced on traffic/vehicle_parameters, m"),
 }
@@ -209,25 +209,25 @@ class WindowIdentifier:
         ``occupied``: per sample of the window, whether a vehicle was on the deck (from the
         traffic; None: not known). When the deck was empty long enough (``quiet_enough``),
         only those samples are identified — the bare bridge, free of the traffic's blur
-        (``oma/quiet.py``) — and the excitation weights are zero wherever a vehicle was on, so
+        (``oma/quiet.py``), at their true times (the runs never joined end to end) — and the
+        excitation weights are zero wherever a vehicle was on, so
         that the monitor's window prediction is the bare bridge's too. Raises
         BridgeModalError (or numpy/scipy's errors on a degenerate window)."""
         s = self.settings
         pos = dict(zip(s.sensors, s.positions))
         positions = [pos[n] for n in w.sensors]
-        acc, segments, keep = w.acc, "", None
+        segments, keep = "", None
         if occupied is not None:
             keep = quiet_samples(occupied, s.fs)
-            quiet_s, window_s = keep.sum() / s.fs, acc.shape[0] / s.fs
+            quiet_s, window_s = keep.sum() / s.fs, w.acc.shape[0] / s.fs
             if quiet_s >= quiet_enough_s(window_s):
-                acc = acc[keep]
                 segments = (f"empty deck: {quiet_s:.0f} s of {window_s:.0f} s in "
                             f"{runs(keep)} segment(s)")
             else:
                 segments = (f"whole window (the deck was empty {quiet_s:.0f} s of "
                             f"{window_s:.0f} s: too little alone)")
                 keep = None
-        modes = identify(acc, s.fs, f_min_hz=s.f_min, f_max_hz=s.f_max,
+        modes = identify(w.acc, s.fs, use=keep, f_min_hz=s.f_min, f_max_hz=s.f_max,
                          max_order=s.max_order,
                          guide=self.model.guide(positions) if self.model else None)
         # How hard the deck rang, second by second: the monitor weights its prediction by it

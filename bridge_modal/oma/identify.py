@@ -12,7 +12,10 @@ stabilisation, clustering, model-guided selection, uncertainty.
 2. **Pre-processing per band**: mean removed; band-passed (Butterworth, order 4, zero phase)
    from the band's bottom / 1.2 to its top × 1.2, so the SSI spends no order on modes outside
    the band, and decimated to at least 4 × the band's top (the filter is −64 dB at 2.5 × its
-   top edge).
+   top edge). With ``use`` (the samples to identify from, e.g. the empty-deck runs) the
+   record is filtered whole and only the used samples enter the correlations, each lag from
+   the pairs of used samples truly that far apart (``ssi.correlations``); the blocks of step 7 hold equal shares
+   of the used samples.
 3. **SSI-cov** (``ssi.py``) at every even order from 2 to the band's order. Block rows: three
    periods of the band's lowest frequency (``block_rows`` overrides), at most 400 rows ×
    channels, at least enough for the order. With a model the rows grow until the two closest
@@ -296,20 +299,26 @@ def _plan(fs: float, channels: int, n: int, o: Options, guide: Guide | None) -> 
     return bands
 
 
-def _band_data(y: np.ndarray, fs: float, b: _Band) -> tuple[np.ndarray, float]:
+def _band_data(y: np.ndarray, fs: float, b: _Band, use: np.ndarray | None = None
+               ) -> tuple[np.ndarray, float, np.ndarray | None]:
     """The window as band ``b`` sees it: band-passed (Butterworth, order 4, zero phase: −64 dB
-    at 2.5 × the top edge) around [lo, hi], then every ``b.q``-th sample kept; and its rate."""
+    at 2.5 × the top edge) around [lo, hi], then every ``b.q``-th sample kept; its rate; and
+    which of its samples are used (``use`` decimated alike; None: all). The whole record is
+    filtered, gaps included — the filter needs the continuous signal — and the mean removed is
+    the used samples'."""
     import scipy.signal       # here, not at import: ~20 MB the monitor node never needs
     if b.filtered:
         top = min(1.2 * b.hi, 0.45 * fs)
         sos = scipy.signal.butter(4, (b.lo / 1.2, top), btype="band", fs=fs, output="sos")
-        y = scipy.signal.sosfiltfilt(sos, y, axis=0)
+        z = scipy.signal.sosfiltfilt(sos, y, axis=0)[::b.q]
     elif b.q > 1:
+        z = y
         for step in _stages(b.q):
-            y = scipy.signal.decimate(y, step, axis=0, zero_phase=True)
-        return y - y.mean(axis=0), fs / b.q
-    z = y[::b.q]
-    return z - z.mean(axis=0), fs / b.q
+            z = scipy.signal.decimate(z, step, axis=0, zero_phase=True)
+    else:
+        z = y
+    u = None if use is None else np.asarray(use, bool)[::b.q][:z.shape[0]]
+    return z - (z.mean(axis=0) if u is None else z[u].mean(axis=0)), fs / b.q, u
 
 
 # --- one band: poles, stable poles, clusters ----------------------------------------------
@@ -385,11 +394,35 @@ def _clusters(poles, n_orders: int, o: Options) -> list[dict]:
 
 
 def _band_clusters(y: np.ndarray, fs: float, b: _Band, o: Options,
-                   diagram: Stabilisation | None = None, band: int = 0) -> list[dict]:
-    R = correlations(y, 2 * b.rows)
+                   diagram: Stabilisation | None = None, band: int = 0,
+                   use: np.ndarray | None = None) -> list[dict]:
+    try:
+        R = correlations(y, 2 * b.rows, use)
+    except ValueError:
+        return []           # every used run is shorter than this band's lags
     model = SubspaceModel(R, b.rows, fs)
     poles, n_orders = _physical_stable(model, o, b.lo, b.hi, b.order, diagram, band)
     return _clusters(poles, n_orders, o)
+
+
+def _block_clusters(z: np.ndarray, fs: float, b: _Band, o: Options,
+                    use: np.ndarray | None) -> list[dict]:
+    """One batch-means block's clusters (none when its used runs are all shorter than the
+    band's lags)."""
+    return _band_clusters(z - (z.mean(axis=0) if use is None else z[use].mean(axis=0)),
+                          fs, b, o, use=use)
+
+
+def _block_cuts(use: np.ndarray | None, n: int, count: int) -> list[slice]:
+    """``count`` contiguous blocks of ``n`` samples holding equal shares of the used ones."""
+    if use is None:         # as np.array_split cuts
+        sizes = [n // count + 1] * (n % count) + [n // count] * (count - n % count)
+        edges = np.concatenate([[0], np.cumsum(sizes)])
+    else:
+        c = np.cumsum(use)
+        edges = np.concatenate([[0], np.searchsorted(c, np.linspace(0, c[-1], count + 1)[1:-1]),
+                                [n]])
+    return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
 def _cores(plan: list[_Band]) -> list[tuple[float, float]]:
@@ -403,14 +436,14 @@ def _cores(plan: list[_Band]) -> list[tuple[float, float]]:
     return cores
 
 
-def _all_clusters(parts: list[tuple[np.ndarray, float]], plan: list[_Band], o: Options,
-                  diagram: Stabilisation | None = None) -> list[dict]:
+def _all_clusters(parts: list[tuple[np.ndarray, float, np.ndarray | None]], plan: list[_Band],
+                  o: Options, diagram: Stabilisation | None = None) -> list[dict]:
     """The clusters of every band, each taken from the band whose core holds it: near a
     band's edges its filter tilts the spectrum, and a mode blurred by traffic is pulled
     towards the band's middle there."""
     out = []
-    for k, (((y, fsb), b), (lo, hi)) in enumerate(zip(zip(parts, plan), _cores(plan))):
-        for c in _band_clusters(y, fsb, b, o, diagram, k):
+    for k, (((y, fsb, use), b), (lo, hi)) in enumerate(zip(zip(parts, plan), _cores(plan))):
+        for c in _band_clusters(y, fsb, b, o, diagram, k, use):
             if lo <= c["f"] < hi or (k == len(plan) - 1 and c["f"] == hi):
                 out.append(c)
     return sorted(out, key=lambda c: c["f"])
@@ -467,19 +500,23 @@ def _std(values: list[float], blocks: int, reason_short: str) -> tuple[float, st
 
 
 def identify(acc: np.ndarray, sample_rate_hz: float, *, guide: Guide | None = None,
-             **options) -> tuple[IdentifiedMode, ...]:
+             use: np.ndarray | None = None, **options) -> tuple[IdentifiedMode, ...]:
     """The modes of one window of multichannel response (see the module doc).
 
     Args:
         acc: response, (samples, channels) — accelerations in any consistent unit.
         sample_rate_hz: sample rate (Hz).
         guide: what a model predicts (frequencies and shapes at the channels), or None.
+        use: per sample, whether it is identified from (None: all) — the runs when the deck
+            was empty, say. The record is filtered whole; the correlations are taken over
+            pairs of used samples at their true time lag (``ssi.correlations``), so a gap
+            never makes two runs neighbours; a band whose lags no pair reaches finds nothing.
         options: fields of :class:`Options` (``f_min_hz``, ``f_max_hz``, ``max_order``, …).
 
     Returns:
         The identified modes, ascending in frequency.
     """
-    modes, _ = identify_with_diagram(acc, sample_rate_hz, guide=guide, **options)
+    modes, _ = identify_with_diagram(acc, sample_rate_hz, guide=guide, use=use, **options)
     return modes
 
 
@@ -506,27 +543,35 @@ def _checked(acc: np.ndarray, sample_rate_hz: float) -> tuple[np.ndarray, float]
 
 
 def identify_with_diagram(acc: np.ndarray, sample_rate_hz: float, *,
-                          guide: Guide | None = None, **options
-                          ) -> tuple[tuple[IdentifiedMode, ...], Stabilisation]:
+                          guide: Guide | None = None, use: np.ndarray | None = None,
+                          **options) -> tuple[tuple[IdentifiedMode, ...], Stabilisation]:
     """:func:`identify`, and the stabilisation diagram."""
     a, fs = _checked(acc, sample_rate_hz)
+    if use is not None:
+        use = np.asarray(use)
+        if use.shape != (a.shape[0],) or use.dtype != bool:
+            raise BridgeModalError(f"identify: use: expected {a.shape[0]} booleans (one per "
+                                   f"sample), got {use.dtype} of shape {use.shape}")
+        if use.sum() < 100:
+            raise BridgeModalError(f"identify: use: {int(use.sum())} samples used (100 needed)")
     if guide is not None and guide.shapes is not None and \
             np.asarray(guide.shapes).shape[0] != a.shape[1]:
         raise BridgeModalError(f"identify: guide: shapes at {np.asarray(guide.shapes).shape[0]} "
                                f"channel(s), the data have {a.shape[1]}")
     o = _options(fs, options)
-    y = a - a.mean(axis=0)
-    plan = _plan(fs, y.shape[1], y.shape[0], o, guide)
+    y = a - (a.mean(axis=0) if use is None else a[use].mean(axis=0))
+    n_used = y.shape[0] if use is None else int(use.sum())
+    plan = _plan(fs, y.shape[1], n_used, o, guide)
     diagram = Stabilisation(bands_hz=[(b.lo, b.hi) for b in plan])
-    parts = [_band_data(y, fs, b) for b in plan]
+    parts = [_band_data(y, fs, b, use) for b in plan]
     selected = _select(_all_clusters(parts, plan, o, diagram), o, guide)
     # Batch means: the same identification on each of `blocks` parts of the window, band by
     # band. A block must hold at least ten times the band's block rows (its correlations at
     # the longest lag would be noise otherwise); a short window gets fewer blocks (three at
     # least) in the bands whose lags are long.
     nb = int(o.blocks)
-    counts = [min(nb, z.shape[0] // (BLOCK_ROWS_FACTOR * b.rows)) for (z, _), b in
-              zip(parts, plan)]
+    counts = [min(nb, (z.shape[0] if u is None else int(u.sum())) //
+                  (BLOCK_ROWS_FACTOR * b.rows)) for (z, _, u), b in zip(parts, plan)]
 
     def home(f: float) -> int:
         # The band that holds the mode with the most blocks (then the most central one).
@@ -539,9 +584,9 @@ def identify_with_diagram(acc: np.ndarray, sample_rate_hz: float, *,
     # Only the bands that hold a selected mode are cut into blocks (most bands hold none).
     blocks: dict[int, list[list[dict]]] = {}
     for k in sorted(set(homes)):
-        (z, fsb), b = parts[k], plan[k]
-        blocks[k] = ([_band_clusters(piece - piece.mean(axis=0), fsb, b, o)
-                      for piece in np.array_split(z, counts[k], axis=0)]
+        (z, fsb, u), b = parts[k], plan[k]
+        blocks[k] = ([_block_clusters(z[cut], fsb, b, o, None if u is None else u[cut])
+                      for cut in _block_cuts(u, z.shape[0], counts[k])]
                      if counts[k] >= 3 else [])
     out = []
     for (c, bare, m), k in zip(selected, homes):

@@ -5,10 +5,10 @@ own modes straddle the bridge's: a whole window identifies a blur of systems (mo
 2 of 7 ten-minute windows, biased by −4.5 %, in the study of ``bench/traffic_aware_study.py``).
 But between vehicles the deck is empty, and then it *is* the bare bridge, ringing from the
 ambient load and in free decay after the last vehicle left. The monitor knows, from the
-traffic positions, exactly when that is; these helpers pick those samples. The segments are
-joined end to end: at the joins the correlation estimate takes a few lags of a step, an error
-of the order of (joins × lags) / samples, which the study shows is far below the blur it
-removes. Pure numpy.
+traffic positions, exactly when that is; these helpers pick those samples, and
+``oma.identify(…, use=mask)`` identifies from them at their true times (correlations from
+pairs of used samples at their true lag, ``ssi.correlations``; runs are never joined end to
+end). Pure numpy.
 """
 
 from __future__ import annotations

@@ -39,15 +39,31 @@ class Poles:
     shapes: np.ndarray
 
 
-def correlations(y: np.ndarray, max_lag: int) -> np.ndarray:
+def correlations(y: np.ndarray, max_lag: int, mask: np.ndarray | None = None) -> np.ndarray:
     """Unbiased output correlations R_k (k = 0 … max_lag) of ``y`` (samples, channels), as an
-    array (max_lag + 1, channels, channels) with R_k[a, b] = mean of y_a(t + k)·y_b(t)."""
+    array (max_lag + 1, channels, channels) with R_k[a, b] = mean of y_a(t + k)·y_b(t).
+
+    ``mask`` (per sample, whether it is used): the mean runs over the pairs (t + k, t) whose
+    two samples are both used, so a record with gaps — the empty-deck runs of a window, say —
+    gives each lag from pairs truly k samples apart (within a run, or across a gap whose length
+    is kept), never from the false neighbours that joining the runs would make. A lag no pair
+    reaches raises ValueError."""
     n, l = y.shape
     nfft = 1 << int(np.ceil(np.log2(2 * n)))
+    if mask is not None:
+        m = np.asarray(mask, bool).astype(float)
+        y = y * m[:, None]
+        M = np.fft.rfft(m, n=nfft)
+        pairs = np.rint(np.fft.irfft(M * np.conj(M), n=nfft)[:max_lag + 1])
+        if np.any(pairs < 1):
+            raise ValueError(f"correlations: no pair of used samples {int(np.argmax(pairs < 1))} "
+                             f"lags apart")
+    else:
+        pairs = n - np.arange(max_lag + 1)
     Y = np.fft.rfft(y, n=nfft, axis=0)
     # R_k[a, b] = Σ_t y_a(t+k) y_b(t): the cross-correlation, from the cross spectrum Y_a·Ȳ_b.
     cross = np.fft.irfft(Y[:, :, None] * np.conj(Y[:, None, :]), n=nfft, axis=0)[:max_lag + 1]
-    return cross / (n - np.arange(max_lag + 1))[:, None, None]
+    return cross / pairs[:, None, None]
 
 
 def block_toeplitz(R: np.ndarray, i: int, shift: int = 0) -> np.ndarray:

@@ -3,6 +3,11 @@ on twin recordings of the three-span bridge, healthy and with a 2 % EI loss of e
 turn, judged against a baseline fitted on a separate healthy recording.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/locator_study.py [--minutes 60] [--loss 0.02]
+        [--bridge three|unequal]
+
+``--bridge unequal``: the second layout, 20 + 34 + 27 m with EI 6, 9, 7 ·10¹⁰ N·m² and m 1.8,
+2.2, 2.0 ·10⁴ kg/m (no symmetry: every span's loss moves the modes its own way), sensors at
+10, 30, 45 and 66 m.
 
 Each recording: flowing traffic (5 vehicles a minute: cars, vans, trucks, both directions),
 class-B road, four sensors at 50 Hz, ζ = 1.5 %, the damage from the start. Windows of 120 s
@@ -30,26 +35,35 @@ sys.path.insert(0, str(ROOT))
 
 from bridge_modal import twin                                          # noqa: E402
 from bridge_modal.io.baseline_file import write_baseline              # noqa: E402
-from bridge_modal.io.node_config import load_monitor_settings         # noqa: E402
+from bridge_modal.io.node_config import load_node_parameters          # noqa: E402
 from bridge_modal.io.twin_bag import write_twin_bag                   # noqa: E402
 from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline  # noqa: E402
 from bridge_modal.monitoring.identifier import IdentifierSettings     # noqa: E402
+from bridge_modal.monitoring.state import MonitorSettings             # noqa: E402
 from bridge_modal.offline_monitor import identifier_from_recording, monitor_recording  # noqa
 
 CONFIG = ROOT / "config" / "three_span_paper.yaml"
 WINDOW_S = 120.0
+#: The layouts: bridge and sensor positions (m).
+BRIDGES = {
+    "three": (dict(spans=[25.0, 30.0, 25.0], flexural_rigidity=[7.9586e10] * 3,
+                   mass_per_length=[2.0e4] * 3), [12.5, 33.0, 47.0, 67.5]),
+    "unequal": (dict(spans=[20.0, 34.0, 27.0], flexural_rigidity=[6e10, 9e10, 7e10],
+                     mass_per_length=[1.8e4, 2.2e4, 2.0e4]), [10.0, 30.0, 45.0, 66.0]),
+}
 
 
-def recording(path: Path, minutes: float, seed: int, span: int | None, loss: float) -> Path:
-    """A twin bag of flowing traffic on the three-span bridge (damage of ``span`` by
+def recording(path: Path, minutes: float, seed: int, span: int | None, loss: float,
+              layout: str = "three") -> Path:
+    """A twin bag of flowing traffic on the bridge ``layout`` (damage of ``span`` by
     ``loss`` from the start, or none)."""
+    bridge, sensors = BRIDGES[layout]
     run = dict(
-        bridge=dict(spans=[25.0, 30.0, 25.0], flexural_rigidity=7.9586e10,
-                    mass_per_length=2.0e4),
+        bridge=dict(bridge),
         vehicle_classes=str(ROOT / "config" / "vehicle_classes.yaml"),
         traffic=dict(vehicles_per_minute=5.0, classes=dict(car=0.6, van=0.25, anchor_truck=0.15),
                      speed_m_s=[12.0, 25.0], directions="both"),
-        sensors=[dict(name=f"a{i}", x=x) for i, x in enumerate([12.5, 33.0, 47.0, 67.5])],
+        sensors=[dict(name=f"a{i}", x=x) for i, x in enumerate(sensors)],
         duration_s=60.0 * minutes, sample_rate_hz=50.0, damping_ratio=0.015, roughness="B",
         ambient="default", temperature=15.0, seed=seed,
         noise={"acceleration_m_s2_per_sqrt_hz": 2e-5})
@@ -60,8 +74,13 @@ def recording(path: Path, minutes: float, seed: int, span: int | None, loss: flo
     return path
 
 
-def judge(bag: Path, baseline_file: str | None, traffic_aware: bool = True):
-    settings = load_monitor_settings(CONFIG)
+def judge(bag: Path, baseline_file: str | None, traffic_aware: bool = True,
+          layout: str = "three"):
+    b = BRIDGES[layout][0]
+    settings = MonitorSettings({**load_node_parameters(CONFIG), "bridge.spans": b["spans"],
+                                "bridge.flexural_rigidity": b["flexural_rigidity"],
+                                "bridge.mass_per_length": b["mass_per_length"]},
+                               [CONFIG.parent])
     if baseline_file:
         settings.health = replace(settings.health, baseline_file=baseline_file)
     ident = identifier_from_recording([bag], settings, window_s=WINDOW_S)
@@ -72,9 +91,9 @@ def judge(bag: Path, baseline_file: str | None, traffic_aware: bool = True):
 
 
 def case(job) -> dict:
-    name, minutes, seed, span, loss, folder, baseline_file, aware = job
-    bag = recording(Path(folder) / f"{name}.mcap", minutes, seed, span, loss)
-    run = judge(bag, baseline_file, aware)
+    name, minutes, seed, span, loss, folder, baseline_file, aware, layout = job
+    bag = recording(Path(folder) / f"{name}.mcap", minutes, seed, span, loss, layout)
+    run = judge(bag, baseline_file, aware, layout)
     out = {"name": name, "span": span}
     if baseline_file is None:
         # The training run: each window's compensated frequency per bare mode.
@@ -108,10 +127,11 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--whole-windows", action="store_true",
                     help="identify whole windows (as before the traffic-aware identification)")
+    ap.add_argument("--bridge", choices=sorted(BRIDGES), default="three")
     a = ap.parse_args(argv)
     aware = not a.whole_windows
     with tempfile.TemporaryDirectory() as folder:
-        train = case(("training", a.minutes, 11, None, 0.0, folder, None, aware))
+        train = case(("training", a.minutes, 11, None, 0.0, folder, None, aware, a.bridge))
         F = np.array(train["F"])
         keep = [j for j in range(F.shape[1]) if np.isfinite(F[:, j]).sum() >= 12]
         base = fit_baseline(TrainingSet.of(train["t"], F[:, keep], None,
@@ -122,12 +142,13 @@ def main(argv=None) -> int:
         print(f"baseline: mean model from {len(train['t'])} windows of {WINDOW_S:g} s "
               f"(modes {list(base.modes)}, found {list(base.found)}); residual σ per mode "
               + ", ".join(f"{x:.2f} %" for x in sd))
-        jobs = [("healthy", a.minutes, 12, None, a.loss, folder, bfile, aware)] + [
-            (f"span {s} −{100 * a.loss:g} %", a.minutes, 12, s, a.loss, folder, bfile, aware)
-            for s in range(3)]
+        jobs = [("healthy", a.minutes, 12, None, a.loss, folder, bfile, aware, a.bridge)] + [
+            (f"span {s} −{100 * a.loss:g} %", a.minutes, 12, s, a.loss, folder, bfile, aware,
+             a.bridge) for s in range(3)]
         with ProcessPoolExecutor(a.jobs) as ex:
             rows = list(ex.map(case, jobs))
-    print(f"\n{a.minutes:g} min of flowing traffic per case, windows of {WINDOW_S:g} s; the "
+    print(f"\n{a.bridge} bridge, {a.minutes:g} min of flowing traffic per case, windows of "
+          f"{WINDOW_S:g} s; the "
           "damage from the start; "
           + ("traffic-aware identification (the empty deck)" if aware else "whole windows"))
     print(f"{'case':<14} {'attribution':<11} {'named':<8} {'one span (%)':>14} "

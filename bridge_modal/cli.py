@@ -739,6 +739,8 @@ def _monitor_summary(run, ident, settings, elapsed: float) -> None:
         print(f"problem: {text}")
     for topic, n in run.skipped_topics.items():
         print(f"left out: {n} message(s) of the recording's own {topic}")
+    if run.resumed:
+        print(f"spans: continued from {run.resumed} window(s) of the history")
 
 
 def _baseline_inputs(args: argparse.Namespace, baseline=None):

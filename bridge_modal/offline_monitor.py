@@ -121,6 +121,8 @@ class MonitorRun:
         spans: the monitor's per-span estimate after each judged window
             (``monitoring.locator.SpanEstimate``, its ``end_s`` in s since the first message).
         spans_against: what the shifts were measured against (the baseline or the bare model).
+        resumed: windows of an existing ``history`` the span locator took up before the
+            recording's (0: none).
     """
 
     rows: list[WindowMode] = field(default_factory=list)
@@ -137,6 +139,7 @@ class MonitorRun:
     assessments: list = field(default_factory=list)
     spans: list = field(default_factory=list)
     spans_against: str = "the bare model"
+    resumed: int = 0
 
     def level_counts(self) -> dict[str, int]:
         """How many window-modes reached each level."""
@@ -256,9 +259,12 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
             writer.add_topic(topic if topic.startswith("/") else "/" + topic, type_name, qos)
     monitor = OfflineMonitor(settings, writer, max_solve_rate_hz=max_solve_rate_hz)
     if history:
-        from bridge_modal.io.history import HistoryWriter, WindowHistory
+        from bridge_modal.io.history import HistoryWriter, WindowHistory, read_history
         try:
             monitor.meas.history = HistoryWriter(WindowHistory(history, settings.bridge))
+            # The evidence kept so far: the locator continues from it (checked above as
+            # this bridge's history).
+            run.resumed = monitor.meas.resume(read_history(history))
         except BaseException:
             if writer is not None:
                 writer.close()

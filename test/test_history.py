@@ -180,3 +180,45 @@ def test_the_node_keeps_every_judged_window_and_refuses_a_foreign_file(tmp_path)
     finally:
         h.close()
     assert foreign.read_bytes() == before
+
+
+def test_a_restart_takes_up_the_span_evidence_the_history_kept(tmp_path):
+    # Thirty windows of the middle span 3 % softer (the exact solver's frequencies of that
+    # bridge, 0.05 % scatter), judged against the bare model and kept. A monitor started
+    # afresh on the file holds the same per-span estimate the live one ended with, and it
+    # names the span that was softened, by about the amount put in.
+    from bridge_modal import solve
+    from bridge_modal.core.model import Scenario
+    from bridge_modal.monitoring.locator import SpanTracker
+    from bridge_modal.monitoring.state import MeasurementState, MonitorSettings
+    bridge = Bridge((20.0, 34.0, 27.0), (6e10, 9e10, 7e10), (1.8e4, 2.2e4, 2.0e4))
+    bare = np.array(solve(Scenario(bridge), modes=4).frequencies_hz)
+    ei = list(bridge.flexural_rigidity)
+    ei[1] *= 0.97
+    hurt = np.array(solve(Scenario(Bridge(bridge.spans, tuple(ei), bridge.mass_per_length)),
+                          modes=4).frequencies_hz)
+    rng = np.random.default_rng(7)
+    live = SpanTracker(bridge, 4)
+    path = tmp_path / "h.sqlite"
+    w = HistoryWriter(WindowHistory(path, bridge))
+    for i in range(30):
+        f = hurt * (1 + rng.normal(0, 5e-4, 4))
+        est = live.window(600.0 * i, 600.0 * (i + 1), f, bare)
+        assert w.write(600.0 * i, 600.0 * (i + 1), math.nan, f, f, bare, f, None, est) == ""
+    w.history.close()
+    settings = MonitorSettings({"bridge.spans": list(bridge.spans), "modes": 4,
+                                "bridge.flexural_rigidity": list(bridge.flexural_rigidity),
+                                "bridge.mass_per_length": list(bridge.mass_per_length)})
+    fresh = MeasurementState(settings)
+    assert fresh.span_estimate is None
+    # (Against the bare model each mode's scatter is learnt: the first two windows weigh
+    # nothing.)
+    assert fresh.resume(read_history(path)) == live.locator.windows == 28
+    got, want = fresh.span_estimate, live.last
+    assert got.change_percent == pytest.approx(want.change_percent, abs=1e-9)
+    assert got.std_percent == pytest.approx(want.std_percent, abs=1e-9)
+    assert got.attribution == "span" and got.spans == (1,)
+    assert got.one_span_percent == pytest.approx(-3.0, abs=0.2)
+    # The same windows heard again (a recording replayed over the same time) add nothing.
+    fresh.resume(read_history(path))
+    assert fresh.spans.locator.windows == 28

@@ -135,3 +135,51 @@ def test_a_call_stands_only_when_made_in_two_of_the_last_three_windows():
     # ... a single-window call on the healthy bridge stays a candidate, the loss is called.
     assert "span" not in calls[:8] and "span" in raw[:8]
     assert calls[-3:] == ["span"] * 3 and tr.last.spans[0] == 1
+
+
+def test_a_large_loss_is_sized_by_the_exact_model_where_first_order_fails():
+    # The middle span 8 % softer; the shifts are the exact solver's frequencies of that
+    # bridge (the truth is the EI put in), with a small, well-averaged scatter. To first order
+    # the shift pattern is off by ~θ², far beyond that scatter: the linear fit calls a pattern
+    # (or misses the size); Gauss–Newton on the exact model names span 1 and sizes it.
+    from bridge_modal import solve
+    from bridge_modal.core.sensitivity import SpanResponse
+    bare = np.log(solve(Scenario(UNEQUAL), modes=5).frequencies_hz)
+    ei = list(UNEQUAL.flexural_rigidity)
+    ei[1] *= 0.92
+    hurt = np.log(solve(Scenario(Bridge(UNEQUAL.spans, tuple(ei), UNEQUAL.mass_per_length)),
+                        modes=5).frequencies_hz)
+    S = ei_sensitivities(Scenario(UNEQUAL), 5)
+    rng = np.random.default_rng(4)
+    noise = rng.normal(0, 2e-4, (48, 5))
+    exact = SpanLocator(S, response=SpanResponse(Scenario(UNEQUAL), 5))
+    linear = SpanLocator(S)
+    for i in range(48):
+        d = hurt - bare + noise[i]
+        e_exact = exact.update(600.0 * i, d, np.full(5, 2e-4))
+        e_lin = linear.update(600.0 * i, d, np.full(5, 2e-4))
+    assert e_exact.attribution == "span" and e_exact.spans == (1,), e_exact.text
+    assert e_exact.one_span_percent == pytest.approx(-8.0, abs=2 * e_exact.one_span_std_percent)
+    assert abs(e_exact.change_percent[1] + 8.0) <= 2 * e_exact.std_percent[1]
+    assert not (e_lin.attribution == "span" and
+                abs(e_lin.one_span_percent + 8.0) <= 2 * e_lin.one_span_std_percent), e_lin.text
+    assert exact.response_problem == ""
+
+
+def test_the_exact_span_response_matches_the_solver_between_its_lattice_points():
+    from bridge_modal import solve
+    from bridge_modal.core.sensitivity import SpanResponse
+    r = SpanResponse(Scenario(UNEQUAL), 4)
+    theta = np.array([-0.0311, 0.0047, -0.0523])       # off the 0.002 lattice
+    g, J = r(theta)
+    ei = tuple(np.array(UNEQUAL.flexural_rigidity) * np.exp(theta))
+    want = np.log(np.array(solve(Scenario(Bridge(UNEQUAL.spans, ei, UNEQUAL.mass_per_length)),
+                                 modes=4).frequencies_hz) /
+                  np.array(solve(Scenario(UNEQUAL), modes=4).frequencies_hz))
+    assert g == pytest.approx(want, abs=2e-6)
+    assert J.shape == (4, 3) and J.sum(axis=1) == pytest.approx(np.full(4, 0.5), abs=1e-6)
+    n = r.solves
+    r(theta + 1e-4)                                      # the same lattice cell: no new solve
+    assert r.solves == n
+    with pytest.raises(BridgeModalError, match="theta"):
+        r(np.array([0.0, np.nan, 0.0]))

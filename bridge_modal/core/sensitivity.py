@@ -60,3 +60,66 @@ def ei_sensitivities(scenario: Scenario, modes: int, *, step: float = STEP) -> n
             f.append(np.asarray(solve_exact(moved, modes=modes).frequencies_hz[:modes]))
         out[:, s] = (np.log(f[0]) - np.log(f[1])) / (math.log1p(step) - math.log1p(-step))
     return out
+
+
+class SpanResponse:
+    """The exact log shifts ``g(θ) = ln f_k(EI_s·e^θ_s) − ln f_k(EI)`` of the lowest ``modes``
+    modes of ``scenario`` when each span's EI is scaled by ``e^θ_s``, and their Jacobian
+    ``∂g/∂θ`` (:func:`ei_sensitivities` of the changed bridge) — the locator's model beyond
+    first order. Modes are taken in frequency order (a loss large enough to reorder two modes
+    is beyond what the locator is for).
+
+    Solves are made on a lattice of θ (``lattice``, 0.002 ≈ 0.2 % of EI) and kept (the
+    ``cache`` most recent); between lattice points the shift is the nearest point's plus its
+    Jacobian times the offset, whose error (½·θ-offset²·curvature, ≲ 1e-6) is far below
+    any frequency's scatter. So a locator re-estimating each window near the same θ solves
+    nothing new."""
+
+    def __init__(self, scenario: Scenario, modes: int, *, lattice: float = 0.002,
+                 cache: int = 256):
+        if not 0 < lattice < 0.05:
+            raise BridgeModalError(f"span response: lattice must be in (0, 0.05), got "
+                                   f"{lattice!r}")
+        self.scenario, self.modes = scenario, modes
+        self.lattice = float(lattice)
+        self._max = int(cache)
+        self._cache: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
+        self.solves = 0
+        f0 = solve_exact(scenario, modes=modes).frequencies_hz
+        if len(f0) < modes:
+            raise BridgeModalError(f"span response: the bridge has {len(f0)} modes in range, "
+                                   f"{modes} asked")
+        self._ln_f0 = np.log(np.asarray(f0[:modes], float))
+        self.spans = len(scenario.bridge.spans)
+
+    def _at(self, key: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        hit = self._cache.pop(key, None)
+        if hit is None:
+            b = self.scenario.bridge
+            ei = np.broadcast_to(np.asarray(b.flexural_rigidity, float), (self.spans,)) * \
+                np.exp(np.asarray(key, float) * self.lattice)
+            moved = Scenario(Bridge(b.spans, tuple(float(x) for x in ei), b.mass_per_length),
+                             self.scenario.vehicles)
+            f = solve_exact(moved, modes=self.modes).frequencies_hz
+            if len(f) < self.modes:
+                raise BridgeModalError(f"span response: {len(f)} modes in range at θ "
+                                       f"{np.asarray(key) * self.lattice}")
+            hit = (np.log(np.asarray(f[:self.modes], float)) - self._ln_f0,
+                   ei_sensitivities(moved, self.modes))
+            self.solves += 1
+            if len(self._cache) >= self._max:
+                self._cache.pop(next(iter(self._cache)))
+        self._cache[key] = hit            # most recent last
+        return hit
+
+    def __call__(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(g, J)`` at ``theta`` (ln EI change per span): the log shift per mode, (modes,),
+        and its Jacobian, (modes, spans). Raises BridgeModalError where the modes cannot be
+        followed (a repeated root)."""
+        th = np.asarray(theta, float)
+        if th.shape != (self.spans,) or not np.all(np.isfinite(th)):
+            raise BridgeModalError(f"span response: theta must be {self.spans} finite values, "
+                                   f"got {th!r}")
+        key = tuple(int(k) for k in np.rint(th / self.lattice))
+        g, J = self._at(key)
+        return g + J @ (th - np.asarray(key, float) * self.lattice), J

@@ -207,6 +207,9 @@ class HistoryTable:
         residual_hz, z: per window and mode against the baseline of the time (NaN), (n, m).
         span_change_percent, span_std_percent: per window and span (NaN), (n, spans).
         bridge: the fingerprint (dict).
+        state: per window, the health state it was judged in ("MONITORING", …; "" without
+            a baseline).
+        bare_hz: per window and mode, the bare model's frequency (Hz; NaN), (n, m).
     """
 
     start_s: np.ndarray
@@ -219,6 +222,8 @@ class HistoryTable:
     span_change_percent: np.ndarray
     span_std_percent: np.ndarray
     bridge: dict
+    state: tuple[str, ...] = ()
+    bare_hz: np.ndarray | None = None
 
 
 def is_history(path: str | os.PathLike) -> bool:
@@ -240,9 +245,9 @@ def read_history(path: str | os.PathLike) -> HistoryTable:
     con = sqlite3.connect(f"file:{p}?mode=ro", uri=True)
     try:
         bridge = json.loads(dict(con.execute("SELECT key, value FROM meta"))["bridge"])
-        wins = con.execute("SELECT id, start_ns, end_ns, temperature_c, level FROM windows "
-                           "ORDER BY end_ns, start_ns").fetchall()
-        modes = con.execute("SELECT window_id, mode, compensated_hz, residual_hz, z "
+        wins = con.execute("SELECT id, start_ns, end_ns, temperature_c, level, state "
+                           "FROM windows ORDER BY end_ns, start_ns").fetchall()
+        modes = con.execute("SELECT window_id, mode, compensated_hz, residual_hz, z, bare_hz "
                             "FROM modes").fetchall()
         spans = con.execute("SELECT window_id, span, ei_change_percent, std_percent "
                             "FROM spans").fetchall()
@@ -255,18 +260,19 @@ def read_history(path: str | os.PathLike) -> HistoryTable:
     n = len(wins)
     m = max((r[1] for r in modes), default=0)
     s = max((r[1] + 1 for r in spans), default=0)
-    F, R, Z = (np.full((n, m), np.nan) for _ in range(3))
+    F, R, Z, B = (np.full((n, m), np.nan) for _ in range(4))
     S, SD = np.full((n, s), np.nan), np.full((n, s), np.nan)
     nan = lambda v: math.nan if v is None else v  # noqa: E731
-    for wid, k, f, r, z in modes:
+    for wid, k, f, r, z, b in modes:
         i = row[wid]
-        F[i, k - 1], R[i, k - 1], Z[i, k - 1] = nan(f), nan(r), nan(z)
+        F[i, k - 1], R[i, k - 1], Z[i, k - 1], B[i, k - 1] = nan(f), nan(r), nan(z), nan(b)
     for wid, j, c, sd in spans:
         S[row[wid], j], SD[row[wid], j] = nan(c), nan(sd)
     return HistoryTable(np.array([w[1] * 1e-9 for w in wins]),
                         np.array([w[2] * 1e-9 for w in wins]),
                         np.array([nan(w[3]) for w in wins], float),
-                        tuple(w[4] for w in wins), F, R, Z, S, SD, bridge)
+                        tuple(w[4] for w in wins), F, R, Z, S, SD, bridge,
+                        tuple(w[5] for w in wins), B)
 
 
 def record_of(start_s: float, end_s: float, temperature_c: float, identified: Sequence[float],

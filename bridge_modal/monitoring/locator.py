@@ -21,9 +21,14 @@ off by Σ/N, an error every window shares and no averaging removes.
 
 **Estimate.** Bayesian least squares with a Gaussian prior θ ~ N(0, τ²I) (τ =
 ``prior_percent``, 10 %): ``θ̂ = (SᵀC⁻¹S + I/τ²)⁻¹ SᵀC⁻¹ d̄``, posterior covariance ``(SᵀC⁻¹S +
-I/τ²)⁻¹``. The prior only matters where the modes cannot tell spans apart (a symmetric
-bridge's outer spans move every mode alike): there it splits the change between them and says
-so through their posterior correlation, rather than inventing a difference.
+I/τ²)⁻¹`` — to first order. With the exact model (``core.sensitivity.SpanResponse``, what
+:class:`SpanTracker` gives it) the fit then goes on by Gauss–Newton on ``d̄ = g(θ)``, g the
+exact solver's log shifts, its Jacobian re-taken at each step, and so do the one-span fits
+below: the first-order error grows as θ² and at a 4 % loss it is no longer small beside a
+well-averaged shift's σ (the one-span call flipped to "pattern" there). The prior only
+matters where the modes cannot tell spans apart (a symmetric bridge's outer spans move every
+mode alike): there it splits the change between them and says so through their posterior
+correlation, rather than inventing a difference.
 
 **Attribution.** For each single span s the best one-span fit ``θ_s`` and its χ²; the null (no
 change) χ² is ``d̄ᵀC⁻¹d̄``. Then:
@@ -52,6 +57,9 @@ from bridge_modal.errors import BridgeModalError
 #: Spans whose posterior correlation is beyond this in magnitude are reported as hard to tell
 #: apart.
 INDISTINCT_CORRELATION = 0.9
+#: Gauss–Newton on the exact model: at most this many steps, done when a step moves every θ
+#: by less than the tolerance (ln EI; 1e-6 is 0.0001 % of EI).
+GN_ITERATIONS, GN_TOLERANCE = 8, 1e-6
 
 
 @dataclass(frozen=True)
@@ -138,7 +146,7 @@ class SpanLocator:
     """Per-span EI change from windows of relative frequency shifts (see the module doc)."""
 
     def __init__(self, sensitivity: np.ndarray, *, half_life_windows: float = 36.0,
-                 prior_percent: float = 10.0, z_call: float = 3.0):
+                 prior_percent: float = 10.0, z_call: float = 3.0, response=None):
         S = np.asarray(sensitivity, float)
         if S.ndim != 2 or S.shape[0] < 1 or S.shape[1] < 1 or not np.all(np.isfinite(S)):
             raise BridgeModalError(f"locator: sensitivity must be a finite (modes, spans) "
@@ -148,6 +156,11 @@ class SpanLocator:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise BridgeModalError(f"locator: {name} must be > 0, got {v!r}")
         self.S = S
+        #: The exact model beyond first order (``core.sensitivity.SpanResponse``: θ → (g, J)),
+        #: or None (the linear model d = S θ).
+        self.response = response
+        #: Why the exact model was not used for the last estimate ("" when it was, or none).
+        self.response_problem = ""
         self.half_life = float(half_life_windows)
         self.prior = float(prior_percent) / 100.0
         self.z_call = float(z_call)
@@ -195,6 +208,76 @@ class SpanLocator:
             self._cov[both] += R[both] * np.outer(sd[ok], sd[ok])
         return self.estimate(end_s)
 
+    def _model(self, k: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The modelled log shift of modes ``k`` at ``theta`` and its Jacobian: exact with a
+        response, else S θ and S."""
+        if self.response is None:
+            return self.S[k] @ theta, self.S[k]
+        g, J = self.response(theta)
+        return g[k], J[k]
+
+    def _fit(self, k: np.ndarray, dbar: np.ndarray, Ci: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The posterior mean θ, its covariance and the Jacobian there: linear least squares
+        with the prior, then — with an exact response — Gauss–Newton on it from there (the
+        linear model's error grows as θ², and at a 4 % loss it is no longer small beside a
+        well-averaged shift's σ)."""
+        spans = self.S.shape[1]
+        P = np.eye(spans) / self.prior ** 2
+        S = self.S[k]
+        post = np.linalg.inv(S.T @ Ci @ S + P)
+        theta = post @ (S.T @ Ci @ dbar)
+        if self.response is None:
+            return theta, post, S
+        self.response_problem = ""
+        try:
+            for _ in range(GN_ITERATIONS):
+                g, J = self._model(k, theta)
+                post = np.linalg.inv(J.T @ Ci @ J + P)
+                step = post @ (J.T @ Ci @ (dbar - g) - P @ theta)
+                theta = theta + step
+                if np.max(np.abs(step)) < GN_TOLERANCE:
+                    break
+            g, J = self._model(k, theta)
+            return theta, np.linalg.inv(J.T @ Ci @ J + P), J
+        except BridgeModalError as exc:
+            self.response_problem = f"linear model used: {exc}"
+            post = np.linalg.inv(S.T @ Ci @ S + P)
+            return post @ (S.T @ Ci @ dbar), post, S
+
+    def _one_span(self, s: int, k: np.ndarray, dbar: np.ndarray, Ci: np.ndarray
+                  ) -> tuple[float, float, int, float]:
+        """The best fit with span ``s`` alone changed: (χ², θ_s, s, σ of θ_s) — Gauss–Newton
+        along that span with an exact response, linear least squares without."""
+        col = self.S[k, s]
+        a = float(col @ Ci @ col)
+        if a <= 0:
+            return float(dbar @ Ci @ dbar), 0.0, s, math.inf
+        th = float(col @ Ci @ dbar) / a
+        r = dbar - col * th
+        if self.response is not None and not self.response_problem:
+            try:
+                th, r, a = self._along(s, k, dbar, Ci, th)
+            except BridgeModalError as exc:
+                self.response_problem = f"linear model used: {exc}"
+        return float(r @ Ci @ r), th, s, 1.0 / math.sqrt(a)
+
+    def _along(self, s: int, k: np.ndarray, dbar: np.ndarray, Ci: np.ndarray, th: float
+               ) -> tuple[float, np.ndarray, float]:
+        """Gauss–Newton along span ``s`` from ``th``: θ_s, the residual, jᵀC⁻¹j there."""
+        e = np.zeros(self.S.shape[1])
+        for _ in range(GN_ITERATIONS):
+            e[s] = th
+            g, J = self._model(k, e)
+            col = J[:, s]
+            step = float(col @ Ci @ (dbar - g)) / float(col @ Ci @ col)
+            th += step
+            if abs(step) < GN_TOLERANCE:
+                break
+        e[s] = th
+        g, J = self._model(k, e)
+        return th, dbar - g, float(J[:, s] @ Ci @ J[:, s])
+
     def estimate(self, end_s: float) -> SpanEstimate:
         """The estimate on the evidence so far (see the module doc)."""
         spans = self.S.shape[1]
@@ -209,22 +292,13 @@ class SpanLocator:
         C = self._cov[np.ix_(k, k)] / np.outer(self._w[k], self._w[k]) \
             + self._ref[np.ix_(k, k)]
         C = (C + C.T) / 2 + np.diag(np.full(k.size, 1e-18))
-        S = self.S[k]
         Ci = np.linalg.inv(C)
-        F = S.T @ Ci @ S
-        post = np.linalg.inv(F + np.eye(spans) / self.prior ** 2)
-        theta = post @ (S.T @ Ci @ dbar)
+        theta, post, S = self._fit(k, dbar, Ci)
         std = np.sqrt(np.diag(post))
         z = theta / std
         ident = identifiability(S, C, self.prior * 100.0)
         null = float(dbar @ Ci @ dbar)
-        fits = []
-        for s in range(spans):
-            col = S[:, s]
-            a = float(col @ Ci @ col)
-            th = float(col @ Ci @ dbar) / a if a > 0 else 0.0
-            r = dbar - col * th
-            fits.append((float(r @ Ci @ r), th, s, 1.0 / math.sqrt(a) if a > 0 else math.inf))
+        fits = [self._one_span(s, k, dbar, Ci) for s in range(spans)]
         best = min(fits)
         eff = float(np.max(self._w[k] ** 2 / np.diag(self._ww)[k]))
         pct = np.expm1(theta) * 100
@@ -265,6 +339,9 @@ class SpanLocator:
 SCATTER_WINDOWS = 3
 #: The most recent shifts per mode that the learnt scatter is taken from.
 SCATTER_HISTORY = 500
+#: A window starting less than this before the last one's end does not overlap it (s): stamps
+#: round-trip through integer ns and float s (a history read back), which moves them by ulps.
+OVERLAP_SLACK_S = 1e-6
 #: A call stands when made in this many of the last CALL_WINDOWS windows used.
 CALL_PERSISTENCE, CALL_WINDOWS = 2, 3
 
@@ -300,16 +377,17 @@ class SpanTracker:
 
     def __init__(self, bridge, modes: int, *, half_life_windows: float = 36.0):
         from bridge_modal.core.model import Scenario
-        from bridge_modal.core.sensitivity import ei_sensitivities
+        from bridge_modal.core.sensitivity import SpanResponse, ei_sensitivities
         self.bridge, self.modes = bridge, modes
         self.problem = ""
         try:
             S = ei_sensitivities(Scenario(bridge), modes)
+            response = SpanResponse(Scenario(bridge), modes)
         except BridgeModalError as exc:
             S = None
             self.problem = f"spans not located: {exc}"
-        self.locator = SpanLocator(S, half_life_windows=half_life_windows) \
-            if S is not None else None
+        self.locator = SpanLocator(S, half_life_windows=half_life_windows,
+                                   response=response) if S is not None else None
         # Bounded: a node runs for years, and the spread is re-taken each window.
         self._history = [deque(maxlen=SCATTER_HISTORY) for _ in range(modes)]
         self.against = "the bare model"
@@ -327,7 +405,7 @@ class SpanTracker:
         window overlaps the last used), or None (no locator)."""
         if self.locator is None:
             return None
-        if start_s < self._last_end:
+        if start_s < self._last_end - OVERLAP_SLACK_S:
             self.skipped += 1
             return self.last
         self._last_end = end_s

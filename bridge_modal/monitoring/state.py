@@ -784,6 +784,38 @@ class MeasurementState:
             else:
                 self.good("history")
 
+    def resume(self, table) -> int:
+        """Take up the evidence a window history kept (``io.history.HistoryTable``, read
+        back at start): its windows, in time order, feed the span locator as they did when
+        judged — against the baseline where the window was judged in MONITORING (its
+        expectation then: compensated − residual; the current baseline's covariance), else
+        against the bare model — so a restart continues the per-span estimate instead of
+        starting it again. A window judged again later (a recording replayed over the same
+        time) is not counted twice: the locator skips windows before its last. Returns the
+        windows the locator holds."""
+        n = len(table.end_s)
+        if n == 0 or table.bare_hz is None:
+            return 0
+        if self.spans is None:
+            self.spans = SpanTracker(self.settings.bridge, self.settings.modes)
+        baseline = self.health.baseline if self.health is not None else None
+        m = self.settings.modes
+
+        def row(a: np.ndarray, i: int) -> np.ndarray:
+            out = np.full(m, np.nan)
+            k = min(m, a.shape[1])
+            out[:k] = a[i, :k]
+            return out
+
+        for i in range(n):
+            comp = row(table.frequency_hz, i)
+            judged = baseline is not None and i < len(table.state) and \
+                table.state[i] == "MONITORING"
+            self.spans.window(float(table.start_s[i]), float(table.end_s[i]), comp,
+                              row(table.bare_hz, i), baseline if judged else None,
+                              comp - row(table.residual_hz, i) if judged else None)
+        return self.spans.locator.windows if self.spans.locator is not None else 0
+
     @property
     def span_estimate(self) -> SpanEstimate | None:
         """The latest per-span estimate (None before the first judged window)."""

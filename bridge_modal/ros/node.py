@@ -185,18 +185,30 @@ class MonitorWork:
                 self.get_logger().warning(text)
             elif text:
                 self.get_logger().info(text)
-        history, history_problem = None, ""
+        history, history_problem, kept = None, "", None
         if settings.history_file:
-            from bridge_modal.io.history import HistoryWriter, WindowHistory
+            from bridge_modal.io.history import HistoryWriter, WindowHistory, read_history
             try:
                 history = HistoryWriter(WindowHistory(settings.history_file, settings.bridge))
             except (BridgeModalError, OSError) as exc:
                 history_problem = f"{exc}; monitoring goes on without a history"
                 self.get_logger().error(history_problem)
+            else:
+                try:
+                    kept = read_history(settings.history_file)
+                except (BridgeModalError, OSError) as exc:
+                    history_problem = f"{exc}; the span locator starts afresh"
+                    self.get_logger().error(history_problem)
         with self._lock:
             self._settings = settings
             self._meas = MeasurementState(settings, health)
             self._meas.history = history
+            if kept is not None:
+                # A restart continues the per-span evidence the history kept.
+                n = self._meas.resume(kept)
+                if n:
+                    self.get_logger().info(f"spans: continued from {n} window(s) of "
+                                           f"{settings.history_file}")
             if history_problem:
                 self._meas.report("ERROR", history_problem, "history")
             self._reset_state(settings)

@@ -1,7 +1,7 @@
 """A simulated year of monitoring from the twin, compressed to one identification window a day.
 
     .venv/bin/python bench/twin_year.py [--days 365] [--damage-day 250] [--jobs 2]
-                                        [--out docs/data/twin_year.csv]
+                                        [--out docs/data/twin_year.csv] [--traffic-aware]
 
 Writes one CSV row per (run, day): the healthy year, and the damaged run from ``--damage-day``
 on (the same days, seeds, weather and traffic, with the middle span's EI 2 % low). Each row is
@@ -19,6 +19,12 @@ about 15 °C and stiffens 1 %/°C below 0 °C (asphalt and bearings), so between
 hot afternoon the first frequency moves by 6 % — far more than traffic or a 2 % stiffness loss.
 Traffic density is random per window (0.3–12 vehicles a minute, fewer at night).
 The window is at a random hour of the day.
+
+``--traffic-aware``: each window identified as the identifier does by default with a bridge —
+from the samples when the deck was empty (layouts at 10 Hz, ``monitoring.DeckOccupancy``,
+``oma.identify(use=…)``) when they add up to enough, the excitation profile zero elsewhere, so
+the weighted prediction is the bare bridge's; else the whole window. The same days, seeds,
+weather and traffic (``docs/data/twin_year_traffic_aware.csv``).
 """
 
 from __future__ import annotations
@@ -43,6 +49,9 @@ from bridge_modal.core.model import Bridge, Scenario  # noqa: E402
 from bridge_modal.monitoring import PredictionHistory, Predictor  # noqa: E402
 from bridge_modal.oma.excitation import BLOCK_S  # noqa: E402
 from bridge_modal.oma.tracking import match_modes  # noqa: E402
+from bridge_modal.monitoring.identifier import (DeckOccupancy, empty_deck_profile,  # noqa: E402
+                                                quiet_enough_s)
+from bridge_modal.oma.quiet import quiet_samples  # noqa: E402
 
 SENSORS = [12.5, 33.0, 47.0, 67.5]
 MODES = 4
@@ -93,9 +102,22 @@ def bare_shapes() -> np.ndarray:
                      for m in bare.modes]).T
 
 
+def empty_deck(resp, run) -> np.ndarray:
+    """Per sample, whether the deck was empty in a run of ≥ 2 s, from layouts at 10 Hz as a bag
+    carries them (``oma/quiet.py``)."""
+    occ = DeckOccupancy(keep_s=2 * WINDOW_S)
+    wb = np.array([v.vehicle.wheelbase for v in resp.vehicles])
+    t = np.arange(0.0, WINDOW_S + 1e-9, 0.1)
+    x = resp.vehicle_x_m(t) if wb.size else np.zeros((t.size, 0))
+    for i, ti in enumerate(t):
+        occ.add(int(round(ti * 1e9)),
+                bool(((x[i] + wb >= 0.0) & (x[i] <= run.deck_length_m)).any()))
+    return quiet_samples(occ.mask(0, FS, resp.acceleration_m_s2.shape[0]), FS)
+
+
 def one_window(job: tuple) -> list:
     """Simulate, identify and predict one window; the CSV row."""
-    run_name, day, hour, temp, rate, loss, shapes = job
+    run_name, day, hour, temp, rate, loss, shapes, aware = job
     seed = 1000 + day
     run = twin.load_run(run_dict(temp, rate, loss, seed))
     resp = twin.simulate(run)
@@ -112,9 +134,15 @@ def one_window(job: tuple) -> list:
         hist.add(float(t), f)
     w = hist.window(0.0, WINDOW_S)
     # What the identifier sends with each window: the response energy second by second.
-    profile = oma.excitation_profile(resp.acceleration_m_s2, FS, f_min_hz=2.0, f_max_hz=20.0)
+    acc = resp.acceleration_m_s2
+    profile = oma.excitation_profile(acc, FS, f_min_hz=2.0, f_max_hz=20.0)
+    keep = empty_deck(resp, run) if aware else None
+    if keep is not None and keep.sum() / FS >= quiet_enough_s(WINDOW_S):
+        profile = empty_deck_profile(profile, keep, FS)
+    else:
+        keep = None
     we = hist.window(0.0, WINDOW_S, (BLOCK_S, profile))
-    modes = oma.identify(resp.acceleration_m_s2, FS, f_min_hz=2.0, f_max_hz=20.0)
+    modes = oma.identify(acc, FS, use=keep, f_min_hz=2.0, f_max_hz=20.0)
     # Temperature moves the modes by up to ~8 %: a wide band, the shape decides.
     matches = match_modes(modes, we.mean_hz[:MODES], shapes, max_relative=0.12)
     ident = [m.frequency_hz if not m.split else float("nan") for m in matches]
@@ -135,16 +163,23 @@ def main() -> int:
     ap.add_argument("--days", type=int, default=365)
     ap.add_argument("--damage-day", type=int, default=250)
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--out", default=str(ROOT / "docs" / "data" / "twin_year.csv"))
+    ap.add_argument("--out", default=None,
+                    help="default docs/data/twin_year.csv (twin_year_traffic_aware.csv)")
+    ap.add_argument("--traffic-aware", action="store_true")
     args = ap.parse_args()
+    if args.out is None:
+        args.out = str(ROOT / "docs" / "data" / ("twin_year_traffic_aware.csv"
+                                                 if args.traffic_aware else "twin_year.csv"))
     out = Path(args.out)
     if out.exists():
         print(f"twin_year: {out} exists; give another --out", file=sys.stderr)
         return 2
     hour, temp, rate = weather(args.days, 2026)
     shapes = bare_shapes()
-    jobs = [("healthy", d, hour[d], temp[d], rate[d], 0.0, shapes) for d in range(args.days)]
-    jobs += [("damaged", d, hour[d], temp[d], rate[d], LOSS, shapes)
+    aware = args.traffic_aware
+    jobs = [("healthy", d, hour[d], temp[d], rate[d], 0.0, shapes, aware)
+            for d in range(args.days)]
+    jobs += [("damaged", d, hour[d], temp[d], rate[d], LOSS, shapes, aware)
              for d in range(args.damage_day, args.days)]
     header = (["run", "day", "hour", "temperature_c", "vehicles_per_minute", "vehicles"]
               + [f"identified_hz_{k + 1}" for k in range(MODES)]

@@ -17,9 +17,10 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from bridge_modal.errors import BridgeModalError
-from bridge_modal.monitoring import LEVELS, ModeStatus
+from bridge_modal.levels import Level
+from bridge_modal.monitoring import ModeStatus
 
-_LEVEL_NAMES = {v: k for k, v in LEVELS.items()}
+_LEVEL_NAMES = {int(lv): lv.name for lv in Level}
 _FIELDS = ("predicted_hz", "bare_hz", "measured_hz", "deviation_percent",
            "traffic_shift_percent", "compensated_hz", "compared_hz", "level")
 
@@ -135,7 +136,7 @@ def summary_table(rows: Sequence[Row], instants: int = 6) -> str:
     n = max(len(r.modes) for r in rows)
     lines.append("levels reached (rows per level):")
     for k in range(n):
-        counts = {lv: 0 for lv in LEVELS}
+        counts = {lv.name: 0 for lv in Level}
         for r in rows:
             if k < len(r.modes):
                 counts[r.modes[k].level] = counts.get(r.modes[k].level, 0) + 1

@@ -359,3 +359,12 @@ def test_descriptors_carry_the_ranges_the_settings_enforce():
                 MonitorSettings({**base, name: bad})
     finally:
         h.close()
+
+
+def test_the_one_level_vocabulary_is_diagnostic_status_own():
+    # The message definition is the oracle: every level the package speaks is its byte.
+    from bridge_modal.levels import Level
+    assert [bytes([lv]) for lv in Level] == [DiagnosticStatus.OK, DiagnosticStatus.WARN,
+                                            DiagnosticStatus.ERROR, DiagnosticStatus.STALE]
+    assert [lv.name for lv in Level] == ["OK", "WARN", "ERROR", "STALE"]
+    assert max(Level.WARN, Level.ERROR) is Level.ERROR

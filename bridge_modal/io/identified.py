@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.levels import Level
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,7 @@ def identified_statuses(prefix: str, start_ns: int, end_ns: int, modes: Sequence
     ``positions_m``; ``excitation``: the response's mean square per block of
     ``excitation_block_s`` from the window's start, ``oma.excitation_profile``; ``segments``:
     which part of the window was identified, in words)."""
-    level = 1 if problems else 0
+    level = Level.WARN if problems else Level.OK
     text = "; ".join(problems) if problems else f"{len(modes)} mode(s) identified"
     window = [("window_start_ns", str(int(start_ns))), ("window_end_ns", str(int(end_ns))),
               ("window_s", _fmt((end_ns - start_ns) * 1e-9)),
@@ -100,7 +101,7 @@ def identified_statuses(prefix: str, start_ns: int, end_ns: int, modes: Sequence
         values += [{"key": "bare_mode", "value": "" if bare is None else str(int(bare))},
                    {"key": "mac", "value": _fmt(float(getattr(m, "mac", math.nan)))}]
         values.append({"key": "shape", "value": ",".join(_fmt(float(v)) for v in m.shape)})
-        out.append({"level": 0, "name": f"{prefix}: mode {k}", "message": "identified",
+        out.append({"level": Level.OK, "name": f"{prefix}: mode {k}", "message": "identified",
                     "hardware_id": prefix, "values": values})
     return out
 

@@ -30,6 +30,7 @@ from typing import Callable
 import numpy as np
 
 from bridge_modal.io.bag import PARAMETERS_QOS, QoS, BagWriter
+from bridge_modal.levels import Level
 from bridge_modal.twin.run import TwinRun
 from bridge_modal.twin.simulate import TwinResponse
 from bridge_modal.twin.vbi import GRAVITY_M_S2
@@ -149,7 +150,7 @@ def write_twin_bag(path: str | os.PathLike, run: TwinRun, resp: TwinResponse, *,
                     for j in new:
                         tv = resp.vehicles[j]
                         announced.add(tv.id)
-                        status.append({"level": 0, "name": tv.id,
+                        status.append({"level": Level.OK, "name": tv.id,
                                        "message": tv.vehicle_class or "explicit",
                                        "hardware_id": "bridge_modal-twin",
                                        "values": [{"key": key, "value": repr(float(val))}

@@ -13,7 +13,7 @@
 Everything takes time as an argument (s): a replay gives the answers of the live run.
 """
 
-from bridge_modal.monitoring.levels import LEVELS
+from bridge_modal.levels import LEVELS, Level
 from bridge_modal.monitoring.state import (DEFAULTS, MAX_HISTORY, MAX_VEHICLES,
                                            MAX_WINDOW_S, MeasurementState, ModeStatus,
                                            MonitorSettings, Prediction, PredictionHistory,
@@ -22,7 +22,7 @@ from bridge_modal.monitoring.state import (DEFAULTS, MAX_HISTORY, MAX_VEHICLES,
                                            diagnostics_report, parse_parameters,
                                            validate_measured)
 
-__all__ = ["DEFAULTS", "LEVELS", "MAX_HISTORY", "MAX_VEHICLES", "MAX_WINDOW_S",
+__all__ = ["DEFAULTS", "LEVELS", "Level", "MAX_HISTORY", "MAX_VEHICLES", "MAX_WINDOW_S",
            "MeasurementState", "ModeStatus", "MonitorSettings", "Prediction",
            "PredictionHistory", "Predictor", "SolveSchedule", "TrafficState",
            "WindowedMeasurements", "WindowStats", "compare", "diagnostics_report",

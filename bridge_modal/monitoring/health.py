@@ -27,7 +27,7 @@ import numpy as np
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.monitoring.alarms import Ewma, Limits, Persistence, ewma_scale
-from bridge_modal.monitoring.levels import LEVELS
+from bridge_modal.levels import Level
 from bridge_modal.monitoring.baseline import MODELS, Baseline, TrainingSet, fit_baseline
 from bridge_modal.monitoring.temperature import WindowTemperature
 
@@ -524,7 +524,7 @@ class HealthMonitor:
                        ("lost_modes", ",".join(str(k) for k in a.lost))]
             for k, (r, z) in enumerate(zip(a.residual_hz, a.z), 1):
                 values += [(f"residual_hz_{k}", _fmt(r)), (f"z_{k}", _fmt(z))]
-        return {"level": LEVELS[level], "name": f"{prefix}: health", "message": text,
+        return {"level": Level[level], "name": f"{prefix}: health", "message": text,
                 "hardware_id": hardware_id or prefix,
                 "values": [{"key": k, "value": v} for k, v in values]}
 

@@ -235,14 +235,22 @@ class WindowIdentifier:
         # wholly empty weigh.
         profile = excitation_profile(w.acc, s.fs, f_min_hz=s.f_min, f_max_hz=s.f_max)
         if keep is not None:
-            n = max(1, int(round(EXCITATION_BLOCK_S * s.fs)))
-            starts = np.arange(0, keep.size, n)
-            whole = np.minimum.reduceat(keep.astype(np.int8), starts).astype(bool)
-            profile = np.where(whole, profile, 0.0)
+            profile = empty_deck_profile(profile, keep, s.fs)
         statuses = identified_statuses(prefix, w.start_ns, w.end_ns, modes, w.sensors, s.fs,
                                        w.problems, positions, profile, EXCITATION_BLOCK_S,
                                        segments)
         return WindowResult(w, tuple(modes), statuses, segments)
+
+
+def empty_deck_profile(profile: np.ndarray, keep: np.ndarray, sample_rate_hz: float
+                       ) -> np.ndarray:
+    """The excitation ``profile`` (per block of ``oma.excitation.BLOCK_S``) with every block
+    not wholly in the kept samples ``keep`` (per sample) set to zero: identified from the empty
+    deck alone, the window's prediction is weighted by those seconds only."""
+    n = max(1, int(round(EXCITATION_BLOCK_S * sample_rate_hz)))
+    starts = np.arange(0, keep.size, n)
+    whole = np.minimum.reduceat(np.asarray(keep).astype(np.int8), starts).astype(bool)
+    return np.where(whole, profile, 0.0)
 
 
 def quiet_enough_s(window_s: float) -> float:

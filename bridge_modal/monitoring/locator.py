@@ -53,6 +53,7 @@ from typing import Sequence
 import numpy as np
 
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.levels import Level
 
 #: Spans whose posterior correlation is beyond this in magnitude are reported as hard to tell
 #: apart.
@@ -454,14 +455,14 @@ class SpanTracker:
         when a span (or a pattern) is; per span the estimate, σ and z."""
         e = self.last
         if self.locator is None:
-            return {"level": 0, "name": f"{prefix}: spans", "message": self.problem,
+            return {"level": Level.OK, "name": f"{prefix}: spans", "message": self.problem,
                     "hardware_id": hardware_id or prefix, "values": []}
         if e is None:
-            return {"level": 0, "name": f"{prefix}: spans",
+            return {"level": Level.OK, "name": f"{prefix}: spans",
                     "message": "waiting for identified windows",
                     "hardware_id": hardware_id or prefix,
                     "values": []}
-        level = 0 if e.attribution == "none" else 1
+        level = Level.OK if e.attribution == "none" else Level.WARN
         values = [("against", self.against), ("attribution", e.attribution),
                   ("named_spans", ",".join(map(str, e.spans))), ("windows", str(e.windows)),
                   ("windows_skipped_overlapping", str(self.skipped)),

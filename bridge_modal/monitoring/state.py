@@ -36,7 +36,7 @@ from bridge_modal.io.identified import parse_identified
 from bridge_modal.io.paths import resolve_file
 from bridge_modal.io.plausible import check_bridge, check_vehicle
 from bridge_modal.io.scenario import load_vehicle_classes
-from bridge_modal.monitoring.levels import LEVELS
+from bridge_modal.levels import Level
 from bridge_modal.monitoring.health import (MAX_TRAINING, Assessment, HealthMonitor,
                                            HealthSettings)
 from bridge_modal.monitoring.locator import SpanEstimate, SpanTracker
@@ -731,7 +731,7 @@ class MeasurementState:
         self.window: WindowStats | None = None
         self.matched: list | None = None
         self.waiting: tuple[np.ndarray, float, float] | None = None
-        self.problem, self.problem_level = "", LEVELS["OK"]
+        self.problem, self.problem_level = "", Level.OK
         self.problem_source = ""
         # Where and how much: each span's EI change from the judged windows (made at the
         # first window; sensitivities need the bridge only).
@@ -867,7 +867,7 @@ class MeasurementState:
         self.windows.predicted(prediction.stamp_s, prediction.predicted_hz)
         self.bare_hz = tuple(prediction.bare_hz)
         if self.problem_source in ("", "positions", "parameters", "solve"):
-            self.problem, self.problem_level, self.problem_source = "", LEVELS["OK"], ""
+            self.problem, self.problem_level, self.problem_source = "", Level.OK, ""
         return self.solved_covers(prediction)
 
     def stamped(self, f: np.ndarray, start_s: float, end_s: float, now_s: float,
@@ -904,12 +904,12 @@ class MeasurementState:
         "measured", "identified", "temperature", "solve"). It stands until good data of the
         same source arrives (:meth:`good`), or — for the traffic inputs and the solver — the
         next good solve."""
-        self.problem, self.problem_level, self.problem_source = text, LEVELS[level], source
+        self.problem, self.problem_level, self.problem_source = text, Level[level], source
 
     def good(self, source: str) -> None:
         """Good data from ``source`` arrived: its standing problem, if any, is cleared."""
         if self.problem and self.problem_source == source:
-            self.problem, self.problem_level, self.problem_source = "", LEVELS["OK"], ""
+            self.problem, self.problem_level, self.problem_source = "", Level.OK, ""
 
     def with_settings(self, settings: MonitorSettings) -> "MeasurementState":
         """The same state under new parameters (history and last measurement kept)."""
@@ -1116,8 +1116,8 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
     """The content of the monitor's ``/diagnostics`` array, free of ROS: one solver status and
     one status per predicted mode (the measurement judged against ``compared_hz``, the
     prediction current when it arrived; see :func:`compare`), each a dict with the fields of
-    ``diagnostic_msgs/DiagnosticStatus`` (``level`` an int of :data:`LEVELS`, ``values`` a list
-    of ``{"key", "value"}``). ``solve_time=False`` leaves the (wall-clock) solve time out, so
+    ``diagnostic_msgs/DiagnosticStatus`` (``level`` a :class:`~bridge_modal.levels.Level`,
+    ``values`` a list of ``{"key", "value"}``). ``solve_time=False`` leaves the (wall-clock) solve time out, so
     that replays are byte-for-byte repeatable. ``window``: the measurement's window, whose
     statistics are reported per mode (``compared_hz`` is then its mean). ``health``: the alarm
     side (a ``<prefix>: health`` status, and each mode's level from the baseline's per-mode
@@ -1129,7 +1129,7 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
     prefix)."""
     r = prediction.result if prediction else None
     level = problem_level if problem else (
-        LEVELS["OK"] if r is None or r.count_verified else LEVELS["WARN"])
+        Level.OK if r is None or r.count_verified else Level.WARN)
     message = problem or ("waiting for traffic" if r is None else
                           "solved" if r.count_verified else "not proved complete")
     solve_ms = f"{prediction.solve_time_s * 1e3:.3f}" if prediction and solve_time else ""
@@ -1174,7 +1174,7 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
             if a is not None and k < len(a.mode_levels):
                 values += [("baseline_hz", a.expected_hz[k]), ("residual_hz", a.residual_hz[k]),
                            ("z", a.z[k]), ("z_limit", a.z_limit)]
-        out.append({"level": LEVELS[level], "name": f"{prefix}: mode {st.index}",
+        out.append({"level": Level[level], "name": f"{prefix}: mode {st.index}",
                     "message": text, "hardware_id": hw,
                     "values": [{"key": k, "value": _fmt(v)} for k, v in values]})
     if spans is not None and (spans.last is not None or spans.problem):

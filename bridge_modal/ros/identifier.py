@@ -41,6 +41,7 @@ from std_msgs.msg import Float64MultiArray
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import imu_sample
+from bridge_modal.levels import Level
 from bridge_modal.monitoring.identifier import PARAMETERS as IDENTIFIER_PARAMETERS
 from bridge_modal.monitoring.identifier import (READ_ONLY, DeckOccupancy, IdentifierSettings,
                                                 WindowIdentifier)
@@ -80,7 +81,7 @@ class ModalIdentifier(Node):
         self._wake = threading.Condition(self._lock)
         self._assembler = self._settings.assembler()
         self._queue: list[Window] = []
-        self._status = (0, "waiting for the first window")
+        self._status = (Level.OK, "waiting for the first window")
         self._windows = 0
         self._running = True
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -190,7 +191,7 @@ class ModalIdentifier(Node):
             ready = asm.ready()
             if ready:
                 if self._queue:
-                    self._status = (1, "identification falling behind: a window was dropped")
+                    self._status = (Level.WARN, "identification falling behind: a window was dropped")
                 self._queue = ready[-1:]
                 self._wake.notify()
 
@@ -211,7 +212,7 @@ class ModalIdentifier(Node):
                 result = ident.identify(w, self.get_fully_qualified_name(), occupied)
             except Exception as exc:  # noqa: BLE001 - a bad window must not stop the node
                 with self._lock:
-                    self._status = (2, f"window ending {w.end_ns} not identified: {exc}")
+                    self._status = (Level.ERROR, f"window ending {w.end_ns} not identified: {exc}")
                 self._publish_status()
                 continue
             modes = result.modes
@@ -221,8 +222,8 @@ class ModalIdentifier(Node):
                 arr.status.append(status_message(st))
             with self._lock:
                 self._windows += 1
-                self._status = ((1, "; ".join(w.problems)) if w.problems else
-                                (0, f"window {self._windows}: {len(modes)} mode(s)"))
+                self._status = ((Level.WARN, "; ".join(w.problems)) if w.problems else
+                                (Level.OK, f"window {self._windows}: {len(modes)} mode(s)"))
             if self._running and self.context.ok():
                 self._pub_modes.publish(arr)
                 self._pub_f.publish(Float64MultiArray(data=[m.frequency_hz for m in modes]))

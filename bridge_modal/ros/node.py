@@ -55,7 +55,7 @@ from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.baseline_file import BaselineStore
 from bridge_modal.io.paths import params_file_dirs
 from bridge_modal.monitoring.health import open_health
-from bridge_modal.monitoring import (DEFAULTS, LEVELS, MeasurementState, MonitorSettings,
+from bridge_modal.monitoring import (DEFAULTS, Level, MeasurementState, MonitorSettings,
                                      Prediction, Predictor, SolveSchedule, TrafficState,
                                      diagnostics_report, validate_measured)
 from bridge_modal.monitoring.state import DEFAULT_GRACE_S, RANGES, stamp_ns
@@ -621,10 +621,10 @@ class MonitorWork:
         if self._recorder is not None and self._recorder.failed:
             # A recording that stopped is an ERROR for as long as the node runs.
             problem = "; ".join(p for p in (self._recorder.failed, problem) if p)
-            problem_level = LEVELS["ERROR"]
+            problem_level = Level.ERROR
         if self._duplicate:
             problem = "; ".join(p for p in (self._duplicate, problem) if p)
-            problem_level = max(problem_level, LEVELS["WARN"])
+            problem_level = max(problem_level, Level.WARN)
         # Stamped now (node clock): a status that keeps the last layout's stamp looks frozen
         # while traffic stands still. The layout's own stamp is a value of the solver status.
         arr = DiagnosticArray()

@@ -748,7 +748,8 @@ class CountingSystem:
                                        for a in keep])
         return self._c_shapes
 
-    def mode_vectors(self, omegas: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    def mode_vectors(self, omegas: np.ndarray, rhs: np.ndarray
+                     ) -> tuple[np.ndarray, list[str]] | None:
         """Normalised mode vectors ``[w (m), θ (rad), Y (vehicle DOFs)]`` at simple roots, by
         the kernel (``ww_mode_vectors``): one inverse-iteration solve each with ``rhs``
         (roots × n_unknowns). None without the kernel, or where the general path of
@@ -773,7 +774,7 @@ class CountingSystem:
         return None if (special > 0).any() else (out, _nudge_notes(w, special))
 
     def mode_set(self, omegas: np.ndarray, rhs: np.ndarray, x_m: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]] | None:
         """The modes at simple roots as ``mode_shapes.exact_modes`` reports them, by the kernel
         in one call (``ww_mode_set``): the mode vectors of :meth:`mode_vectors`, the deflection
         at the deck points ``x_m`` (m, ascending), the vehicles' DOFs, both scaled so that the

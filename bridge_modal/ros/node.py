@@ -36,7 +36,7 @@ import math
 import sys
 import threading
 import time
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -137,7 +137,15 @@ def descriptor(name: str, ptype: Parameter.Type, text: str) -> ParameterDescript
     return desc
 
 
-class MonitorWork:
+if TYPE_CHECKING:
+    # The mixin is only ever part of an rclpy node (ModalMonitor, ManagedModalMonitor): typed
+    # as one, so that its calls to the node's API are checked.
+    _NodeBase = Node
+else:
+    _NodeBase = object
+
+
+class MonitorWork(_NodeBase):
     """The monitor's work, in the phases a managed node goes through; mixed into an rclpy
     node (:class:`ModalMonitor` runs them all at once, ``ros.managed.ManagedModalMonitor``
     one lifecycle transition each).

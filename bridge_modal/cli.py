@@ -87,11 +87,8 @@ _unit_float = _number_type(lambda v: 0.0 <= v <= 1.0, "a number in 0…1")
 _band_percent = _number_type(lambda v: 0.0 < v <= 50.0, "per cent in (0, 50]")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``bridge-modal``."""
-    parser = _Parser(prog="bridge-modal",
-                     description="Natural frequencies of a continuous bridge under vehicles.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+def _add_solve(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal solve``."""
     p = sub.add_parser("solve", help="natural frequencies and modes of a scenario file")
     p.add_argument("scenario", help="scenario file (.yaml, .yml or .json)")
     group = p.add_mutually_exclusive_group()
@@ -102,6 +99,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="exact dynamic stiffness (default) or finite elements")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
+
+def _add_replay(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal replay``."""
     p = sub.add_parser("replay", help="replay a traffic bag: offline through the monitor, or "
                                       "onto the ROS graph with --publish")
     p.add_argument("bag", help="MCAP bag (rosbag2 layout)")
@@ -117,6 +117,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--wait-subscribers", type=_positive_float, metavar="SECONDS",
                    help="first wait until every topic has a subscriber (--publish)")
 
+
+def _add_report(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal report``."""
     p = sub.add_parser("report", help="table and plot of a recorded node run (/diagnostics)")
     p.add_argument("bag", help="MCAP file recorded by the node (record_path)")
     p.add_argument("--config", help="node config file, for the warn/error levels in the plot")
@@ -126,6 +129,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", help="write the rows here")
     p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
 
+
+def _add_vehicle_frequencies(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal vehicle-frequencies``."""
     p = sub.add_parser("vehicle-frequencies",
                        help="each vehicle on rigid ground (the paper's Table 4)")
     p.add_argument("scenario")
@@ -133,12 +139,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
+
+def _add_modes(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal modes``."""
     p = sub.add_parser("modes", help="bare and loaded bridge mode shapes (Figs. 5–7)")
     p.add_argument("scenario")
     p.add_argument("--modes", type=_positive_int, default=3, help="bridge modes (default 3)")
     p.add_argument("--plot", help="write the shapes side by side to this PNG")
     p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
 
+
+def _add_sweep(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal sweep``."""
     p = sub.add_parser("sweep", help="move one vehicle across the deck: first bridge "
                                      "frequency and VIINF at each position (Fig. 9)")
     p.add_argument("scenario")
@@ -152,6 +164,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="write the Fig. 9 style PNG here")
     p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
 
+
+def _add_simulate(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal simulate``."""
     p = sub.add_parser("simulate", help="the digital twin: simulate a run file (time-domain "
                                         "vehicle-bridge interaction) into DIR/run.mcap")
     p.add_argument("run", help="twin run file (.yaml, .yml or .json)")
@@ -163,6 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="replace DIR/run.mcap (and run.png) if they exist")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
 
+
+def _add_identify(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal identify``."""
     p = sub.add_parser("identify", help="natural frequencies, damping and uncertainty from "
                                         "measured accelerations (SSI-cov, automated)")
     p.add_argument("file", help=".npy or .csv (samples × channels), or an MCAP bag with "
@@ -186,6 +204,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
+
+def _add_monitor(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal monitor``."""
     p = sub.add_parser("monitor", help="identifier and monitor offline on a recording of "
                                        "accelerations and traffic: a verdict per window and mode")
     p.add_argument("bags", nargs="+", metavar="BAG", help="MCAP bag(s) of one recording")
@@ -213,6 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="replace windows.csv, outputs.mcap, monitor.png, spans.csv and "
                         "spans.png in --out")
 
+
+def _add_baseline(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal baseline``."""
     p = sub.add_parser("baseline", help="healthy baseline and alarms: fit from windows of "
                                         "healthy operation, check new windows against it")
     bsub = p.add_subparsers(dest="action", required=True, parser_class=_Parser)
@@ -269,6 +293,9 @@ def build_parser() -> argparse.ArgumentParser:
                                 "time (s or ISO): the drift index and persistence restart "
                                 "(repeatable)")
 
+
+def _add_history(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal history``."""
     p = sub.add_parser("history", help="a monitor's window history (history_file): summary, "
                                        "trend plot, CSV")
     p.add_argument("file", help="the SQLite history the node (history_file) or `monitor "
@@ -278,11 +305,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace output files that exist")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
+
+def _add_call(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal call``."""
     p = sub.add_parser("call", help="call a std_srvs/Trigger service of a running node (what "
                                     "`ros2 service call NAME std_srvs/srv/Trigger` does)")
     p.add_argument("service", help="e.g. /bridge_modal_monitor/record_intervention")
     p.add_argument("--timeout", type=_positive_float, default=10.0,
                    help="seconds to wait for the server (default 10)")
+
+
+def _add_lifecycle(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal lifecycle``."""
     p = sub.add_parser("lifecycle", help="change or read a managed node's lifecycle state (what "
                                          "`ros2 lifecycle set/get` does)")
     p.add_argument("node", help="e.g. /bridge_modal_monitor")
@@ -291,6 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timeout", type=_positive_float, default=10.0,
                    help="seconds to wait for the node (default 10)")
 
+
+def _add_stack(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal stack``."""
     p = sub.add_parser("stack", help="the identifier and the monitor as one supervised group "
                                      "(what launch/monitor.launch.py starts)")
     p.add_argument("configs", nargs="+", help="params files: the identifier is started when "
@@ -299,9 +336,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record", default="", metavar="PATH",
                    help="the monitor records its topics to this MCAP (never over a file)")
 
+
+def _add_recover(sub: "argparse._SubParsersAction") -> None:
+    """The arguments of ``bridge-modal recover``."""
     p = sub.add_parser("recover", help="make a valid MCAP of a truncated one")
     p.add_argument("src", help="truncated MCAP file")
     p.add_argument("dst", help="recovered file to write")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``bridge-modal``."""
+    parser = _Parser(prog="bridge-modal",
+                     description="Natural frequencies of a continuous bridge under vehicles.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_solve(sub)
+    _add_replay(sub)
+    _add_report(sub)
+    _add_vehicle_frequencies(sub)
+    _add_modes(sub)
+    _add_sweep(sub)
+    _add_simulate(sub)
+    _add_identify(sub)
+    _add_monitor(sub)
+    _add_baseline(sub)
+    _add_history(sub)
+    _add_call(sub)
+    _add_lifecycle(sub)
+    _add_stack(sub)
+    _add_recover(sub)
     return parser
 
 
@@ -793,14 +855,7 @@ def _health_settings(args, settings, modes: int, model: str = "temperature", fac
 
 
 def _cmd_baseline(args: argparse.Namespace) -> int:
-    import math
-    from pathlib import Path
-    import numpy as np
-    from bridge_modal.io.baseline_file import load_baseline, write_baseline
-    from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline
-    from bridge_modal.io.windows_table import parse_time
-    from bridge_modal.monitoring.health import (assess_series, check_baseline, limits_for,
-                                                summarise)
+    from bridge_modal.io.baseline_file import load_baseline
     b = load_baseline(args.baseline) if args.action == "check" else None
     table, settings, tracking = _baseline_inputs(args, b)
     if table.t_s.size == 0:
@@ -812,54 +867,76 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
                                                           table.references_hz)
               + f"; matched within {tracking['match_percent']:g} %")
     if args.action == "fit":
-        out = Path(args.out)
-        if (out.exists() or out.is_symlink()) and not args.replace:
-            raise BridgeModalError(f"--out {args.out!r}: exists; give --replace to rename it "
-                                   "aside and write a new one")
-        hs = _health_settings(args, settings, len(table.modes), args.model, args.factors)
-        b = fit_baseline(TrainingSet.of(table.t_s, table.frequency_hz, table.temperature_c,
-                                        table.modes), args.model, factors=args.factors,
-                         bridge=hs.bridge if settings is not None else None,
-                         tracking=tracking)
-        lim = limits_for(b, hs)
-        cal = lim.calibration
-        promise = cal.promise(b.window_period_s)
-        if args.refuse_unsupported and not cal.supported:
-            raise BridgeModalError(f"--refuse-unsupported: {promise}; nothing written")
-        write_baseline(out, b)
-        if args.json:
-            print(json.dumps({"out": str(out), "model": b.model, "windows": int(table.t_s.size),
-                              "window_period_s": b.window_period_s,
-                              "knot_c": b.knot_c if math.isfinite(b.knot_c) else None,
-                              "modes": list(b.modes),
-                              "t2_limit": lim.t2_limit(b.dof), "z_limit": lim.z_limit,
-                              "promise": promise, **cal.to_dict()}))
-            return 0
-        knot = f", freezing knot at {b.knot_c:g} °C" if math.isfinite(b.knot_c) else ""
-        print(f"{table.source}: {table.t_s.size} windows, one every "
-              f"{b.window_period_s / 3600:.3g} h; {b.model} model{knot}")
-        head = f"{'mode':>4}  {'windows':>7}  {'out':>3}  {'mean (Hz)':>10}  {'std (mHz)':>9}"
-        head += f"  {'residual (mHz)':>14}"
-        if b.model == "temperature":
-            head += f"  {'slope (mHz/°C)':>14}  {'(%/°C)':>7}  {'frost (mHz/°C)':>14}"
-        print(head)
-        for j, k in enumerate(b.modes):
-            mean = float(np.nanmean(table.frequency_hz[:, j]))
-            line = (f"{k:>4}  {b.windows[j]:>7}  {b.rejected[j]:>3}  {mean:>10.4f}  "
-                    f"{b.raw_std_hz[j] * 1e3:>9.2f}  {b.cv_rms_hz[j] * 1e3:>14.2f}")
-            if b.model == "temperature":
-                a, sl, fr = b.coefficients[j]
-                line += (f"  {sl * 1e3:>14.3f}  {sl / mean * 100:>+7.3f}  "
-                         f"{fr * 1e3 if math.isfinite(b.knot_c) else math.nan:>14.3f}")
-            print(line)
-        print(f"limits for one false alarm per {hs.false_alarm_days:g} days with {hs.k} of "
-              f"{hs.n} persistence: T² ≤ {lim.t2_limit(b.dof):.3g} ({b.dof} dof), "
-              f"|z| ≤ {lim.z_limit:.3g} per mode; calibrated on the training's "
-              f"cross-validated residuals (lag-1 correlation {cal.lag1_correlation:.2f}): "
-              + ", ".join(f"{c.alarm} {c.method} (×{c.kappa:.2f})" for c in cal.alarms))
-        print(promise)
-        print(f"wrote {out}")
+        return _baseline_fit(args, table, settings, tracking)
+    return _baseline_check(args, b, table, settings)
+
+
+def _baseline_fit(args: argparse.Namespace, table, settings, tracking) -> int:
+    """``baseline fit``: fit, calibrate, write (or refuse), and say what was promised."""
+    import math
+    from pathlib import Path
+    import numpy as np
+    from bridge_modal.io.baseline_file import write_baseline
+    from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline
+    from bridge_modal.monitoring.health import limits_for
+    out = Path(args.out)
+    if (out.exists() or out.is_symlink()) and not args.replace:
+        raise BridgeModalError(f"--out {args.out!r}: exists; give --replace to rename it "
+                               "aside and write a new one")
+    hs = _health_settings(args, settings, len(table.modes), args.model, args.factors)
+    b = fit_baseline(TrainingSet.of(table.t_s, table.frequency_hz, table.temperature_c,
+                                    table.modes), args.model, factors=args.factors,
+                     bridge=hs.bridge if settings is not None else None,
+                     tracking=tracking)
+    lim = limits_for(b, hs)
+    cal = lim.calibration
+    promise = cal.promise(b.window_period_s)
+    if args.refuse_unsupported and not cal.supported:
+        raise BridgeModalError(f"--refuse-unsupported: {promise}; nothing written")
+    write_baseline(out, b)
+    if args.json:
+        print(json.dumps({"out": str(out), "model": b.model, "windows": int(table.t_s.size),
+                          "window_period_s": b.window_period_s,
+                          "knot_c": b.knot_c if math.isfinite(b.knot_c) else None,
+                          "modes": list(b.modes),
+                          "t2_limit": lim.t2_limit(b.dof), "z_limit": lim.z_limit,
+                          "promise": promise, **cal.to_dict()}))
         return 0
+    knot = f", freezing knot at {b.knot_c:g} °C" if math.isfinite(b.knot_c) else ""
+    print(f"{table.source}: {table.t_s.size} windows, one every "
+          f"{b.window_period_s / 3600:.3g} h; {b.model} model{knot}")
+    head = f"{'mode':>4}  {'windows':>7}  {'out':>3}  {'mean (Hz)':>10}  {'std (mHz)':>9}"
+    head += f"  {'residual (mHz)':>14}"
+    if b.model == "temperature":
+        head += f"  {'slope (mHz/°C)':>14}  {'(%/°C)':>7}  {'frost (mHz/°C)':>14}"
+    print(head)
+    for j, k in enumerate(b.modes):
+        mean = float(np.nanmean(table.frequency_hz[:, j]))
+        line = (f"{k:>4}  {b.windows[j]:>7}  {b.rejected[j]:>3}  {mean:>10.4f}  "
+                f"{b.raw_std_hz[j] * 1e3:>9.2f}  {b.cv_rms_hz[j] * 1e3:>14.2f}")
+        if b.model == "temperature":
+            a, sl, fr = b.coefficients[j]
+            line += (f"  {sl * 1e3:>14.3f}  {sl / mean * 100:>+7.3f}  "
+                     f"{fr * 1e3 if math.isfinite(b.knot_c) else math.nan:>14.3f}")
+        print(line)
+    print(f"limits for one false alarm per {hs.false_alarm_days:g} days with {hs.k} of "
+          f"{hs.n} persistence: T² ≤ {lim.t2_limit(b.dof):.3g} ({b.dof} dof), "
+          f"|z| ≤ {lim.z_limit:.3g} per mode; calibrated on the training's "
+          f"cross-validated residuals (lag-1 correlation {cal.lag1_correlation:.2f}): "
+          + ", ".join(f"{c.alarm} {c.method} (×{c.kappa:.2f})" for c in cal.alarms))
+    print(promise)
+    print(f"wrote {out}")
+    return 0
+
+
+def _baseline_check(args: argparse.Namespace, b, table, settings) -> int:
+    """``baseline check``: the windows assessed against baseline ``b``, summarised."""
+    import math
+    from pathlib import Path
+    import numpy as np
+    from bridge_modal.io.windows_table import parse_time
+    from bridge_modal.monitoring.health import (assess_series, check_baseline, limits_for,
+                                                summarise)
     cols = list(table.modes)
     if [k for k in b.modes if k not in cols]:
         raise BridgeModalError(f"{args.baseline}: baseline covers modes {list(b.modes)}; the "

@@ -110,15 +110,21 @@ def load_year(path: Path) -> dict[str, dict[str, np.ndarray]]:
     return out
 
 
-def year_study(path: Path, png_dir: Path, train_days: int = 150, damage_day: int = 250) -> None:
+def year_study(path: Path, png_dir: Path, train_days: int = 150, damage_day: int = 250,
+               period_s: float = DAY, what: str = "twin year",
+               chart: str | None = "twin_year_control_chart.png") -> None:
+    """The twin's monitors side by side on ``path`` (``bench/twin_year.py``'s CSV): windows
+    ``period_s`` apart (its ``day`` column counts them), trained on the first ``train_days``,
+    the damage from window ``damage_day``."""
     runs = load_year(path)
     h, d = runs["healthy"], runs["damaged"]
     # The damaged run: the healthy year up to damage_day, then the damaged windows.
     pre = h["day"] < damage_day
     dm = {k: np.concatenate([h[k][pre], d[k]]) for k in h}
-    print(f"\ntwin year: {h['day'].size} healthy windows (one a day), damaged run from day "
-          f"{damage_day} ({d['day'].size} windows); trained on days 0–{train_days - 1}; "
-          f"temperature {h['T'].min():.1f}…{h['T'].max():.1f} °C")
+    unit = "day" if period_s == DAY else f"window of {period_s / 60:g} min"
+    print(f"\n{what} ({path.name}): {h['day'].size} healthy windows (one a {unit}), damaged "
+          f"run from window {damage_day} ({d['day'].size} windows); trained on windows "
+          f"0–{train_days - 1}; temperature {h['T'].min():.1f}…{h['T'].max():.1f} °C")
     feats = {"no compensation": lambda r: r["ident"],
              "traffic (time mean)": lambda r: r["ident"] * r["bare"] / r["pred_time"],
              "traffic only": lambda r: r["ident"] * r["bare"] / r["pred"],
@@ -128,18 +134,18 @@ def year_study(path: Path, png_dir: Path, train_days: int = 150, damage_day: int
               "traffic + temperature": "temperature", "traffic + factor (no T)": "factor"}
     found = np.isfinite(h["ident"]).mean(axis=0)
     print("modes identified in " + ", ".join(f"{x:.0%}" for x in found) + " of the windows")
-    print(f"\nhealthy: days {train_days}–364; damaged: the same days with the loss from day "
-          f"{damage_day}; alarms are windows at ERROR")
+    print(f"\nhealthy: windows {train_days}–{h['day'].max()}; damaged: the same windows with "
+          f"the loss from window {damage_day}; alarms are windows at ERROR")
     print(f"{'monitor':>24} {'residual std per mode (% of f)':>31} | {'healthy: alarms':>15} "
           f"{'episodes':>8} {'rate':>6} {'stated':>6} | {'before loss':>11} {'after loss':>10} "
           f"{'first after':>11}")
-    chart = None
+    kept = None
     for name, feat in feats.items():
         model = models[name]
         tr = h["day"] < train_days
         F = feat(h)
         T = h["T"] if model == "temperature" else np.full(h["day"].size, np.nan)
-        t = h["day"] * DAY
+        t = h["day"] * period_s
         b, res_h, lim = monitor(t[tr], F[tr], T[tr], t[~tr], F[~tr], h["T"][~tr], model)
         s = summarise(res_h, lim.rate_per_window)
         rel = b.cv_rms_hz / np.nanmean(F[tr], axis=0) * 100
@@ -147,40 +153,50 @@ def year_study(path: Path, png_dir: Path, train_days: int = 150, damage_day: int
         after = dm["day"] >= train_days
         res_d = assess_series(b, HealthSettings(model=model, false_alarm_days=FALSE_ALARM_DAYS,
                                                 k=K, n=N, modes=4),
-                              dm["day"][after] * DAY, Fd[after], dm["T"][after])
+                              dm["day"][after] * period_s, Fd[after], dm["T"][after])
         delay = math.nan
-        days = np.array([a.end_s / DAY for a in res_d])
+        days = np.array([a.end_s / period_s for a in res_d])
         in_alarm = np.array(["ERROR" in (a.level,) + a.mode_levels for a in res_d])
         for day, al in zip(days, in_alarm):
             if day >= damage_day and al:
-                delay = day - damage_day
+                delay = (day - damage_day) * period_s / DAY
                 break
         before = in_alarm[days < damage_day].mean()
         after = in_alarm[days >= damage_day].mean()
         print(f"{name:>24} {'  '.join(f'{x:.2f}' for x in rel):>31} | {s.alarm_windows:>15} "
               f"{s.episodes:>8} {s.rate_per_window:>6.3f} {lim.rate_per_window:>6.3f} | "
               f"{before:>11.0%} {after:>10.0%} "
-              f"{('%d days' % delay) if math.isfinite(delay) else 'never':>11}")
+              f"{('%.3g days' % delay) if math.isfinite(delay) else 'never':>11}")
         print(f"{'':>24} {lim.calibration.promise(b.window_period_s)}")
         if name == "traffic + temperature":
-            chart = (res_d, b)
-    res_d, b = chart
-    plot_control_chart(res_d, b, png_dir / "twin_year_control_chart.png",
-                       title="twin year, traffic + temperature compensation: 2 % EI loss in "
-                             f"the middle span from day {damage_day} (dashed)",
-                       damage_s=damage_day * DAY, origin_s=0.0)
-    print(f"\nwrote {png_dir / 'mast_control_chart.png'}, "
-          f"{png_dir / 'twin_year_control_chart.png'}")
+            kept = (res_d, b)
+    if chart:
+        res_d, b = kept
+        plot_control_chart(res_d, b, png_dir / chart,
+                           title=f"{what}, traffic + temperature compensation: 2 % EI loss in "
+                                 f"the middle span from window {damage_day} (dashed)",
+                           damage_s=damage_day * period_s, origin_s=0.0)
+        print(f"\nwrote {png_dir / chart}")
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--year", default=str(ROOT / "docs" / "data" / "twin_year.csv"))
     ap.add_argument("--png-dir", default=str(ROOT / "docs" / "images"))
+    ap.add_argument("--also", nargs="*", default=[], metavar="CSV",
+                    help="more twin CSVs beside the year: a year (one window a day) or a week "
+                         "(a name with 'week': 10-minute windows, trained on days 0–3, damaged "
+                         "from day 4); no chart")
     args = ap.parse_args()
     png = Path(args.png_dir)
     mast_study(png)
     year_study(Path(args.year), png)
+    for extra in args.also:
+        p = Path(extra)
+        if "week" in p.name:
+            year_study(p, png, 3 * 144, 4 * 144, 600.0, "twin week", None)
+        else:
+            year_study(p, png, what="twin year", chart=None)
     return 0
 
 

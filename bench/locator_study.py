@@ -1,6 +1,8 @@
 """Where and how much under flowing traffic: the per-span locator (``monitoring/locator.py``)
 on twin recordings of the three-span bridge, healthy and with a 2 % EI loss of each span in
-turn, judged against a baseline fitted on a separate healthy recording.
+turn, judged against a baseline fitted on separate healthy recordings (three by default, other
+traffic seeds: one recording's identified frequencies sit off the next's by more than their
+window-to-window scatter, and a baseline from one recording cannot know by how much).
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/locator_study.py [--minutes 60] [--loss 0.02]
         [--bridge three|unequal]
@@ -12,7 +14,7 @@ turn, judged against a baseline fitted on a separate healthy recording.
 Each recording: flowing traffic (5 vehicles a minute: cars, vans, trucks, both directions),
 class-B road, four sensors at 50 Hz, ζ = 1.5 %, the damage from the start. Windows of 120 s
 without overlap. The baseline (mean model: a constant temperature) is fitted on the healthy
-training recording's compensated frequencies; without it, flowing traffic's own bias of the
+training recordings' compensated frequencies; without it, flowing traffic's own bias of the
 compensated frequencies (docs/oma.md) would read as a change. Prints one row per case: the
 attribution after the last window, the span(s) named, the one-span size ± σ, the per-span
 fit, and when the right span was first named for good.
@@ -38,6 +40,7 @@ from bridge_modal.io.baseline_file import write_baseline              # noqa: E4
 from bridge_modal.io.node_config import load_node_parameters          # noqa: E402
 from bridge_modal.io.twin_bag import write_twin_bag                   # noqa: E402
 from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline  # noqa: E402
+from bridge_modal.monitoring.calibration import lag1_correlation      # noqa: E402
 from bridge_modal.monitoring.identifier import IdentifierSettings     # noqa: E402
 from bridge_modal.monitoring.state import MonitorSettings             # noqa: E402
 from bridge_modal.offline_monitor import identifier_from_recording, monitor_recording  # noqa
@@ -128,20 +131,34 @@ def main(argv=None) -> int:
     ap.add_argument("--whole-windows", action="store_true",
                     help="identify whole windows (as before the traffic-aware identification)")
     ap.add_argument("--bridge", choices=sorted(BRIDGES), default="three")
+    ap.add_argument("--train-recordings", type=int, default=3,
+                    help="healthy training recordings (other traffic seeds) of --minutes each: "
+                         "the baseline then sees how much one recording differs from the next")
     a = ap.parse_args(argv)
     aware = not a.whole_windows
     with tempfile.TemporaryDirectory() as folder:
-        train = case(("training", a.minutes, 11, None, 0.0, folder, None, aware, a.bridge))
-        F = np.array(train["F"])
+        with ProcessPoolExecutor(a.jobs) as ex:
+            trains = list(ex.map(case, [(f"training {r}", a.minutes, 11 + 100 * r, None, 0.0,
+                                         folder, None, aware, a.bridge)
+                                        for r in range(a.train_recordings)]))
+        # One timeline: each recording after the last, an hour apart.
+        gap = 60.0 * a.minutes + 3600.0
+        t_all = [t + r * gap for r, tr in enumerate(trains) for t in tr["t"]]
+        F = np.vstack([np.array(tr["F"]) for tr in trains])
+        train = {"t": t_all}
         keep = [j for j in range(F.shape[1]) if np.isfinite(F[:, j]).sum() >= 12]
-        base = fit_baseline(TrainingSet.of(train["t"], F[:, keep], None,
+        base = fit_baseline(TrainingSet.of(np.array(t_all), F[:, keep], None,
                                            [j + 1 for j in keep]), "mean")
         bfile = str(Path(folder) / "baseline.json")
         write_baseline(bfile, base)
         sd = np.sqrt(np.diag(base.residual_cov)) / base.coefficients[:, 0] * 100
-        print(f"baseline: mean model from {len(train['t'])} windows of {WINDOW_S:g} s "
+        rho = lag1_correlation(base.cv_t_s, base.cv_residuals_hz,
+                               np.sqrt(np.diag(base.residual_cov)), base.window_period_s)
+        print(f"baseline: mean model from {len(train['t'])} windows of {WINDOW_S:g} s in "
+              f"{a.train_recordings} recording(s) "
               f"(modes {list(base.modes)}, found {list(base.found)}); residual σ per mode "
-              + ", ".join(f"{x:.2f} %" for x in sd))
+              + ", ".join(f"{x:.2f} %" for x in sd)
+              + f"; lag-1 correlation of its residuals {rho:.2f}")
         jobs = [("healthy", a.minutes, 12, None, a.loss, folder, bfile, aware, a.bridge)] + [
             (f"span {s} −{100 * a.loss:g} %", a.minutes, 12, s, a.loss, folder, bfile, aware,
              a.bridge) for s in range(3)]

@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/twin_year.py [--days 365] [--damage-day 250] [--jobs 2]
                                         [--out docs/data/twin_year.csv] [--traffic-aware]
+    .venv/bin/python bench/twin_year.py --week [--traffic-aware]
 
 Writes one CSV row per (run, day): the healthy year, and the damaged run from ``--damage-day``
 on (the same days, seeds, weather and traffic, with the middle span's EI 2 % low). Each row is
@@ -25,6 +26,12 @@ from the samples when the deck was empty (layouts at 10 Hz, ``monitoring.DeckOcc
 ``oma.identify(use=…)``) when they add up to enough, the excitation profile zero elsewhere, so
 the weighted prediction is the bare bridge's; else the whole window. The same days, seeds,
 weather and traffic (``docs/data/twin_year_traffic_aware.csv``).
+
+``--week``: continuous monitoring instead — seven days of back-to-back 10-minute windows
+(1 008; the ``day`` column is then the window's number), the damaged run from window 576
+(day 4). Weather: 12 °C warming 0.5 °C a day, daily ±4 °C (warmest at 15:00), an hourly
+anomaly (AR(1), 0.9 per hour, σ 1 °C); traffic by the hour of day as above
+(``docs/data/twin_week[_traffic_aware].csv``).
 """
 
 from __future__ import annotations
@@ -75,6 +82,25 @@ def weather(days: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             + 4.0 * np.cos(2 * np.pi * (hour - 15.0) / 24.0) + anomaly)
     busy = 0.3 + 0.7 * np.exp(-0.5 * ((hour - 13.0) / 5.0) ** 2)
     rate = np.clip(busy * rng.lognormal(np.log(5.0), 0.6, days), 0.3, 12.0)
+    return hour, temp, rate
+
+
+#: The week: windows, and the first damaged one.
+WEEK_WINDOWS, WEEK_DAMAGE = 7 * 144, 4 * 144
+
+
+def weather_week(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per window of the week: its hour of day, deck temperature (°C), vehicles a minute."""
+    rng = np.random.default_rng(seed)
+    t_h = np.arange(WEEK_WINDOWS) * WINDOW_S / 3600.0 + WINDOW_S / 7200.0
+    hour = t_h % 24.0
+    anomaly = np.zeros(WEEK_WINDOWS)
+    q = 0.9 ** (WINDOW_S / 3600.0)             # 0.9 per hour, per window
+    for i in range(1, WEEK_WINDOWS):
+        anomaly[i] = q * anomaly[i - 1] + rng.normal(0.0, 1.0 * np.sqrt(1 - q * q))
+    temp = 12.0 + 0.5 * t_h / 24.0 + 4.0 * np.cos(2 * np.pi * (hour - 15.0) / 24.0) + anomaly
+    busy = 0.3 + 0.7 * np.exp(-0.5 * ((hour - 13.0) / 5.0) ** 2)
+    rate = np.clip(busy * rng.lognormal(np.log(5.0), 0.6, WEEK_WINDOWS), 0.3, 12.0)
     return hour, temp, rate
 
 
@@ -166,15 +192,22 @@ def main() -> int:
     ap.add_argument("--out", default=None,
                     help="default docs/data/twin_year.csv (twin_year_traffic_aware.csv)")
     ap.add_argument("--traffic-aware", action="store_true")
+    ap.add_argument("--week", action="store_true",
+                    help="a continuous week of 10-minute windows (see the module doc)")
     args = ap.parse_args()
     if args.out is None:
-        args.out = str(ROOT / "docs" / "data" / ("twin_year_traffic_aware.csv"
-                                                 if args.traffic_aware else "twin_year.csv"))
+        args.out = str(ROOT / "docs" / "data" / (("twin_week" if args.week else "twin_year")
+                                                 + ("_traffic_aware" if args.traffic_aware
+                                                    else "") + ".csv"))
     out = Path(args.out)
     if out.exists():
         print(f"twin_year: {out} exists; give another --out", file=sys.stderr)
         return 2
-    hour, temp, rate = weather(args.days, 2026)
+    if args.week:
+        hour, temp, rate = weather_week(2027)
+        args.days, args.damage_day = WEEK_WINDOWS, WEEK_DAMAGE
+    else:
+        hour, temp, rate = weather(args.days, 2026)
     shapes = bare_shapes()
     aware = args.traffic_aware
     jobs = [("healthy", d, hour[d], temp[d], rate[d], 0.0, shapes, aware)

@@ -183,3 +183,31 @@ def test_the_exact_span_response_matches_the_solver_between_its_lattice_points()
     assert r.solves == n
     with pytest.raises(BridgeModalError, match="theta"):
         r(np.array([0.0, np.nan, 0.0]))
+
+
+def test_a_baseline_from_correlated_windows_is_trusted_less():
+    # Two baselines of the same healthy bridge with the same per-window scatter: one from
+    # independent windows, one from windows whose residuals run on from one to the next
+    # (AR(1), 0.9 — as consecutive windows of one recording share its conditions). The mean
+    # of the second is known far less well, and the locator's σ must say so.
+    from bridge_modal import solve
+    from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline
+    from bridge_modal.monitoring.locator import SpanTracker
+    bare = np.array(solve(Scenario(UNEQUAL), modes=4).frequencies_hz)
+    rng = np.random.default_rng(5)
+    n = 120
+    white = rng.normal(0, 1e-3, (n, 4))
+    ar = np.zeros((n, 4))
+    for i in range(1, n):
+        ar[i] = 0.9 * ar[i - 1] + np.sqrt(1 - 0.81) * white[i]
+    sds = []
+    for e in (white, ar):
+        b = fit_baseline(TrainingSet.of(600.0 * np.arange(1, n + 1), bare * (1 + e), None,
+                                        [1, 2, 3, 4]), "mean")
+        tracker = SpanTracker(UNEQUAL, 4)
+        for i in range(150):             # enough windows that the reference's error shows
+            est = tracker.window(1e6 + 600 * i, 1e6 + 600 * (i + 1), bare, bare, b, bare)
+        sds.append(np.array(est.std_percent))
+    # (1 + ρ)/(1 − ρ) = 19 at ρ = 0.9: the reference's variance grows ~19-fold, and it is most
+    # of the total once ~100 effective windows have averaged the per-window part down.
+    assert np.all(sds[1] > 2.0 * sds[0]), sds

@@ -17,7 +17,9 @@ windows old weighs ``2^(−a / half_life_windows)``, so a change shows within ab
 half-life and evidence from before it fades. The weighted mean shift ``d̄`` has covariance
 ``Σ w² / (Σ w)²`` times the per-window covariance (windows independent; modes correlated as
 the per-window covariance says), plus the reference's own: a baseline fitted on N windows is
-off by Σ/N, an error every window shares and no averaging removes.
+off by Σ/N — by Σ/N·(1 + ρ)/(1 − ρ) when its training windows' residuals correlate from one to
+the next by ρ (windows of one recording share its conditions) — an error every window shares
+and no averaging removes.
 
 **Estimate.** Bayesian least squares with a Gaussian prior θ ~ N(0, τ²I) (τ =
 ``prior_percent``, 10 %): ``θ̂ = (SᵀC⁻¹S + I/τ²)⁻¹ SᵀC⁻¹ d̄``, posterior covariance ``(SᵀC⁻¹S +
@@ -35,8 +37,9 @@ change) χ² is ``d̄ᵀC⁻¹d̄``. Then:
 
 * *no change located* when no one-span fit improves on the null by more than ``z_call``² (a
   ``z_call``-σ change);
-* *span s* (or *span s or span t…* when spans fit within 1 of the best χ² — indistinguishable by
-  these modes) when the best one-span fit leaves a χ² within the 99 % quantile of χ²(m − 1);
+* *span s* (or *span s or span t…* when spans fit within ``NAME_MARGIN_CHI2`` (4) of the best
+  χ², a 2σ margin — indistinguishable by these modes) when the best one-span fit leaves a χ²
+  within the 99 % quantile of χ²(m − 1);
 * else *a pattern no single-span loss explains* (environment, ice, mis-identification, or
   several spans at once).
 
@@ -61,6 +64,11 @@ INDISTINCT_CORRELATION = 0.9
 #: Gauss–Newton on the exact model: at most this many steps, done when a step moves every θ
 #: by less than the tolerance (ln EI; 1e-6 is 0.0001 % of EI).
 GN_ITERATIONS, GN_TOLERANCE = 8, 1e-6
+#: A span is left out of the named ones only when its one-span fit is worse than the best by
+#: more than this (χ²; 4 ≈ 2σ). With 1 (1σ), a 1 % loss of the middle span of the symmetric
+#: bridge was named as the outer pair in 13 of 22 windows (bench/locator_study.py --loss 0.01):
+#: a 2σ fluctuation of the baseline was enough to tip a 1σ rule.
+NAME_MARGIN_CHI2 = 4.0
 
 
 @dataclass(frozen=True)
@@ -316,7 +324,7 @@ class SpanLocator:
             text = (f"no change located (largest: span {j}, {pct[j]:+.2f} ± "
                     f"{pct_sd[j]:.2f} %)")
         elif k.size < 2 or best[0] <= chi2_99(k.size - 1):
-            named = tuple(f[2] for f in sorted(fits) if f[0] <= best[0] + 1.0)
+            named = tuple(f[2] for f in sorted(fits) if f[0] <= best[0] + NAME_MARGIN_CHI2)
             kind = "span"
             names = " or ".join(f"span {s}" for s in named)
             alike = " (indistinguishable by these modes)" if len(named) > 1 else ""
@@ -396,6 +404,7 @@ class SpanTracker:
         self._last_end = -math.inf
         self.skipped = 0
         self._calls: deque = deque(maxlen=CALL_WINDOWS)
+        self._rho: tuple[object, float] | None = None
 
     def window(self, start_s: float, end_s: float, compensated_hz: Sequence[float],
                bare_hz: Sequence[float], baseline=None,
@@ -423,11 +432,19 @@ class SpanTracker:
             corr = np.eye(m)
             ok = sd > 0
             corr[np.ix_(ok, ok)] = cov[np.ix_(ok, ok)] / np.outer(sd[ok], sd[ok])
+            # The baseline's own error: Σ/N for independent training windows; correlated ones
+            # (consecutive windows of one recording share its conditions) are worth fewer,
+            # N·(1 − ρ)/(1 + ρ) for AR(1) residuals with lag-1 correlation ρ.
+            rho = self._training_correlation(baseline)
             n = np.ones(m)
-            n[idx] = [max(1, baseline.windows[j]) for j in sel]
+            n[idx] = [max(1.0, baseline.windows[j] * (1 - rho) / (1 + rho)) for j in sel]
+            # The windows judged share conditions as the training's did: their errors run on
+            # from one to the next alike, so the mean of many is worth fewer — the per-window σ
+            # is scaled by √((1 + ρ)/(1 − ρ)), the AR(1) factor of a long mean's variance.
+            stretch = math.sqrt((1 + rho) / (1 - rho))
             with np.errstate(invalid="ignore", divide="ignore"):
                 d = np.log(comp / ref)
-                std = np.where(ok, sd / ref, np.nan)
+                std = np.where(ok, sd / ref, np.nan) * stretch
                 rel = np.where(np.isfinite(ref), ref, 1.0)
                 ref_cov = np.nan_to_num(cov / np.outer(rel, rel) / np.sqrt(np.outer(n, n)))
         else:
@@ -449,6 +466,19 @@ class SpanTracker:
                                f"{len(self._calls)} windows; {CALL_PERSISTENCE} needed)")
         self.last = raw
         return self.last
+
+    def _training_correlation(self, baseline) -> float:
+        """ρ of the baseline's cross-validated training residuals from one window to the next
+        (``calibration.lag1_correlation``; 0 when the baseline keeps none), once per baseline."""
+        if self._rho is None or self._rho[0] is not baseline:
+            from bridge_modal.monitoring.calibration import lag1_correlation
+            t = np.asarray(getattr(baseline, "cv_t_s", ()), float)
+            R = np.asarray(getattr(baseline, "cv_residuals_hz", ()), float)
+            sd = np.sqrt(np.diag(np.asarray(baseline.residual_cov, float)))
+            rho = (lag1_correlation(t, R, sd, float(baseline.window_period_s))
+                   if R.ndim == 2 and R.shape[0] >= 3 and R.shape[1] == sd.size else 0.0)
+            self._rho = (baseline, rho)
+        return self._rho[1]
 
     def status(self, prefix: str, hardware_id: str = "") -> dict:
         """The ``<prefix>: spans`` diagnostics status: OK while no change is located, WARN

@@ -98,10 +98,12 @@ class HealthHarness(Harness):
         msg.header.stamp.sec = int(b)
         self.pub_ident.publish(msg)
         end = f"{b:.9f}"
-        assert self.spin_until(lambda: self.health() is not None and
-                               self.value(self.health(), "window_end_s") == end if
-                               "window_end_s" in {kv.key for kv in self.health().values}
-                               else False, 10), self.health()
+        def judged() -> bool:
+            # (Before the first /diagnostics there is no health status at all.)
+            st = self.health()
+            return st is not None and "window_end_s" in {kv.key for kv in st.values} and \
+                self.value(st, "window_end_s") == end
+        assert self.spin_until(judged, 10), self.health()
         return self.health()
 
 

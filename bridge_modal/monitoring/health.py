@@ -366,21 +366,7 @@ class HealthMonitor:
         if temperature is not None and temperature.stale:
             notes.append("stale temperature sensor(s): " + ", ".join(temperature.stale))
         if self.training is not None:
-            self.training.append((float(end_s), tuple(float(x) for x in f_all), float(T)))
-            del self.training[:-MAX_TRAINING]
-            if self.store is not None:
-                try:
-                    self.store.append_training(end_s, f_all, T)
-                except (OSError, BridgeModalError) as exc:
-                    self.problem = f"training window not stored (kept in memory): {exc}"
-                    self.problem_level = "ERROR"
-            auto = self.settings.training_windows
-            if auto and len(self.training) >= auto:
-                try:
-                    self.stop_training()
-                    notes.append(f"training stopped after {auto} windows: baseline fitted")
-                except BridgeModalError as exc:
-                    notes.append(str(exc))
+            self._collect(end_s, f_all, T, notes)
         b = self.baseline
         n_train = len(self.training) if self.training is not None else 0
         m = len(f_all)
@@ -406,57 +392,13 @@ class HealthMonitor:
                          f"{lo:.1f}…{hi:.1f} °C: extrapolated")
         r = b.residuals(f, T)
         expected = f - r if b.model == "factor" else b.expected(T)
-        sd = np.sqrt(np.diag(b.residual_cov))
-        z = r / sd
+        z = r / np.sqrt(np.diag(b.residual_cov))
         t2, p = b.t2(r)
-        lim = self.limits
-        t2_limit = lim.t2_limit(p)
-        zl = lim.z_limit
-        out_exp, out_r, out_z = list(nan), list(nan), list(nan)
-        levels = ["STALE"] * m
-        found = np.isfinite(f)
-        lost = []
-        for j, c in enumerate(cols):
-            out_exp[c] = float(expected[j])
-            if math.isfinite(r[j]):
-                out_r[c], out_z[c] = float(r[j]), float(z[j])
-                levels[c] = self._modes[j].push(abs(z[j]) > zl)
-            # A mode missing while others are found is evidence (a window with none found is
-            # a data problem, and says nothing about any one mode).
-            if found[j]:
-                self._missed[j] = 0
-            elif found.any():
-                self._missed[j] += 1
-                if self._missed[j] >= self._lost_after[j]:
-                    levels[c] = "ERROR"
-                    lost.append(j)
-        drift = drift_limit = math.nan
-        if self._ewma is not None:
-            drift, q = b.t2(self._ewma.push(r))
-            drift_limit = lim.ewma_limit(q, self._ewma.lam)
-        drifting = math.isfinite(drift_limit) and drift > drift_limit
-        if p >= 1 and math.isfinite(t2_limit):
-            level = self._t2.push(t2 > t2_limit)
-            msg = {"OK": "healthy", "WARN": "novelty above its limit in this window",
-                   "ERROR": f"ALARM: novelty above its limit in {self._t2.count} of the last "
-                            f"{self.settings.n} windows"}[level]
-            worst = max((j for j in range(len(cols)) if math.isfinite(z[j])),
-                        key=lambda j: abs(z[j]), default=None)
-            if level != "OK" and worst is not None:
-                msg += f" (largest: mode {b.modes[worst]}, {z[worst]:+.1f} σ)"
-        else:
-            level, msg = "STALE", "not assessed: too few modes identified"
-        if drifting:
-            j = int(np.argmax(np.abs(self._ewma.z / sd)))      # the mode furthest off, in σ
-            msg = (f"ALARM: drift — the residuals' running mean is beyond its limit (largest: "
-                   f"mode {b.modes[j]}, {self._ewma.z[j] / expected[j] * 100:+.2f} %)"
-                   + ("" if level != "ERROR" else "; " + msg))
-            level = "ERROR"
+        t2_limit = self.limits.t2_limit(p)
+        out_exp, out_r, out_z, levels, lost = self._per_mode(cols, f, r, z, expected, m)
+        level, msg, drift, drift_limit = self._window_level(r, z, expected, t2, p, t2_limit)
         if self.training is not None and np.isfinite(r).any():
-            self._later.append((float(end_s), np.array(r, float)))
-            del self._later[:-MAX_TRAINING]
-            if len(self._later) >= max(self._calibrated_on + 10, 1.05 * self._calibrated_on):
-                self._recalibrate()
+            self._learn_later(end_s, r)
         if lost:
             n_tr = b.training_windows
             msg = "; ".join(
@@ -467,8 +409,94 @@ class HealthMonitor:
         return Assessment(end_s, self.state, level, "; ".join([msg] + notes), float(T),
                           tuple(float(x) for x in f_all),
                           tuple(out_exp), tuple(out_r), tuple(out_z), tuple(levels), t2,
-                          t2_limit, p, zl, n_train, drift, drift_limit,
+                          t2_limit, p, self.limits.z_limit, n_train, drift, drift_limit,
                           tuple(b.modes[j] for j in lost))
+
+    def _collect(self, end_s: float, f_all: np.ndarray, T: float, notes: list) -> None:
+        """A training window: kept (and stored), and the baseline fitted once the settings'
+        ``training_windows`` are in (what happened goes into ``notes``)."""
+        assert self.training is not None
+        self.training.append((float(end_s), tuple(float(x) for x in f_all), float(T)))
+        del self.training[:-MAX_TRAINING]
+        if self.store is not None:
+            try:
+                self.store.append_training(end_s, f_all, T)
+            except (OSError, BridgeModalError) as exc:
+                self.problem = f"training window not stored (kept in memory): {exc}"
+                self.problem_level = "ERROR"
+        auto = self.settings.training_windows
+        if auto and len(self.training) >= auto:
+            try:
+                self.stop_training()
+                notes.append(f"training stopped after {auto} windows: baseline fitted")
+            except BridgeModalError as exc:
+                notes.append(str(exc))
+
+    def _per_mode(self, cols: list[int], f: np.ndarray, r: np.ndarray, z: np.ndarray,
+                  expected: np.ndarray, m: int) -> tuple[list, list, list, list, list]:
+        """Per bare mode 1…m: the expectation, residual (Hz), z and level (each mode's own
+        k-of-n persistence), and the baseline modes (0-based) lost — missing, while others
+        are found, for longer than a healthy bridge misses them."""
+        nan = [math.nan] * m
+        out_exp, out_r, out_z = list(nan), list(nan), list(nan)
+        levels = ["STALE"] * m
+        found = np.isfinite(f)
+        lost = []
+        for j, c in enumerate(cols):
+            out_exp[c] = float(expected[j])
+            if math.isfinite(r[j]):
+                out_r[c], out_z[c] = float(r[j]), float(z[j])
+                levels[c] = self._modes[j].push(abs(z[j]) > self.limits.z_limit)
+            # A mode missing while others are found is evidence (a window with none found is
+            # a data problem, and says nothing about any one mode).
+            if found[j]:
+                self._missed[j] = 0
+            elif found.any():
+                self._missed[j] += 1
+                if self._missed[j] >= self._lost_after[j]:
+                    levels[c] = "ERROR"
+                    lost.append(j)
+        return out_exp, out_r, out_z, levels, lost
+
+    def _window_level(self, r: np.ndarray, z: np.ndarray, expected: np.ndarray, t2: float,
+                      p: int, t2_limit: float) -> tuple[str, str, float, float]:
+        """The window's level and message from the novelty (T², k-of-n) and the drift
+        (EWMA); and the drift index and its limit (NaN without a drift alarm)."""
+        b, lim = self.baseline, self.limits
+        assert b is not None
+        drift = drift_limit = math.nan
+        if self._ewma is not None:
+            drift, q = b.t2(self._ewma.push(r))
+            drift_limit = lim.ewma_limit(q, self._ewma.lam)
+        drifting = math.isfinite(drift_limit) and drift > drift_limit
+        if p >= 1 and math.isfinite(t2_limit):
+            level = self._t2.push(t2 > t2_limit)
+            msg = {"OK": "healthy", "WARN": "novelty above its limit in this window",
+                   "ERROR": f"ALARM: novelty above its limit in {self._t2.count} of the last "
+                            f"{self.settings.n} windows"}[level]
+            worst = max((j for j in range(len(z)) if math.isfinite(z[j])),
+                        key=lambda j: abs(z[j]), default=None)
+            if level != "OK" and worst is not None:
+                msg += f" (largest: mode {b.modes[worst]}, {z[worst]:+.1f} σ)"
+        else:
+            level, msg = "STALE", "not assessed: too few modes identified"
+        if drifting:
+            assert self._ewma is not None
+            sd = np.sqrt(np.diag(b.residual_cov))
+            j = int(np.argmax(np.abs(self._ewma.z / sd)))      # the mode furthest off, in σ
+            msg = (f"ALARM: drift — the residuals' running mean is beyond its limit (largest: "
+                   f"mode {b.modes[j]}, {self._ewma.z[j] / expected[j] * 100:+.2f} %)"
+                   + ("" if level != "ERROR" else "; " + msg))
+            level = "ERROR"
+        return level, msg, drift, drift_limit
+
+    def _learn_later(self, end_s: float, r: np.ndarray) -> None:
+        """A window judged during a later training segment joins the calibration (limits
+        re-taken every 10 windows or 5 %)."""
+        self._later.append((float(end_s), np.array(r, float)))
+        del self._later[:-MAX_TRAINING]
+        if len(self._later) >= max(self._calibrated_on + 10, 1.05 * self._calibrated_on):
+            self._recalibrate()
 
     def status(self, prefix: str, assessment: Assessment | None,
                hardware_id: str = "") -> dict:

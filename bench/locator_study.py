@@ -42,7 +42,7 @@ from bridge_modal.io.twin_bag import write_twin_bag                   # noqa: E4
 from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline  # noqa: E402
 from bridge_modal.monitoring.calibration import lag1_correlation      # noqa: E402
 from bridge_modal.monitoring.identifier import IdentifierSettings     # noqa: E402
-from bridge_modal.monitoring.state import MonitorSettings             # noqa: E402
+from bridge_modal.monitoring.settings import MonitorSettings             # noqa: E402
 from bridge_modal.offline_monitor import identifier_from_recording, monitor_recording  # noqa
 
 CONFIG = ROOT / "config" / "three_span_paper.yaml"

@@ -47,7 +47,7 @@ def run(days: float, per_day: int, period_s: float, forget_s: float, samples: in
     from bridge_modal.core.model import Bridge
     from bridge_modal.io.scenario import load_vehicle_classes
     from bridge_modal.monitoring import MeasurementState, MonitorSettings, Prediction, Predictor
-    from bridge_modal.monitoring.state import TrafficState
+    from bridge_modal.monitoring.traffic import TrafficState
 
     settings = MonitorSettings({"bridge.spans": [25.0, 30.0, 25.0],
                                 "bridge.flexural_rigidity": [1e11],

@@ -32,7 +32,7 @@ from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import TOPICS, BagMessage, BagWriter, QoS, imu_sample, read_bag
 from bridge_modal.io.recording import IMU, recording_facts, sensor_name
 from bridge_modal.monitoring import MonitorSettings
-from bridge_modal.monitoring.state import baseline_judgement
+from bridge_modal.monitoring.diagnostics import baseline_judgement
 from bridge_modal.monitoring.identifier import (IdentifierSettings, WindowIdentifier,
                                                 bridge_values)
 from bridge_modal.oma.windowing import NS, Window

@@ -26,7 +26,8 @@ from bridge_modal.monitoring import (MeasurementState, MonitorSettings, Predicti
                                      diagnostics_report, validate_measured)
 from bridge_modal.monitoring.health import HealthMonitor, open_health
 from bridge_modal.monitoring.identifier import DeckOccupancy
-from bridge_modal.monitoring.state import MAX_WINDOW_S, stamp_ns
+from bridge_modal.monitoring.diagnostics import stamp_ns
+from bridge_modal.monitoring.settings import MAX_WINDOW_S
 from bridge_modal.core.layout import build_layout
 from bridge_modal.report import Row
 

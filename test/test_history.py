@@ -190,7 +190,7 @@ def test_a_restart_takes_up_the_span_evidence_the_history_kept(tmp_path):
     from bridge_modal import solve
     from bridge_modal.core.model import Scenario
     from bridge_modal.monitoring.locator import SpanTracker
-    from bridge_modal.monitoring.state import MeasurementState, MonitorSettings
+    from bridge_modal.monitoring import MeasurementState, MonitorSettings
     bridge = Bridge((20.0, 34.0, 27.0), (6e10, 9e10, 7e10), (1.8e4, 2.2e4, 2.0e4))
     bare = np.array(solve(Scenario(bridge), modes=4).frequencies_hz)
     ei = list(bridge.flexural_rigidity)

@@ -206,7 +206,7 @@ def test_a_vehicle_is_reported_as_defaulted_only_after_the_grace_without_paramet
     # modelled as the default class meanwhile, but only one still without parameters after
     # DEFAULT_GRACE_S gets a log line, and that once.
     from bridge_modal.core.model import Bridge
-    from bridge_modal.monitoring.state import DEFAULT_GRACE_S
+    from bridge_modal.monitoring.traffic import DEFAULT_GRACE_S
     car = dict(ANCHOR_VEHICLE)
     ts = TrafficState(Bridge((30.0,), 1e10, 1e4), {"car": car}, default_class="car")
     t0 = 100.0

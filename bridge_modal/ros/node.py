@@ -58,7 +58,9 @@ from bridge_modal.monitoring.health import open_health
 from bridge_modal.monitoring import (DEFAULTS, Level, MeasurementState, MonitorSettings,
                                      Prediction, Predictor, SolveSchedule, TrafficState,
                                      diagnostics_report, validate_measured)
-from bridge_modal.monitoring.state import DEFAULT_GRACE_S, RANGES, stamp_ns
+from bridge_modal.monitoring.diagnostics import stamp_ns
+from bridge_modal.monitoring.settings import RANGES
+from bridge_modal.monitoring.traffic import DEFAULT_GRACE_S
 from bridge_modal.ros.messages import status_message
 from bridge_modal.ros.recorder import Recorder
 
@@ -122,7 +124,7 @@ def _stamp_ns(stamp) -> int:
 
 def descriptor(name: str, ptype: Parameter.Type, text: str) -> ParameterDescriptor:
     """The descriptor of parameter ``name``: its text, type, whether it is read-only, and the
-    range the settings allow (``monitoring.state.RANGES``; a low bound that is itself
+    range the settings allow (``monitoring.settings.RANGES``; a low bound that is itself
     excluded is named in ``additional_constraints``, since ROS ranges are closed)."""
     desc = ParameterDescriptor(description=text, type=ptype.value, read_only=name in READ_ONLY)
     if name in RANGES:

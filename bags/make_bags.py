@@ -40,7 +40,7 @@ if str(ROOT) not in sys.path:
 
 from bridge_modal.core.model import Bridge, Scenario, Vehicle  # noqa: E402
 from bridge_modal.io.bag import TOPICS, BagWriter  # noqa: E402
-from bridge_modal.io.node_config import load_monitor_settings  # noqa: E402
+from bridge_modal.workflows.node_config import load_monitor_settings  # noqa: E402
 from bridge_modal.core.tracking import track  # noqa: E402
 from bridge_modal.solver import solve  # noqa: E402
 from bridge_modal.traffic import Trip, layout, trip_parameters  # noqa: E402
@@ -187,7 +187,7 @@ def write(bag: int, path: Path) -> int:
 
 def write_twin(bag: int, path: Path) -> int:
     """Simulate twin bag ``bag`` and write it to ``path``; returns the number of messages."""
-    from bridge_modal.io.twin_bag import write_twin_bag
+    from bridge_modal.workflows.twin_bag import write_twin_bag
     from bridge_modal.twin import load_run, simulate
     run_file = ROOT / "bags" / TWIN_BAGS[bag][1]
     run = load_run(run_file)

@@ -37,7 +37,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bridge_modal.io.windows_table import load_csv, parse_time  # noqa: E402
+from bridge_modal.workflows.windows_table import load_csv, parse_time  # noqa: E402
 from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline  # noqa: E402
 from bridge_modal.monitoring.health import (HealthSettings, assess_series, limits_for,  # noqa
                                             summarise)

@@ -36,9 +36,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bridge_modal import twin                                          # noqa: E402
-from bridge_modal.io.baseline_file import write_baseline              # noqa: E402
-from bridge_modal.io.node_config import load_node_parameters          # noqa: E402
-from bridge_modal.io.twin_bag import write_twin_bag                   # noqa: E402
+from bridge_modal.workflows.baseline_file import write_baseline              # noqa: E402
+from bridge_modal.workflows.node_config import load_node_parameters          # noqa: E402
+from bridge_modal.workflows.twin_bag import write_twin_bag                   # noqa: E402
 from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline  # noqa: E402
 from bridge_modal.monitoring.calibration import lag1_correlation      # noqa: E402
 from bridge_modal.monitoring.identifier import IdentifierSettings     # noqa: E402

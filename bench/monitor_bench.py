@@ -20,8 +20,8 @@ sys.path.insert(0, str(ROOT))
 
 from bridge_modal import twin                                        # noqa: E402
 from bridge_modal.io.bag import imu_sample                            # noqa: E402
-from bridge_modal.io.node_config import load_monitor_settings         # noqa: E402
-from bridge_modal.io.twin_bag import write_twin_bag                   # noqa: E402
+from bridge_modal.workflows.node_config import load_monitor_settings         # noqa: E402
+from bridge_modal.workflows.twin_bag import write_twin_bag                   # noqa: E402
 from bridge_modal.offline_monitor import (_merged, identifier_from_recording,  # noqa: E402
                                           monitor_recording)
 

@@ -40,7 +40,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 from layouts import MIX, node_traffic  # noqa: E402
 
 from bridge_modal.core.model import Scenario  # noqa: E402
-from bridge_modal.io.node_config import load_monitor_settings  # noqa: E402
+from bridge_modal.workflows.node_config import load_monitor_settings  # noqa: E402
 from bridge_modal.solver import solve  # noqa: E402
 
 

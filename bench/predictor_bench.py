@@ -26,7 +26,7 @@ from bridge_modal.core.counting import CountingSystem  # noqa: E402
 from bridge_modal.core.layout import build_layout  # noqa: E402
 from bridge_modal.core.mode_shapes import exact_modes  # noqa: E402
 from bridge_modal.core.spectrum import find_roots  # noqa: E402
-from bridge_modal.io.node_config import load_monitor_settings  # noqa: E402
+from bridge_modal.workflows.node_config import load_monitor_settings  # noqa: E402
 from bridge_modal.monitoring import Predictor, TrafficState  # noqa: E402
 from bridge_modal.solver import solve  # noqa: E402
 

@@ -425,7 +425,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
                                "(or use --publish)")
     import time
 
-    from bridge_modal.io.node_config import load_monitor_settings
+    from bridge_modal.workflows.node_config import load_monitor_settings
     from bridge_modal.replay import count_messages, replay
     from bridge_modal.report import plot, summary_table, write_csv
 
@@ -518,7 +518,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
     warn, error = DEFAULTS["warn_deviation_percent"], DEFAULTS["error_deviation_percent"]
     if args.config:
-        from bridge_modal.io.node_config import load_monitor_settings
+        from bridge_modal.workflows.node_config import load_monitor_settings
         settings = load_monitor_settings(args.config)
         warn, error = settings.warn, settings.error
     damaged: list[str] = []
@@ -676,7 +676,7 @@ def _guide(args: argparse.Namespace, positions):
     """The bare model's guide of ``identify`` (--config or --scenario) and its frequencies."""
     from bridge_modal.monitoring.identifier import BareModel
     if args.config:
-        from bridge_modal.io.node_config import load_monitor_settings
+        from bridge_modal.workflows.node_config import load_monitor_settings
         st = load_monitor_settings(args.config)
         bridge, modes = st.bridge, args.modes or st.modes
     else:
@@ -697,7 +697,7 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    from bridge_modal.io.node_config import (has_identifier_parameters,
+    from bridge_modal.workflows.node_config import (has_identifier_parameters,
                                              load_identifier_settings, load_monitor_settings)
     from bridge_modal.offline_monitor import (identifier_from_recording, monitor_recording,
                                               plot_run, plot_spans, write_spans_csv,
@@ -812,10 +812,10 @@ def _baseline_inputs(args: argparse.Namespace, baseline=None):
     stored references (a check tracks as its fit did), else to the modes found in the chosen
     time range."""
     import math
-    from bridge_modal.io.windows_table import load_windows, parse_time
+    from bridge_modal.workflows.windows_table import load_windows, parse_time
     settings = None
     if args.config:
-        from bridge_modal.io.node_config import load_monitor_settings
+        from bridge_modal.workflows.node_config import load_monitor_settings
         settings = load_monitor_settings(args.config)
     stored = baseline.tracking if baseline is not None else None
     refs = None
@@ -855,7 +855,7 @@ def _health_settings(args, settings, modes: int, model: str = "temperature", fac
 
 
 def _cmd_baseline(args: argparse.Namespace) -> int:
-    from bridge_modal.io.baseline_file import load_baseline
+    from bridge_modal.workflows.baseline_file import load_baseline
     b = load_baseline(args.baseline) if args.action == "check" else None
     table, settings, tracking = _baseline_inputs(args, b)
     if table.t_s.size == 0:
@@ -876,7 +876,7 @@ def _baseline_fit(args: argparse.Namespace, table, settings, tracking) -> int:
     import math
     from pathlib import Path
     import numpy as np
-    from bridge_modal.io.baseline_file import write_baseline
+    from bridge_modal.workflows.baseline_file import write_baseline
     from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline
     from bridge_modal.monitoring.health import limits_for
     out = Path(args.out)
@@ -934,7 +934,7 @@ def _baseline_check(args: argparse.Namespace, b, table, settings) -> int:
     import math
     from pathlib import Path
     import numpy as np
-    from bridge_modal.io.windows_table import parse_time
+    from bridge_modal.workflows.windows_table import parse_time
     from bridge_modal.monitoring.health import (assess_series, check_baseline, limits_for,
                                                 summarise)
     cols = list(table.modes)
@@ -957,7 +957,7 @@ def _baseline_check(args: argparse.Namespace, b, table, settings) -> int:
     summ = summarise(results, lim.rate_per_window)
     days = (table.t_s[-1] - table.t_s[0]) / 86400.0 if table.t_s.size > 1 else 0.0
     if args.csv:
-        from bridge_modal.io.windows_table import write_table
+        from bridge_modal.workflows.windows_table import write_table
         extra = {"level": [a.level for a in results], "t2": [a.t2 for a in results],
                  "t2_limit": [a.t2_limit for a in results]}
         for k in b.modes:

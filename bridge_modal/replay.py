@@ -20,10 +20,9 @@ from typing import Callable, Iterable
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import TOPICS, BagMessage, BagWriter, read_bag
-from bridge_modal.io.baseline_file import ReadOnlyStore
-from bridge_modal.monitoring import (MeasurementState, MonitorSettings, Prediction, Predictor,
-                                     SolveSchedule, TrafficState, compare,
-                                     diagnostics_report, validate_measured)
+from bridge_modal.workflows.baseline_file import ReadOnlyStore
+from bridge_modal.monitoring import MonitorSettings, Prediction, SolveSchedule
+from bridge_modal.monitoring.monitor import Monitor, Step
 from bridge_modal.monitoring.health import HealthMonitor, open_health
 from bridge_modal.monitoring.identifier import DeckOccupancy
 from bridge_modal.monitoring.diagnostics import stamp_ns
@@ -79,7 +78,8 @@ class ReplayResult:
 
 
 class OfflineMonitor:
-    """The node's logic driven serially by bag messages; time is each message's log time."""
+    """The monitor (:class:`~bridge_modal.monitoring.monitor.Monitor`) driven serially by bag
+    messages; time is each message's log time."""
 
     def __init__(self, settings: MonitorSettings, writer: BagWriter | None = None,
                  health: HealthMonitor | None = None, max_solve_rate_hz: float = 0.0):
@@ -92,28 +92,33 @@ class OfflineMonitor:
         self.settings = settings
         self._schedule = SolveSchedule(max_solve_rate_hz) if max_solve_rate_hz > 0 else None
         self._due_ns: int | None = None         # when the waiting layout is taken
-        self.traffic = TrafficState(settings.bridge, settings.classes, settings.default_class,
-                                    settings.tolerance)
-        self.predictor = Predictor(settings.bridge, settings.modes)
-        self.prediction: Prediction | None = None
-        # The node's measurement state machine, on the bag's log time (s). A baseline is
-        # read, never written: training offline is `bridge-modal baseline fit`.
         self.result = ReplayResult()
+        # A baseline is read, never written: training offline is `bridge-modal baseline fit`.
         if health is None and settings.health.baseline_file:
             health, level, text = open_health(replace(settings.health, training_windows=0),
                                               ReadOnlyStore(settings.health.baseline_file))
             if level != "OK":
                 self.result.problems.append(text)
-        self.meas = MeasurementState(settings, health)
+        self.monitor = Monitor(settings, health)
         # When a vehicle was on the deck: for traffic-aware identification (offline_monitor).
         self.occupancy = DeckOccupancy(keep_s=MAX_WINDOW_S)
-        self.last_layout: tuple[list, list, float] | None = None
         self.t0_ns: int | None = None
         self._writer = writer
 
-    def _problem_found(self, level: str, text: str, source: str) -> None:
-        self.meas.report(level, text, source)
-        self.result.problems.append(text)
+    @property
+    def meas(self):
+        """The monitor's measurement state (``monitoring.MeasurementState``)."""
+        return self.monitor.meas
+
+    @property
+    def predictor(self):
+        """The monitor's predictor (``monitoring.Predictor``)."""
+        return self.monitor.predictor
+
+    @property
+    def prediction(self) -> Prediction | None:
+        """The current prediction (None before the first solve)."""
+        return self.monitor.prediction
 
     def _take_due(self, now_ns: int) -> None:
         # The waiting layout's turn came before ``now_ns``: solve it then, as the node would.
@@ -125,12 +130,28 @@ class OfflineMonitor:
                 continue
             self._due_ns = None
             self._schedule.started(due * 1e-9)
-            self._solve(*self.last_layout, due)
+            self._apply(self.monitor.solve_pending(), due)
 
     def finish(self) -> None:
         """The bag ended: a layout still waiting for its turn is solved at it."""
         if self._due_ns is not None:
             self._take_due(self._due_ns + 10**12)
+
+    def _apply(self, step: Step, t_ns: int) -> None:
+        """What the monitor asked: problems kept, the prediction and the statuses written,
+        a row per solve and per paired measurement."""
+        if step.problem:
+            self.result.problems.append(step.problem)
+        if step.predicted_hz is not None:
+            p = self.monitor.prediction
+            self.result.predictions.append((p.stamp_s, p.predicted_hz))
+            if self._writer is not None:
+                self._writer.write("/modal/predicted_frequencies",
+                                   {"layout": {"dim": [], "data_offset": 0},
+                                    "data": list(step.predicted_hz)}, t_ns)
+            self._emit("solve", t_ns)
+        elif step.paired:
+            self._emit("measurement", t_ns)
 
     def feed(self, m: BagMessage) -> None:
         """Handle one bag message."""
@@ -139,80 +160,42 @@ class OfflineMonitor:
         self.result.messages += 1
         self.t0_ns = m.log_time_ns if self.t0_ns is None else self.t0_ns
         kind = topic_kind(m.topic, m.type_name)
-        msg = m.message
+        msg, now = m.message, m.log_time_ns
         if kind in ("measured", "identified"):
             self.result.measurements += 1
         elif m.type_name == "sensor_msgs/msg/Imu":
             self.result.imu_messages += 1
+        mon = self.monitor
         if kind == "parameters":
-            problems = []
-            for st in msg.status:
-                try:
-                    self.traffic.update_parameters(st.name, {kv.key: kv.value
-                                                             for kv in st.values},
-                                                   self.last_layout[2] * 1e-9
-                                                   if self.last_layout else None)
-                except BridgeModalError as exc:
-                    problems.append(str(exc))
-            if problems:
-                self._problem_found("WARN", "vehicle parameters dropped: " + "; ".join(problems),
-                                    "parameters")
-            else:
-                self.meas.good("parameters")
-            if self.last_layout is not None:
-                self._solve(*self.last_layout, m.log_time_ns, retry=True)
+            self._apply(mon.parameters([(st.name, {kv.key: kv.value for kv in st.values})
+                                        for st in msg.status]), now)
+            # New parameters re-try the newest layout at once.
+            self._apply(mon.solve_pending(), now)
         elif kind == "positions":
             stamp = stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
-            self.last_layout = (list(msg.name), list(msg.position), stamp)
+            self._apply(mon.positions(list(msg.name), list(msg.position), stamp), now)
             self.occupancy.add(stamp, self._occupied(list(msg.name), list(msg.position)))
             if self._schedule is None:
-                self._solve(*self.last_layout, m.log_time_ns)
+                self._apply(mon.solve_pending(), now)
                 return
-            now = m.log_time_ns * 1e-9
-            self._schedule.arrived(now)
-            wait = self._schedule.wait_s(now)
+            self._schedule.arrived(now * 1e-9)
+            wait = self._schedule.wait_s(now * 1e-9)
             if wait > 0:
-                self._due_ns = m.log_time_ns + max(1, int(wait * 1e9))
+                self._due_ns = now + max(1, int(wait * 1e9))
             else:
                 self._due_ns = None
-                self._schedule.started(now)
-                self._solve(*self.last_layout, m.log_time_ns)
+                self._schedule.started(now * 1e-9)
+                self._apply(mon.solve_pending(), now)
         elif kind == "identified":
-            try:
-                covered = self.meas.identified(msg.status, m.log_time_ns * 1e-9,
-                                               self.predictor.bare_shapes_at)
-            except BridgeModalError as exc:
-                self._problem_found("WARN", f"identified modes dropped: {exc}", "identified")
-                return
-            if covered is None:
-                return                  # a window judged already
-            if covered:
-                self.meas.good("identified")
-                self._emit("measurement", m.log_time_ns)
-            else:
-                self._problem_found("WARN", "identified modes: no prediction covers their "
-                                            "window", "identified")
+            self._apply(mon.identified(msg.status, now), now)
         elif kind == "temperature":
-            try:
-                self.meas.temperature(stamp_ns(msg.header.stamp.sec,
-                                               msg.header.stamp.nanosec) * 1e-9,
-                                      float(msg.temperature), msg.header.frame_id)
-                self.meas.good("temperature")
-            except BridgeModalError as exc:
-                self._problem_found("WARN", f"temperature dropped: {exc}", "temperature")
+            self._apply(mon.temperature(stamp_ns(msg.header.stamp.sec,
+                                                 msg.header.stamp.nanosec),
+                                        msg.temperature, msg.header.frame_id), now)
         elif kind == "measured":
-            try:
-                f = validate_measured(list(msg.data))
-            except BridgeModalError as exc:
-                self._problem_found("WARN", f"measured frequencies dropped: {exc}", "measured")
-                return
-            self.meas.good("measured")
-            # Every layout is solved as it comes, so nothing is pending: the current
+            # Layouts are solved as they come (the cap's waiting one aside), so the current
             # prediction is the one of this moment (before the first, the measurement waits).
-            layout_s = self.last_layout[2] * 1e-9 if self.last_layout else None
-            if self.meas.plain(f, m.log_time_ns * 1e-9, layout_s, self.prediction,
-                               solve_pending=False):
-                self._emit("measurement", m.log_time_ns)
+            self._apply(mon.measured(list(msg.data), now, solve_pending=False), now)
 
     def _occupied(self, names: list, positions: list) -> bool:
         """Whether a layout puts any vehicle on the deck (a vehicle the monitor cannot model
@@ -220,69 +203,29 @@ class OfflineMonitor:
         if not names:
             return False
         try:
-            return bool(build_layout(self.traffic.scenario(names, positions)).vehicles)
+            return bool(build_layout(self.monitor.traffic.scenario(names, positions)).vehicles)
         except BridgeModalError:
             return True
 
-    def _solve(self, names: list, positions: list, layout_ns: int, t_ns: int,
-               retry: bool = False) -> None:
-        stamp_s = layout_ns * 1e-9
-        try:
-            scenario = self.traffic.scenario(names, positions, stamp_s)
-        except BridgeModalError as exc:
-            if not retry:
-                self._problem_found("WARN", f"vehicle positions dropped: {exc}", "positions")
-            return
-        self.meas.good("positions")
-        if self.traffic.stamp_note and not retry:
-            self._problem_found("WARN", f"vehicle positions: {self.traffic.stamp_note}",
-                                "positions")
-        if not self.traffic.changed(scenario):
-            return
-        try:
-            predicted, result = self.predictor.predict(scenario)
-        except BridgeModalError as exc:
-            self._problem_found("ERROR", f"solve failed: {exc}", "solve")
-            return
-        self.traffic.mark_solved(scenario)
-        # Solve time is wall clock: kept out so that replays repeat exactly.
-        self.prediction = Prediction(layout_ns, predicted, self.predictor.bare_hz, result, 0.0)
-        self.result.predictions.append((stamp_s, predicted))
-        self.meas.solved(self.prediction)
-        if self._writer is not None:
-            self._writer.write("/modal/predicted_frequencies",
-                               {"layout": {"dim": [], "data_offset": 0},
-                                "data": list(predicted)}, t_ns)
-        self._emit("solve", t_ns)
-
     def _emit(self, event: str, t_ns: int) -> None:
-        if self.prediction is None:
+        mon = self.monitor
+        if mon.prediction is None:
             return
-        s, p, ms = self.settings, self.prediction, self.meas
-        age = ms.age_s(t_ns * 1e-9)
-        statuses = compare(p.predicted_hz, p.bare_hz, ms.measured_hz, age,
-                           warn_percent=s.warn, error_percent=s.error, timeout_s=s.timeout,
-                           compared_hz=ms.compared_hz, matched=ms.matched)
+        ms = mon.meas
         if event == "measurement" and ms.assessment is not None and (
                 not self.result.assessments or self.result.assessments[-1] is not ms.assessment):
             self.result.assessments.append(ms.assessment)
         self.result.rows.append(Row((t_ns - self.t0_ns) * 1e-9, event,
-                                    len(p.result.vehicles_on_deck), tuple(statuses)))
+                                    len(mon.prediction.result.vehicles_on_deck),
+                                    tuple(mon.statuses(t_ns))))
         if self._writer is not None:
             # Stamped with the moment (the bag's log time), as the node stamps with its clock;
             # the layout's stamp is the solver status's layout_stamp_s.
             self._writer.write("/diagnostics", {
                 "header": {"stamp": {"sec": t_ns // 10**9, "nanosec": t_ns % 10**9},
                            "frame_id": ""},
-                "status": diagnostics_report(PREFIX, p, s, ms.measured_hz, age,
-                                             hardware_id=s.bridge_id or FULL_NAME,
-                                             compared_hz=ms.compared_hz, problem=ms.problem,
-                                             problem_level=ms.problem_level,
-                                             solve_time=False, window=ms.window,
-                                             matched=ms.matched, health=ms.health,
-                                             assessment=ms.assessment,
-                                             defaulted=tuple(self.traffic.defaulted),
-                                             spans=ms.spans)}, t_ns)
+                "status": mon.diagnostics(PREFIX, self.settings.bridge_id or FULL_NAME, t_ns,
+                                          solve_time=False)}, t_ns)
 
 
 def count_messages(path: str | os.PathLike) -> int | None:

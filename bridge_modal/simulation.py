@@ -1,6 +1,6 @@
 """``bridge-modal simulate``: a twin run to a bag (and a picture).
 
-Writes ``DIR/run.mcap`` (``io/twin_bag.py``) and, with ``--plot``, ``DIR/run.png``: the
+Writes ``DIR/run.mcap`` (``workflows/twin_bag.py``) and, with ``--plot``, ``DIR/run.png``: the
 acceleration time history of every sensor, and the spectrogram of the liveliest sensor with the
 exact solver's loaded bridge frequencies of each moment drawn over it. Files are written under
 a temporary name and renamed when complete, so an interrupted run leaves no half file; an
@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from bridge_modal.errors import BridgeModalError
-from bridge_modal.io.twin_bag import write_twin_bag
+from bridge_modal.workflows.twin_bag import write_twin_bag
 from bridge_modal.twin import load_run, simulate
 from bridge_modal.twin.model_view import loaded_frequencies
 from bridge_modal.twin.run import TwinRun

@@ -51,7 +51,7 @@ BAG_CONFIGS = {"1_truck_two_span.mcap": "two_span_paper.yaml",
 def offline_replays():
     """Offline replays of the bundled bags with their shipped configs, made once per run:
     {bag file name: ReplayResult}."""
-    from bridge_modal.io.node_config import load_monitor_settings
+    from bridge_modal.workflows.node_config import load_monitor_settings
     from bridge_modal.replay import replay
     return {bag: replay(ROOT / "bags" / bag,
                         load_monitor_settings(ROOT / "config" / cfg))

@@ -13,8 +13,8 @@ import pytest
 from scipy import stats
 
 from bridge_modal.errors import BridgeModalError
-from bridge_modal.io.baseline_file import BaselineStore, load_baseline, write_baseline
-from bridge_modal.io.windows_table import load_csv
+from bridge_modal.workflows.baseline_file import BaselineStore, load_baseline, write_baseline
+from bridge_modal.workflows.windows_table import load_csv
 from bridge_modal.monitoring.alarms import Limits, Persistence, exceed_probability, window_rate
 from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline
 from bridge_modal.monitoring.health import (HealthMonitor, HealthSettings, assess_series,
@@ -406,7 +406,7 @@ def _bag_with_temperatures(path, days: int, shift_from: int | None = None):
 
 def test_a_baseline_fitted_from_a_bag_judges_the_replay_of_another(tmp_path):
     import yaml
-    from bridge_modal.io.node_config import load_monitor_settings
+    from bridge_modal.workflows.node_config import load_monitor_settings
     from bridge_modal.replay import replay
     train, test = tmp_path / "train.mcap", tmp_path / "test.mcap"
     bare = _bag_with_temperatures(train, 60)

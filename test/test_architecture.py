@@ -59,9 +59,8 @@ def test_twin_and_oma_import_neither_ros_nor_mcap_nor_the_layers_above_them():
     for path in list(TWIN.glob("*.py")) + list(OMA.glob("*.py")):
         for name in imported_modules(path):
             assert name.split(".")[0] not in FORBIDDEN_MODULES, f"{path.name} imports {name}"
-            assert not name.startswith(("bridge_modal.ros", "bridge_modal.io.bag",
-                                        "bridge_modal.io.twin_bag", "bridge_modal.cli",
-                                        "bridge_modal.monitoring", "bridge_modal.replay")), \
+            # The io modules that read MCAP are below them, but not for them.
+            assert not name.startswith(("bridge_modal.io.bag", "bridge_modal.io.recording")), \
                 f"{path.name} imports {name}"
 
 
@@ -102,14 +101,32 @@ def test_monitoring_imports_neither_ros_nor_mcap_nor_the_layers_above_it():
     for path in MONITORING.glob("*.py"):
         for name in imported_modules(path):
             assert name.split(".")[0] not in FORBIDDEN_MODULES, f"{path.name} imports {name}"
-            assert not name.startswith(("bridge_modal.ros", "bridge_modal.cli",
-                                        "bridge_modal.replay", "bridge_modal.io.bag",
-                                        "bridge_modal.io.baseline_file",
-                                        "bridge_modal.io.windows_table")), \
+            assert not name.startswith(("bridge_modal.io.bag", "bridge_modal.io.recording")), \
                 f"{path.name} imports {name}"
         text = path.read_text()
         for call in ("time.time(", "time.monotonic(", "datetime.now(", "perf_counter("):
             assert call not in text, f"{path.name} calls {call}"
+
+
+#: The house, floor by floor: a module imports only from its own floor and the floors below.
+FLOORS = (("errors", "levels"), ("core", "solver", "traffic"), ("io",), ("oma", "twin"),
+          ("monitoring",), ("workflows", "replay", "offline_monitor", "report", "studies",
+                            "simulation"), ("ros",), ("cli", "__main__", "__init__"))
+
+
+def test_imports_point_down_the_floors_only():
+    floor = {unit: k for k, units in enumerate(FLOORS) for unit in units}
+    package = ROOT / "bridge_modal"
+    for path in package.rglob("*.py"):
+        rel = path.relative_to(package).parts
+        unit = rel[0] if len(rel) > 1 else rel[0][:-3]
+        assert unit in floor, f"{'/'.join(rel)}: on no floor of FLOORS"
+        for name in imported_modules(path):
+            parts = name.split(".")
+            if parts[0] != "bridge_modal" or len(parts) < 2:
+                continue
+            assert floor[parts[1]] <= floor[unit], \
+                f"{'/'.join(rel)} imports {name}, a floor above it"
 
 
 def test_every_pinned_dependency_is_declared_in_package_xml_and_setup_py():

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bridge_modal.io.baseline_file import BaselineStore, load_baseline, write_baseline
+from bridge_modal.workflows.baseline_file import BaselineStore, load_baseline, write_baseline
 from bridge_modal.monitoring import calibration as cal
 from bridge_modal.monitoring.alarms import Limits
 from bridge_modal.monitoring.baseline import TrainingSet, baseline_from_dict, fit_baseline

@@ -116,7 +116,7 @@ def test_replay_and_report_go_on_past_a_corrupted_chunk(tmp_path):
     # Chunk 3 (messages 450…599) garbled: those 150 messages are lost, one warning names the
     # chunk, and every layout before it is predicted exactly as from the intact file.
     from mcap.reader import make_reader
-    from bridge_modal.io.node_config import load_monitor_settings
+    from bridge_modal.workflows.node_config import load_monitor_settings
     from bridge_modal.replay import replay
     good, bad = tmp_path / "good.mcap", tmp_path / "bad.mcap"
     total = chunked_copy(ROOT / "bags" / "2_mixed_three_span.mcap", good, 150)

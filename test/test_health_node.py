@@ -78,13 +78,13 @@ class HealthHarness(Harness):
         msg.header.stamp.sec = int(stamp)
         msg.header.stamp.nanosec = int(round((stamp - int(stamp)) * 1e9))
         msg.header.frame_id = sensor
-        n = len(self.node._meas.temperatures)
+        n = len(self.node._monitor.meas.temperatures)
         self.pub_temp.publish(msg)
         if refused:
             assert self.spin_until(lambda: self.solver_status() is not None and refused in
                                    self.solver_status().message, 5), self.solver_status()
         else:
-            assert self.spin_until(lambda: len(self.node._meas.temperatures) > n, 5)
+            assert self.spin_until(lambda: len(self.node._monitor.meas.temperatures) > n, 5)
 
     def send_window(self, i: int, f_hz: np.ndarray, T: float | None) -> DiagnosticStatus:
         """Window i: its temperature (if any), then the identifier's modes; the health status
@@ -165,7 +165,7 @@ def test_train_through_the_services_then_alarm_and_keep_the_baseline_across_a_re
         assert h.solver_status().level == bytes([1])
         h.send_temperature(T0 + 60 * WINDOW + 1, -100.0, refused="-100 °C is outside")
         # A window with no temperature at all is not assessed, and says so.
-        h.node._meas.temperatures = type(h.node._meas.temperatures)(600.0)
+        h.node._monitor.meas.temperatures = type(h.node._monitor.meas.temperatures)(600.0)
         st = h.send_window(70, healthy_hz(15.0, rng), None)
         assert st.level == bytes([3]) and "no valid temperature" in st.message
         saved = path.read_bytes()

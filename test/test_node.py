@@ -86,7 +86,7 @@ class Harness:
                 for k, v in values.items()]))
         self.pub_par.publish(msg)
         good = [vid for vid, v in vehicles.items()]
-        self.spin_until(lambda: all(vid in self.node._traffic.params for vid in good)
+        self.spin_until(lambda: all(vid in self.node._monitor.traffic.params for vid in good)
                         or self.solver_status() is not None
                         and "parameters dropped" in self.solver_status().message, 5.0)
 
@@ -260,8 +260,8 @@ def test_burst_coalesces_to_the_newest_layout(h):
     final = expected_bridge_hz([("A", x, TRUCK), ("B", 100.0 - x, TRUCK)])
     h.wait_prediction(final, timeout=15.0)
     # Far fewer solves than layouts, no backlog: the node never queues stale layouts.
-    assert h.node._solves < sent / 2
-    assert h.node._pending is None
+    assert h.node._monitor.solves < sent / 2
+    assert h.node._monitor.pending is None
 
 
 def test_solve_rate_is_capped():
@@ -272,12 +272,12 @@ def test_solve_rate_is_capped():
         h.send_parameters({"A": TRUCK})
         h.send_layout(["A"], [1.0])
         h.wait_prediction(expected_bridge_hz([("A", 1.0, TRUCK)]))
-        solves0, start = h.node._solves, time.monotonic()
+        solves0, start = h.node._monitor.solves, time.monotonic()
         for sent in range(125):                           # 125 distinct layouts, ~50/s
             h.send_layout(["A"], [2.0 + 0.5 * sent], stamp=20.0 + sent * 0.02)
             h.spin_until(lambda: False, 0.02)
         elapsed = time.monotonic() - start
-        solves = h.node._solves - solves0
+        solves = h.node._monitor.solves - solves0
         # The cap bounds the solves by the time that passed, however long that was.
         assert 1 <= solves <= 4.0 * elapsed + 2
     finally:
@@ -333,11 +333,11 @@ def test_a_failing_solve_is_an_error_the_last_prediction_stays_and_the_next_is_s
     bare = expected_bridge_hz([])
     h.send_layout([], [], stamp=1.0)
     h.wait_prediction(bare)
-    real = h.node._predictor.predict
+    real = h.node._monitor.predictor.predict
 
     def broken(scenario):
         raise FloatingPointError("overflow in the count")
-    h.node._predictor.predict = broken
+    h.node._monitor.predictor.predict = broken
     truck = load_vehicle_classes(CLASSES)["anchor_truck"]
     h.send_parameters({"t": {"class": "anchor_truck"}})
     h.send_layout(["t"], [12.0], stamp=2.0)
@@ -345,7 +345,7 @@ def test_a_failing_solve_is_an_error_the_last_prediction_stays_and_the_next_is_s
                         "solve failed (FloatingPointError)" in h.solver_status().message, 10)
     assert h.solver_status().level == DiagnosticStatus.ERROR
     assert np.allclose(h.node.latest_prediction().predicted_hz, bare, rtol=1e-12)
-    h.node._predictor.predict = real
+    h.node._monitor.predictor.predict = real
     h.send_layout(["t"], [13.0], stamp=3.0)
     h.wait_prediction(expected_bridge_hz([("t", 13.0, truck)]))
     assert h.spin_until(lambda: h.solver_status().level == DiagnosticStatus.OK, 5)
@@ -364,7 +364,7 @@ def test_a_traffic_system_that_publishes_best_effort_is_heard(h):
     msg = DiagnosticArray(status=[DiagnosticStatus(name="be-truck", values=[
         KeyValue(key="class", value="anchor_truck")])])
     par.publish(msg)
-    assert h.spin_until(lambda: "be-truck" in h.node._traffic.params, 5)
+    assert h.spin_until(lambda: "be-truck" in h.node._monitor.traffic.params, 5)
     layout = JointState(name=["be-truck"], position=[33.0])
     layout.header.stamp.sec = 50
     pos.publish(layout)
@@ -391,7 +391,7 @@ def test_a_very_soft_light_vehicle_is_solved_and_said_not_dropped(h):
     soft = dict(TRUCK, body_mass=0.5, body_pitch_inertia=0.005, wheel_mass_1=0.05,
                 wheel_mass_2=0.05, suspension_stiffness_1=1.0, suspension_stiffness_2=1.0)
     h.send_parameters({"kite": soft})
-    assert "kite" in h.node._traffic.params
+    assert "kite" in h.node._monitor.traffic.params
     h.send_layout(["kite"], [20.0], stamp=3.0)
     h.wait_prediction(expected_bridge_hz([("kite", 20.0, soft)]))
     st = h.solver_status()

@@ -16,8 +16,8 @@ import pytest
 from bridge_modal import Scenario, solve, twin
 from bridge_modal.core.model import Bridge
 from bridge_modal.core.tracking import Tracker
-from bridge_modal.io.node_config import load_monitor_settings
-from bridge_modal.io.twin_bag import write_twin_bag
+from bridge_modal.workflows.node_config import load_monitor_settings
+from bridge_modal.workflows.twin_bag import write_twin_bag
 from bridge_modal.offline_monitor import (SPAN_FIELDS, WINDOW_FIELDS,
                                           identifier_from_recording, monitor_recording,
                                           write_windows_csv)

@@ -16,7 +16,7 @@ import pytest
 
 from bridge_modal.cli import main
 from bridge_modal.io.bag import read_bag
-from bridge_modal.io.node_config import load_monitor_settings
+from bridge_modal.workflows.node_config import load_monitor_settings
 from bridge_modal.monitoring import Predictor, TrafficState
 from bridge_modal.replay import replay
 from conftest import BAG_CONFIGS, ROOT, ros_tester

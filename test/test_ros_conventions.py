@@ -37,7 +37,7 @@ def test_parameters_from_a_volatile_publisher_are_received():
                                                    durability=DurabilityPolicy.VOLATILE))
         assert h.spin_until(lambda: pub.get_subscription_count() >= 1, 10)
         pub.publish(announcement("T", TRUCK))
-        assert h.spin_until(lambda: "T" in h.node._traffic.params, 10)
+        assert h.spin_until(lambda: "T" in h.node._monitor.traffic.params, 10)
         h.send_layout(["T"], [20.0], stamp=3.0)
         h.wait_prediction(expected_bridge_hz([("T", 20.0, TRUCK)]))
     finally:
@@ -60,11 +60,11 @@ def test_a_late_joiner_gets_every_announcement_the_publisher_holds():
     h = Harness(default_vehicle_class="car")
     try:
         h.ex.add_node(traffic)
-        assert h.spin_until(lambda: len(h.node._traffic.params) == 150, 15), \
-            len(h.node._traffic.params)
+        assert h.spin_until(lambda: len(h.node._monitor.traffic.params) == 150, 15), \
+            len(h.node._monitor.traffic.params)
         h.send_layout(["v0", "v120"], [10.0, 60.0], stamp=4.0)
         h.wait_prediction(expected_bridge_hz([("v0", 10.0, TRUCK), ("v120", 60.0, CLASS_CAR)]))
-        assert h.node._traffic.defaulted == set()
+        assert h.node._monitor.traffic.defaulted == set()
     finally:
         h.ex.remove_node(traffic)
         h.close()

@@ -11,7 +11,7 @@ from bridge_modal import solve
 from bridge_modal.core.model import Bridge, Scenario, Vehicle
 from bridge_modal.core.tracking import deck_mass_weights, track
 from bridge_modal.io.bag import read_bag
-from bridge_modal.io.node_config import load_monitor_settings
+from bridge_modal.workflows.node_config import load_monitor_settings
 from bridge_modal.monitoring import Predictor, TrafficState
 from conftest import ROOT
 

@@ -10,7 +10,7 @@ import pytest
 
 from bridge_modal.io.bag import PARAMETERS_QOS, QoS, BagWriter
 from bridge_modal.io.identified import identified_statuses, parse_identified
-from bridge_modal.io.node_config import load_monitor_settings
+from bridge_modal.workflows.node_config import load_monitor_settings
 from bridge_modal.monitoring import (MAX_HISTORY, MonitorSettings, PredictionHistory,
                                      WindowedMeasurements)
 from bridge_modal.oma import IdentifiedMode

@@ -10,6 +10,7 @@ a scalar named ``fs``, ``Fs``, ``sample_rate`` or ``rate`` gives the sample rate
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,6 @@ def load_accelerations(path: str | Path, rate_hz: float | None
         raise BridgeModalError(f"{p}: no such file")
     suffix = p.suffix.lower()
     if suffix == ".mcap":
-        from bridge_modal.io.twin_bag import read_twin_accelerations
         t, names, acc = read_twin_accelerations(p)
         if not names:
             raise BridgeModalError(f"{p}: no sensor_msgs/Imu topics")
@@ -136,3 +136,26 @@ def recorded_positions(path: str | Path, channels: list[str]) -> list[float] | N
         return None
     names = [sensor_name(c) or c for c in channels]
     return [float(pos[n]) for n in names] if all(n in pos for n in names) else None
+
+
+def read_twin_accelerations(path: str | os.PathLike) -> tuple[np.ndarray, list[str],
+                                                               np.ndarray]:
+    """Every ``sensor_msgs/Imu`` topic of a bag as (t_s (n,), topic names, z-acceleration
+    (n, topics) m/s²), the samples of each topic in stamp order; topics must have equal counts
+    (the first ``min`` samples of each are kept otherwise)."""
+    from bridge_modal.io.bag import read_bag
+    series: dict[str, list[tuple[int, float]]] = {}
+    for m in read_bag(path):
+        if m.type_name == "sensor_msgs/msg/Imu":
+            st = m.message.header.stamp
+            series.setdefault(m.topic, []).append(
+                (st.sec * 10**9 + st.nanosec, m.message.linear_acceleration.z))
+    names = sorted(series)
+    if not names:
+        return np.zeros(0), [], np.zeros((0, 0))
+    count = min(len(series[s]) for s in names)
+    cols = [sorted(series[s])[:count] for s in names]
+    t_ns = np.array([c[0] for c in cols[0]], dtype=np.int64)
+    acc = np.array([[c[1] for c in col] for col in cols]).T
+    t_s = (t_ns - t_ns[0]) / 1e9 if count else np.zeros(0)
+    return t_s, names, acc

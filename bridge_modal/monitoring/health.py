@@ -13,8 +13,8 @@ States:
   limit, per-mode limits, k-of-n persistence (:mod:`~bridge_modal.monitoring.alarms`).
 
 Storage (the training windows as they come, the baseline when training stops) is delegated to
-a ``store`` (``bridge_modal.io.baseline_file.BaselineStore``); a store that fails (full disk)
-is reported, and nothing in memory is lost. Times are stamps (s) passed in.
+a ``store`` (``bridge_modal.workflows.baseline_file.BaselineStore``); a store that fails (full
+disk) is reported, and nothing in memory is lost. Times are stamps (s) passed in.
 """
 
 from __future__ import annotations
@@ -90,7 +90,7 @@ class HealthSettings:
 
 
 class Store(Protocol):
-    """Where training windows and baselines are kept (see ``io.baseline_file``)."""
+    """Where training windows and baselines are kept (see ``workflows.baseline_file``)."""
 
     def exists(self) -> bool: ...
 

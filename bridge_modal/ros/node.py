@@ -52,15 +52,14 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from bridge_modal.errors import BridgeModalError
-from bridge_modal.io.baseline_file import BaselineStore
+from bridge_modal.workflows.baseline_file import BaselineStore
 from bridge_modal.io.paths import params_file_dirs
 from bridge_modal.monitoring.health import open_health
-from bridge_modal.monitoring import (DEFAULTS, Level, MeasurementState, MonitorSettings,
-                                     Prediction, Predictor, SolveSchedule, TrafficState,
-                                     diagnostics_report, validate_measured)
+from bridge_modal.monitoring import (DEFAULTS, Level, MonitorSettings, Prediction,
+                                     SolveSchedule)
 from bridge_modal.monitoring.diagnostics import stamp_ns
+from bridge_modal.monitoring.monitor import Monitor, Step
 from bridge_modal.monitoring.settings import RANGES
-from bridge_modal.monitoring.traffic import DEFAULT_GRACE_S
 from bridge_modal.ros.messages import status_message
 from bridge_modal.ros.recorder import Recorder
 
@@ -209,24 +208,20 @@ class MonitorWork(_NodeBase):
                 except (BridgeModalError, OSError) as exc:
                     history_problem = f"{exc}; the span locator starts afresh"
                     self.get_logger().error(history_problem)
+        monitor = Monitor(settings, health)
+        monitor.meas.history = history
+        if kept is not None:
+            # A restart continues the per-span evidence the history kept.
+            n = monitor.meas.resume(kept)
+            if n:
+                self.get_logger().info(f"spans: continued from {n} window(s) of "
+                                       f"{settings.history_file}")
+        if history_problem:
+            monitor.report("ERROR", history_problem, "history")
         with self._lock:
             self._settings = settings
-            self._meas = MeasurementState(settings, health)
-            self._meas.history = history
-            if kept is not None:
-                # A restart continues the per-span evidence the history kept.
-                n = self._meas.resume(kept)
-                if n:
-                    self.get_logger().info(f"spans: continued from {n} window(s) of "
-                                           f"{settings.history_file}")
-            if history_problem:
-                self._meas.report("ERROR", history_problem, "history")
-            self._reset_state(settings)
-            # Layout stamps in integer ns (exact).
-            self._pending: tuple[int, object] | None = None
-            self._last_names: tuple[Sequence[str], Sequence[float], int] | None = None
-            self._prediction: Prediction | None = None
-            self._solves = 0
+            self._monitor = monitor
+            self._schedule = SolveSchedule(settings.max_rate)
             self._duplicate = ""
 
     def _activate(self) -> None:
@@ -335,17 +330,15 @@ class MonitorWork(_NodeBase):
             self._recorder = None
 
     def _close_history(self) -> None:
-        meas = getattr(self, "_meas", None)
-        if meas is not None and meas.history is not None:
-            meas.history.history.close()
-            meas.history = None
+        monitor = getattr(self, "_monitor", None)
+        if monitor is not None and monitor.meas.history is not None:
+            monitor.meas.history.history.close()
+            monitor.meas.history = None
 
     def _release(self) -> None:
         self._close_history()
         with self._lock:
-            self._settings = self._meas = self._prediction = None
-            self._traffic = self._predictor = self._schedule = None
-            self._pending = self._last_names = None
+            self._settings = self._monitor = self._schedule = None
 
     # ---- parameters --------------------------------------------------------------------
     def _values(self, override: dict | None = None) -> dict:
@@ -360,13 +353,6 @@ class MonitorWork(_NodeBase):
             if vals[key] is not None:
                 vals[key] = list(vals[key])
         return vals
-
-    def _reset_state(self, settings: MonitorSettings) -> None:
-        self._traffic = TrafficState(settings.bridge, settings.classes, settings.default_class,
-                                     settings.tolerance)
-        self._predictor = Predictor(settings.bridge, settings.modes)
-        self._schedule = SolveSchedule(settings.max_rate)
-        self._meas = self._meas.with_settings(settings)
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         if self._settings is None:
@@ -386,12 +372,12 @@ class MonitorWork(_NodeBase):
         except BridgeModalError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         with self._lock:
-            old_params = self._traffic.params
             self._settings = new
-            self._reset_state(new)
-            self._traffic.params.update(old_params)
-            if self._last_names is not None:
-                self._requeue()
+            self._schedule = SolveSchedule(new.max_rate)
+            self._monitor.with_settings(new)
+            if self._monitor.pending is not None:
+                self._schedule.arrived(time.monotonic(), periodic=False)
+                self._wake.notify()
         return SetParametersResult(successful=True)
 
     def _check_name_is_unique(self) -> None:
@@ -407,119 +393,64 @@ class MonitorWork(_NodeBase):
             self.get_logger().warning(self._duplicate)
 
     # ---- inputs ------------------------------------------------------------------------
-    def _now_s(self) -> float:
-        """The node's clock (s): simulated time under use_sim_time, so that a bag replayed at
+    def _now_ns(self) -> int:
+        """The node's clock (ns): simulated time under use_sim_time, so that a bag replayed at
         any rate ages measurements as it was recorded. (The solve-rate cap alone is on the
         monotonic clock: it protects the CPU, whatever the time source.)"""
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self.get_clock().now().nanoseconds
 
     def _report(self, level: str, text: str, source: str = "") -> None:
         with self._lock:
-            self._meas.report(level, text, source)
-        self.get_logger().warning(text, throttle_duration_sec=5.0)
-        self._publish_diagnostics()
+            step = self._monitor.report(level, text, source)
+        self._apply(step)
+
+    def _apply(self, step: Step) -> None:
+        """Carry out what the monitor asked (called without the lock)."""
+        if step.problem:
+            self.get_logger().warning(step.problem, throttle_duration_sec=5.0)
+        for line in step.logs:
+            self.get_logger().warning(line)
+        if step.predicted_hz is not None:
+            self._publish(self._pub_pred, Float64MultiArray(data=list(step.predicted_hz)))
+        if step.diagnostics:
+            self._publish_diagnostics()
 
     def _on_positions(self, msg: JointState) -> None:
-        # Integer ns, kept exact for the prediction's stamp; seconds for the state machine.
-        stamp = _stamp_ns(msg.header.stamp)
-        try:
-            with self._lock:
-                # Kept even if it fails: parameters that arrive later re-try this layout.
-                self._last_names = (list(msg.name), list(msg.position), stamp)
-                scenario = self._traffic.scenario(list(msg.name), list(msg.position),
-                                                  stamp * 1e-9)
-                fallbacks = self._traffic.take_new_defaults(stamp * 1e-9)
-                self._meas.good("positions")
-                note = self._traffic.stamp_note
-                self._pending = (stamp, scenario)
+        with self._lock:
+            # Integer ns, kept exact for the prediction's stamp.
+            step = self._monitor.positions(list(msg.name), list(msg.position),
+                                           _stamp_ns(msg.header.stamp))
+            if step.wake:
                 self._schedule.arrived(time.monotonic())
                 self._wake.notify()
-        except BridgeModalError as exc:
-            self._report("WARN", f"vehicle positions dropped: {exc}", "positions")
-            return
-        if note:
-            self._report("WARN", f"vehicle positions: {note}", "positions")
-        for vid in fallbacks:
-            # One line per vehicle: a truck modelled as a car is a wrong prediction.
-            self.get_logger().warning(
-                f"vehicle {vid!r}: no parameters received in the {DEFAULT_GRACE_S:g} s since "
-                f"it appeared; modelled as default_vehicle_class "
-                f"{self._settings.default_class!r} until they come")
-
-    def _requeue(self) -> None:
-        names, positions, stamp = self._last_names
-        try:
-            self._pending = (stamp, self._traffic.scenario(names, positions))
-            self._schedule.arrived(time.monotonic(), periodic=False)
-            self._wake.notify()
-        except BridgeModalError:
-            pass
+        self._apply(step)
 
     def _on_parameters(self, msg: DiagnosticArray) -> None:
-        problems = []
         with self._lock:
-            for status in msg.status:
-                try:
-                    self._traffic.update_parameters(status.name,
-                                                    {kv.key: kv.value for kv in status.values},
-                                                    self._last_names[2] * 1e-9
-                                                    if self._last_names else None)
-                except BridgeModalError as exc:
-                    problems.append(str(exc))
-            if self._last_names is not None:
-                self._requeue()
-            unusual, self._traffic.unusual = self._traffic.unusual, []
-        for text in unusual:
-            self.get_logger().warning(text)
-        if not problems:
-            with self._lock:
-                self._meas.good("parameters")
-        if problems:
-            self._report("WARN", "vehicle parameters dropped: " + "; ".join(
-                problems[:3]) + (f" (+{len(problems) - 3} more)" if len(problems) > 3 else ""),
-                "parameters")
+            step = self._monitor.parameters(
+                [(st.name, {kv.key: kv.value for kv in st.values}) for st in msg.status])
+            if step.wake:
+                self._schedule.arrived(time.monotonic(), periodic=False)
+                self._wake.notify()
+        self._apply(step)
 
     def _on_measured(self, msg: Float64MultiArray) -> None:
-        try:
-            f = validate_measured(msg.data)
-        except BridgeModalError as exc:
-            self._report("WARN", f"measured frequencies dropped: {exc}", "measured")
-            return
         with self._lock:
-            self._meas.good("measured")
-            layout_s = self._last_names[2] * 1e-9 if self._last_names else None
-            paired = self._meas.plain(f, self._now_s(), layout_s, self._prediction,
-                                      solve_pending=self._pending is not None)
-            self._wake.notify()          # the pending layout may now be urgent
-        if paired:
-            self._publish_diagnostics()
+            step = self._monitor.measured(msg.data, self._now_ns())
+            if step.wake:
+                self._wake.notify()          # the pending layout may now be urgent
+        self._apply(step)
 
     def _on_identified(self, msg: DiagnosticArray) -> None:
-        try:
-            with self._lock:
-                covered = self._meas.identified(msg.status, self._now_s(),
-                                                self._predictor.bare_shapes_at)
-        except BridgeModalError as exc:
-            self._report("WARN", f"identified modes dropped: {exc}", "identified")
-            return
-        if covered is None:
-            return                      # a window judged already
-        if not covered:
-            self._report("WARN", "identified modes: no prediction covers their window",
-                         "identified")
-        else:
-            with self._lock:
-                self._meas.good("identified")
-            self._publish_diagnostics()
+        with self._lock:
+            step = self._monitor.identified(msg.status, self._now_ns())
+        self._apply(step)
 
     def _on_temperature(self, msg: Temperature) -> None:
-        try:
-            with self._lock:
-                self._meas.temperature(_stamp_ns(msg.header.stamp) * 1e-9, msg.temperature,
-                                       msg.header.frame_id)
-                self._meas.good("temperature")
-        except BridgeModalError as exc:
-            self._report("WARN", f"temperature dropped: {exc}", "temperature")
+        with self._lock:
+            step = self._monitor.temperature(_stamp_ns(msg.header.stamp), msg.temperature,
+                                             msg.header.frame_id)
+        self._apply(step)
 
     def _on_start_training(self, request, response):
         return self._training_service("start_training", lambda h: h.start_training(),
@@ -550,7 +481,7 @@ class MonitorWork(_NodeBase):
         BridgeModalError is a failed answer with the reason (a fitted baseline that could not
         be saved is in use all the same, but the answer is a failure: it is not on disk)."""
         with self._lock:
-            health = self._meas.health
+            health = self._monitor.meas.health
             try:
                 if health is None:
                     raise BridgeModalError("baseline_file: not set, so there is nothing to train")
@@ -568,13 +499,14 @@ class MonitorWork(_NodeBase):
         """A measurement waits for the pending layout, its own moment (called with the lock
         held). Once that layout is superseded, the measurement takes the next solve, like any
         coalesced layout."""
-        return self._pending is not None and self._meas.waits_for(self._pending[0] * 1e-9)
+        pending = self._monitor.pending
+        return pending is not None and self._monitor.meas.waits_for(pending[0] * 1e-9)
 
     # ---- solving -----------------------------------------------------------------------
     def _solve_loop(self) -> None:
         while True:
             with self._wake:
-                while self._running and self._pending is None:
+                while self._running and self._monitor.pending is None:
                     self._wake.wait(timeout=0.5)
                 if not self._running:
                     return
@@ -585,65 +517,35 @@ class MonitorWork(_NodeBase):
                     self._wake.wait(timeout=left)
                 if not self._running:
                     return
-                stamp, scenario = self._pending
-                self._pending = None
-                traffic, predictor = self._traffic, self._predictor
-                if not traffic.changed(scenario):
-                    # The current prediction still holds for this layout.
-                    self._meas.solved_covers(self._prediction, stamp * 1e-9)
-                    continue
-            with self._lock:
+                monitor = self._monitor
+                job = monitor.take_pending()
+                if job is None:
+                    continue            # the current prediction still holds for this layout
                 self._schedule.started(time.monotonic())
-            try:
-                t0 = time.perf_counter()
-                predicted, result = predictor.predict(scenario)
-                dt = time.perf_counter() - t0
-            except BridgeModalError as exc:
-                self._report("ERROR", f"solve failed: {exc}", "solve")
-                continue
-            except Exception as exc:  # noqa: BLE001 - a numerical failure must not stop the node
-                # Reported as ERROR on /diagnostics and logged; the last good prediction stays
-                # and the next layout is tried.
-                self._report("ERROR",
-                             f"solve failed ({type(exc).__name__}): {exc}", "solve")
-                continue
+            # The solve runs off the lock: inputs keep arriving meanwhile.
+            t0 = time.perf_counter()
+            solved = monitor.predict(job)
+            dt = time.perf_counter() - t0
             with self._lock:
-                if traffic is not self._traffic:     # parameters changed meanwhile
-                    continue
-                traffic.mark_solved(scenario)
-                self._prediction = Prediction(stamp, predicted, predictor.bare_hz, result, dt)
-                self._meas.solved(self._prediction)
-                self._solves += 1
-            self._publish(self._pub_pred, Float64MultiArray(data=list(predicted)))
-            self._publish_diagnostics()
+                step = monitor.commit(solved, dt)
+            self._apply(step)
 
     # ---- outputs -----------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
-        with self._lock:
-            pred, s = self._prediction, self._settings
-            m = self._meas
-            measured, age = m.measured_hz, m.age_s(self._now_s())
-            against, window, matched = m.compared_hz, m.window, m.matched
-            problem, problem_level = m.problem, m.problem_level
-            health, assessment = m.health, m.assessment
-            spans = m.spans
-            defaulted = tuple(self._traffic.defaulted)
+        # The node's own problems first: a recording that stopped is an ERROR for as long as
+        # the node runs; a name taken twice a WARN.
+        problems = [(Level.WARN, self._duplicate)] if self._duplicate else []
         if self._recorder is not None and self._recorder.failed:
-            # A recording that stopped is an ERROR for as long as the node runs.
-            problem = "; ".join(p for p in (self._recorder.failed, problem) if p)
-            problem_level = Level.ERROR
-        if self._duplicate:
-            problem = "; ".join(p for p in (self._duplicate, problem) if p)
-            problem_level = max(problem_level, Level.WARN)
+            problems.append((Level.ERROR, self._recorder.failed))
         # Stamped now (node clock): a status that keeps the last layout's stamp looks frozen
         # while traffic stands still. The layout's own stamp is a value of the solver status.
+        now = self.get_clock().now()
+        with self._lock:
+            statuses = self._monitor.diagnostics(self.get_name(), self._hardware_id(),
+                                                 now.nanoseconds, problems)
         arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [status_message(st) for st in diagnostics_report(
-            self.get_name(), pred, s, measured, age, compared_hz=against,
-            hardware_id=self._hardware_id(),
-            problem=problem, problem_level=problem_level, window=window, matched=matched,
-            health=health, assessment=assessment, defaulted=defaulted, spans=spans)]
+        arr.header.stamp = now.to_msg()
+        arr.status = [status_message(st) for st in statuses]
         self._publish(self._pub_diag, arr)
 
     def _publish(self, publisher, msg) -> None:
@@ -659,7 +561,7 @@ class MonitorWork(_NodeBase):
     def latest_prediction(self) -> Prediction | None:
         """The last published prediction (for tests and embedding)."""
         with self._lock:
-            return self._prediction
+            return self._monitor.prediction
 
 
 class ModalMonitor(MonitorWork, Node):

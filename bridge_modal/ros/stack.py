@@ -45,7 +45,8 @@ def plan(configs: Sequence[str], namespace: str = "", record: str = "") -> list[
     """The processes for ``configs`` (params files): the identifier when a file holds its
     parameters, the monitor always (it needs a file with its bridge). BridgeModalError when
     a file is missing or no file holds the monitor's parameters."""
-    from bridge_modal.io.node_config import has_identifier_parameters, has_monitor_parameters
+    from bridge_modal.workflows.node_config import (has_identifier_parameters,
+                                                    has_monitor_parameters)
     if not configs:
         raise BridgeModalError("stack: give at least one params file")
     for c in configs:

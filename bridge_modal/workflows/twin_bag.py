@@ -173,26 +173,3 @@ def write_twin_bag(path: str | os.PathLike, run: TwinRun, resp: TwinResponse, *,
             if progress is not None and (i % 2000 == 0 or i == n - 1):
                 progress(i + 1, n)
         return w.message_count
-
-
-def read_twin_accelerations(path: str | os.PathLike) -> tuple[np.ndarray, list[str],
-                                                               np.ndarray]:
-    """Every ``sensor_msgs/Imu`` topic of a bag as (t_s (n,), topic names, z-acceleration
-    (n, topics) m/s²), the samples of each topic in stamp order; topics must have equal counts
-    (the first ``min`` samples of each are kept otherwise)."""
-    from bridge_modal.io.bag import read_bag
-    series: dict[str, list[tuple[int, float]]] = {}
-    for m in read_bag(path):
-        if m.type_name == IMU:
-            st = m.message.header.stamp
-            series.setdefault(m.topic, []).append(
-                (st.sec * 10**9 + st.nanosec, m.message.linear_acceleration.z))
-    names = sorted(series)
-    if not names:
-        return np.zeros(0), [], np.zeros((0, 0))
-    count = min(len(series[s]) for s in names)
-    cols = [sorted(series[s])[:count] for s in names]
-    t_ns = np.array([c[0] for c in cols[0]], dtype=np.int64)
-    acc = np.array([[c[1] for c in col] for col in cols]).T
-    t_s = (t_ns - t_ns[0]) / 1e9 if count else np.zeros(0)
-    return t_s, names, acc

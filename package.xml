@@ -33,6 +33,7 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-mypy</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>
   <!-- Test dependencies with no rosdep key: rosbags (an independent MCAP/CDR reader, the
        oracle of our bags) and koma-python (the OMA oracle); pinned in requirements.txt and

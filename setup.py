@@ -38,7 +38,7 @@ setup(
     # What the tests need beyond that (pinned in requirements*.txt; rosdep keys or notes in
     # package.xml).
     extras_require={"test": ["pytest", "hypothesis", "rosbags", "koma-python", "colcon-core",
-                             "colcon-ros"]},
+                             "colcon-ros", "mypy"]},
     zip_safe=False,
     maintainer="bridge_modal developers",
     maintainer_email="bridge-modal@example.com",

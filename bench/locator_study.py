@@ -27,7 +27,6 @@ import math
 import sys
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -85,7 +84,7 @@ def judge(bag: Path, baseline_file: str | None, traffic_aware: bool = True,
                                 "bridge.mass_per_length": b["mass_per_length"]},
                                [CONFIG.parent])
     if baseline_file:
-        settings.health = replace(settings.health, baseline_file=baseline_file)
+        settings = settings.with_baseline_file(baseline_file)
     ident = identifier_from_recording([bag], settings, window_s=WINDOW_S)
     ident = IdentifierSettings({**ident.values, "window_overlap": 0.0,
                                 "traffic_aware": traffic_aware})

@@ -58,7 +58,8 @@ def run(days: float, per_day: int, period_s: float, forget_s: float, samples: in
     bridge: Bridge = settings.bridge
     classes = load_vehicle_classes(ROOT / "config" / "vehicle_classes.yaml")
     kinds = sorted(classes)
-    traffic = TrafficState(bridge, classes, "", settings.tolerance, forget_after_s=forget_s)
+    traffic = TrafficState(bridge, classes, "", settings.position_tolerance_m,
+                           forget_after_s=forget_s)
     if not math.isfinite(forget_s):
         # The baseline as it was before forgetting existed: no pruning pass at all (a pass
         # that finds nothing to forget still walks every vehicle ever seen).

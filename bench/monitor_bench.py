@@ -69,7 +69,7 @@ def main(argv=None) -> int:
     print(f"{'what':<42} {'s':>7} {'windows':>8} {'ERROR share':>12}")
     print(f"{'reading the bag alone, mcap reader (before)':<42} {mcap_s:>7.1f}")
     print(f"{'reading the bag alone (read_bag)':<42} {read_s:>7.1f}")
-    for label, rate in ((f"monitor, node's cap ({settings.max_rate:g} solves/s)", None),
+    for label, rate in ((f"monitor, node's cap ({settings.max_solve_rate_hz:g} solves/s)", None),
                         ("monitor, --max-solve-rate 2", 2.0)):
         t0 = time.perf_counter()
         r = monitor_recording([path], settings, ident, max_solve_rate_hz=rate)

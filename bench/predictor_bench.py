@@ -43,7 +43,7 @@ def main() -> int:
     args = ap.parse_args()
 
     settings = load_monitor_settings(ROOT / "config" / "three_span_paper.yaml")
-    traffic = TrafficState(settings.bridge, settings.classes, settings.default_class)
+    traffic = TrafficState(settings.bridge, settings.classes, settings.default_vehicle_class)
     ids, layout_at = node_traffic(args.vehicles)
     for i, vid in enumerate(ids):
         traffic.update_parameters(vid, {"class": MIX[i % len(MIX)]})

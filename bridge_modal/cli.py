@@ -35,7 +35,7 @@ import json
 import math
 import signal
 import sys
-from typing import Sequence
+from typing import Any, Sequence
 
 from bridge_modal.errors import BridgeModalError
 
@@ -452,8 +452,9 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         raise BridgeModalError(f"replay: {args.bag!r}: no layout could be solved"
                                + (f" ({result.problems[0]})" if result.problems else ""))
     write_csv(result.rows, out / "predictions.csv")
-    plot(result.rows, out / "plot.png", warn_percent=settings.warn,
-         error_percent=settings.error, title=f"{Path(args.bag).name} (offline replay)")
+    plot(result.rows, out / "plot.png", warn_percent=settings.warn_deviation_percent,
+         error_percent=settings.error_deviation_percent,
+         title=f"{Path(args.bag).name} (offline replay)")
     print(summary_table(result.rows))
     print(f"\n{result.messages} messages, {len(result.predictions)} layouts solved in "
           f"{elapsed:.1f} s; {len(result.problems)} input problem(s)")
@@ -520,7 +521,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     if args.config:
         from bridge_modal.workflows.node_config import load_monitor_settings
         settings = load_monitor_settings(args.config)
-        warn, error = settings.warn, settings.error
+        warn, error = settings.warn_deviation_percent, settings.error_deviation_percent
     damaged: list[str] = []
     rows = rows_from_bag(args.bag, args.node, damaged=damaged)
     _warn_damaged(args.bag, damaged, "reported")
@@ -706,12 +707,9 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
 
     settings = load_monitor_settings(args.config)
     if args.baseline:
-        import copy
-        from dataclasses import replace
         if not Path(args.baseline).is_file():
             raise BridgeModalError(f"--baseline: no such file {args.baseline!r}")
-        settings = copy.copy(settings)
-        settings.health = replace(settings.health, baseline_file=args.baseline)
+        settings = settings.with_baseline_file(args.baseline)
     for b in args.bags:
         if not Path(b).is_file():
             raise BridgeModalError(f"bag: no such file {b!r}")
@@ -890,6 +888,7 @@ def _baseline_fit(args: argparse.Namespace, table, settings, tracking) -> int:
                      tracking=tracking)
     lim = limits_for(b, hs)
     cal = lim.calibration
+    assert cal is not None                # limits_for always says how it calibrated
     promise = cal.promise(b.window_period_s)
     if args.refuse_unsupported and not cal.supported:
         raise BridgeModalError(f"--refuse-unsupported: {promise}; nothing written")
@@ -954,11 +953,13 @@ def _baseline_check(args: argparse.Namespace, b, table, settings) -> int:
     results = assess_series(b, hs, table.t_s, F, table.temperature_c, interventions)
     lim = limits_for(b, hs)
     cal = lim.calibration
+    assert cal is not None                # limits_for always says how it calibrated
     summ = summarise(results, lim.rate_per_window)
     days = (table.t_s[-1] - table.t_s[0]) / 86400.0 if table.t_s.size > 1 else 0.0
     if args.csv:
         from bridge_modal.workflows.windows_table import write_table
-        extra = {"level": [a.level for a in results], "t2": [a.t2 for a in results],
+        extra: dict[str, list] = {"level": [a.level for a in results],
+                                  "t2": [a.t2 for a in results],
                  "t2_limit": [a.t2_limit for a in results]}
         for k in b.modes:
             extra[f"z_{k}"] = [a.z[k - 1] for a in results]
@@ -1008,7 +1009,7 @@ def _cmd_history(args: argparse.Namespace) -> int:
     found = np.sum(np.isfinite(h.frequency_hz), axis=0)
     median = [float(np.nanmedian(h.frequency_hz[:, k])) if found[k] else math.nan
               for k in range(h.frequency_hz.shape[1])]
-    last = {}
+    last: dict[str, Any] = {}
     if h.span_change_percent.size:
         ok = np.flatnonzero(np.isfinite(h.span_change_percent).any(axis=1))
         if ok.size:

@@ -28,6 +28,7 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
+from bridge_modal.interface import DIAGNOSTICS, IDENTIFIED, MEASURED, PREDICTED
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import TOPICS, BagMessage, BagWriter, QoS, imu_sample, read_bag
 from bridge_modal.io.recording import IMU, recording_facts, sensor_name
@@ -242,7 +243,7 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
     identify each window from the samples when the recording's traffic left the deck empty,
     when there are enough of them (``oma/quiet.py``), else from the whole window."""
     if max_solve_rate_hz is None:
-        max_solve_rate_hz = settings.max_rate
+        max_solve_rate_hz = settings.max_solve_rate_hz
     if not paths:
         raise BridgeModalError("monitor: no bag given")
     identifier = with_bridge(identifier, settings)
@@ -253,8 +254,8 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
         writer = BagWriter(outputs, metadata={"bridge_modal": {
             "monitor_of": ",".join(os.path.basename(str(p)) for p in paths),
             "synthetic": "false"}})
-        for topic in ("modal/identified_modes", "modal/measured_frequencies",
-                      "modal/predicted_frequencies", "/diagnostics"):
+        for topic in (IDENTIFIED, MEASURED,
+                      PREDICTED, DIAGNOSTICS):
             type_name, qos = TOPICS[topic]
             writer.add_topic(topic if topic.startswith("/") else "/" + topic, type_name, qos)
     monitor = OfflineMonitor(settings, writer, max_solve_rate_hz=max_solve_rate_hz)
@@ -281,7 +282,7 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
                 run.t0_ns = m.log_time_ns
             if m.type_name == IMU:
                 name = sensor_name(m.topic)
-                if name not in wanted:
+                if name is None or name not in wanted:
                     continue
                 s = imu_sample(m.data)
                 if s is None:
@@ -352,14 +353,14 @@ def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w:
         return
     stamp = {"sec": w.end_ns // NS, "nanosec": w.end_ns % NS}
     if writer is not None:
-        writer.write("/modal/identified_modes", {"header": {"stamp": stamp, "frame_id": ""},
+        writer.write("/" + IDENTIFIED, {"header": {"stamp": stamp, "frame_id": ""},
                                                  "status": result.statuses}, now_ns)
-        writer.write("/modal/measured_frequencies",
+        writer.write("/" + MEASURED,
                      {"layout": {"dim": [], "data_offset": 0},
                       "data": [md.frequency_hz for md in result.modes]}, now_ns)
     rows_before = len(monitor.result.rows)
     msg = SimpleNamespace(status=result.statuses)
-    monitor.feed(BagMessage("/modal/identified_modes", "diagnostic_msgs/msg/DiagnosticArray",
+    monitor.feed(BagMessage("/" + IDENTIFIED, "diagnostic_msgs/msg/DiagnosticArray",
                             now_ns, now_ns, b"", msg, QoS()))
     monitor.result.messages -= 1          # made here, not read from the recording
     rows = monitor.result.rows

@@ -26,7 +26,8 @@ from bridge_modal.monitoring.monitor import Monitor, Step
 from bridge_modal.monitoring.health import HealthMonitor, open_health
 from bridge_modal.monitoring.identifier import DeckOccupancy
 from bridge_modal.monitoring.diagnostics import stamp_ns
-from bridge_modal.monitoring.settings import MAX_WINDOW_S
+from bridge_modal.interface import (DIAGNOSTICS, IDENTIFIED, MAX_WINDOW_S, MEASURED, POSITIONS,
+                                    PREDICTED, TEMPERATURE, VEHICLE_PARAMETERS)
 from bridge_modal.core.layout import build_layout
 from bridge_modal.report import Row
 
@@ -39,11 +40,11 @@ FULL_NAME = "/bridge_modal_monitor"
 def topic_kind(topic: str, type_name: str) -> str:
     """Which monitor input a bag topic is ("positions", "parameters", "measured",
     "identified", "temperature") or ""."""
-    for suffix, kind, t in (("traffic/vehicle_positions", "positions", "JointState"),
-                            ("traffic/vehicle_parameters", "parameters", "DiagnosticArray"),
-                            ("modal/measured_frequencies", "measured", "Float64MultiArray"),
-                            ("modal/identified_modes", "identified", "DiagnosticArray"),
-                            ("environment/temperature", "temperature", "Temperature")):
+    for suffix, kind, t in ((POSITIONS, "positions", "JointState"),
+                            (VEHICLE_PARAMETERS, "parameters", "DiagnosticArray"),
+                            (MEASURED, "measured", "Float64MultiArray"),
+                            (IDENTIFIED, "identified", "DiagnosticArray"),
+                            (TEMPERATURE, "temperature", "Temperature")):
         if topic.endswith(suffix) and type_name.endswith("/" + t):
             return kind
     return ""
@@ -122,14 +123,15 @@ class OfflineMonitor:
 
     def _take_due(self, now_ns: int) -> None:
         # The waiting layout's turn came before ``now_ns``: solve it then, as the node would.
-        while self._due_ns is not None and self._due_ns <= now_ns:
+        schedule = self._schedule
+        while schedule is not None and self._due_ns is not None and self._due_ns <= now_ns:
             due = self._due_ns
-            wait = self._schedule.wait_s(due * 1e-9)
+            wait = schedule.wait_s(due * 1e-9)
             if wait > 0:
                 self._due_ns = due + max(1, int(wait * 1e9))
                 continue
             self._due_ns = None
-            self._schedule.started(due * 1e-9)
+            schedule.started(due * 1e-9)
             self._apply(self.monitor.solve_pending(), due)
 
     def finish(self) -> None:
@@ -142,11 +144,11 @@ class OfflineMonitor:
         a row per solve and per paired measurement."""
         if step.problem:
             self.result.problems.append(step.problem)
-        if step.predicted_hz is not None:
-            p = self.monitor.prediction
+        p = self.monitor.prediction
+        if step.predicted_hz is not None and p is not None:
             self.result.predictions.append((p.stamp_s, p.predicted_hz))
             if self._writer is not None:
-                self._writer.write("/modal/predicted_frequencies",
+                self._writer.write("/" + PREDICTED,
                                    {"layout": {"dim": [], "data_offset": 0},
                                     "data": list(step.predicted_hz)}, t_ns)
             self._emit("solve", t_ns)
@@ -215,13 +217,14 @@ class OfflineMonitor:
         if event == "measurement" and ms.assessment is not None and (
                 not self.result.assessments or self.result.assessments[-1] is not ms.assessment):
             self.result.assessments.append(ms.assessment)
-        self.result.rows.append(Row((t_ns - self.t0_ns) * 1e-9, event,
+        t0 = t_ns if self.t0_ns is None else self.t0_ns
+        self.result.rows.append(Row((t_ns - t0) * 1e-9, event,
                                     len(mon.prediction.result.vehicles_on_deck),
                                     tuple(mon.statuses(t_ns))))
         if self._writer is not None:
             # Stamped with the moment (the bag's log time), as the node stamps with its clock;
             # the layout's stamp is the solver status's layout_stamp_s.
-            self._writer.write("/diagnostics", {
+            self._writer.write(DIAGNOSTICS, {
                 "header": {"stamp": {"sec": t_ns // 10**9, "nanosec": t_ns % 10**9},
                            "frame_id": ""},
                 "status": mon.diagnostics(PREFIX, self.settings.bridge_id or FULL_NAME, t_ns,
@@ -249,7 +252,7 @@ def replay(path: str | os.PathLike, settings: MonitorSettings, *,
     if outputs is not None:
         writer = BagWriter(outputs, metadata={"bridge_modal": {
             "replay_of": os.path.basename(str(path)), "synthetic": "false"}})
-        for topic in ("modal/predicted_frequencies", "/diagnostics"):
+        for topic in (PREDICTED, DIAGNOSTICS):
             type_name, qos = TOPICS[topic]
             writer.add_topic(topic if topic.startswith("/") else "/" + topic, type_name, qos)
     monitor = OfflineMonitor(settings, writer)

@@ -6,6 +6,8 @@ import math
 import numbers
 from typing import Sequence
 
+import numpy as np
+
 from bridge_modal.core.exact import solve_exact
 from bridge_modal.core.fe import solve_fe
 from bridge_modal.core.model import Scenario
@@ -26,9 +28,9 @@ def _check_request(modes: object, max_frequency_hz: object, method: object
     if modes is None and max_frequency_hz is None:
         modes = DEFAULT_MODES
     if modes is not None:
-        if isinstance(modes, bool) or not isinstance(modes, numbers.Integral) or modes < 1:
+        if isinstance(modes, bool) or not isinstance(modes, numbers.Integral) or int(modes) < 1:
             raise BridgeModalError(f"modes: expected a positive integer, got {modes!r}")
-        if modes > MAX_MODES:
+        if int(modes) > MAX_MODES:
             raise BridgeModalError(f"modes: at most {MAX_MODES} in one solve, got {modes}")
         return int(modes), None
     try:
@@ -73,7 +75,7 @@ def solve(scenario: Scenario, modes: int | None = None, *, max_frequency_hz: flo
     if method == "fe":
         return solve_fe(scenario, modes=n_modes, max_frequency_hz=fmax,
                         max_element_length_m=max_element_length_m, n_samples=n_samples)
-    guesses = None
+    guesses: Sequence[float] | np.ndarray | None = None
     if isinstance(warm_start, ModalResult):
         guesses = warm_start.omegas_rad_s if warm_start.method == "exact" else None
     elif warm_start is not None:

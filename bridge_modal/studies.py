@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bridge_modal.core.indices import viinf_percent
 from bridge_modal.core.model import Scenario
@@ -53,7 +54,8 @@ def vehicle_frequencies(scenario: Scenario) -> tuple[float, list[VehicleFrequenc
     w0 = float(solve(Scenario(scenario.bridge), modes=1).omegas_rad_s[0])
     out = []
     for v in scenario.vehicles:
-        w = tuple(float(x) for x in np.sort(rigid_ground_frequencies(v)))
+        w1, w2, w3, w4 = (float(x) for x in np.sort(rigid_ground_frequencies(v)))
+        w = (w1, w2, w3, w4)
         near = min(w, key=lambda x: abs(x - w0))
         out.append(VehicleFrequencies(v.id, w, near, "+" if near < w0 else "−"))
     return w0, out
@@ -170,7 +172,7 @@ def _sweep_chunk(args: tuple[Scenario, str, Sequence[float]]) -> list[SweepPoint
     return out
 
 
-def sweep(scenario: Scenario, vehicle_ids: Sequence[str], positions_m: Sequence[float], *,
+def sweep(scenario: Scenario, vehicle_ids: Sequence[str], positions_m: ArrayLike, *,
           jobs: int = 1, chunk: int = 25,
           progress: Callable[[int], None] | None = None,
           ) -> list[SweepPoint]:
@@ -187,7 +189,7 @@ def sweep(scenario: Scenario, vehicle_ids: Sequence[str], positions_m: Sequence[
         if vid not in known:
             raise BridgeModalError(f"sweep: --vehicle: no vehicle {vid!r} in the scenario "
                                    f"(has {', '.join(sorted(known)) or 'none'})")
-    xs = [float(x) for x in positions_m]
+    xs = [float(x) for x in np.ravel(positions_m)]
     if not xs:
         raise BridgeModalError("sweep: no positions (check --from, --to and --step)")
     tasks = []

@@ -109,9 +109,10 @@ def test_monitoring_imports_neither_ros_nor_mcap_nor_the_layers_above_it():
 
 
 #: The house, floor by floor: a module imports only from its own floor and the floors below.
-FLOORS = (("errors", "levels"), ("core", "solver", "traffic"), ("io",), ("oma", "twin"),
-          ("monitoring",), ("workflows", "replay", "offline_monitor", "report", "studies",
-                            "simulation"), ("ros",), ("cli", "__main__", "__init__"))
+FLOORS = (("errors", "levels", "interface"), ("core", "solver", "traffic"), ("io",),
+          ("oma", "twin"), ("monitoring",),
+          ("workflows", "replay", "offline_monitor", "report", "studies", "simulation"),
+          ("ros",), ("cli", "__main__", "__init__"))
 
 
 def test_imports_point_down_the_floors_only():
@@ -147,7 +148,7 @@ def test_every_pinned_dependency_is_declared_in_package_xml_and_setup_py():
             declared.add(node.value.lower())
     runtime_and_test = {"numpy", "scipy", "pyyaml", "mcap", "mcap-ros2-support", "matplotlib",
                         "tqdm", "pytest", "hypothesis", "rosbags", "koma-python",
-                        "colcon-core", "colcon-ros"}
+                        "colcon-core", "colcon-ros", "mypy"}
     pinned = set()
     for name in ("requirements.txt", "requirements-nodeps.txt", "requirements-colcon.txt"):
         for line in (root / name).read_text().splitlines():
@@ -160,3 +161,9 @@ def test_every_pinned_dependency_is_declared_in_package_xml_and_setup_py():
                "colcon-ros": "python3-colcon-common-extensions"}.get(dep, f"python3-{dep}")
         assert key in keys or f"{key}-pip" in keys or dep in xml_text, dep
         assert dep in declared or dep.replace("pyyaml", "PyYAML").lower() in declared, dep
+
+
+def test_the_interface_page_is_generated_from_the_one_table():
+    from bridge_modal import interface
+    page = (ROOT / "docs" / "interfaces.md").read_text()
+    assert page == interface.markdown(), "run: python -m bridge_modal.interface"

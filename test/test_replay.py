@@ -79,8 +79,8 @@ def test_replay_errors_are_one_line(args, needle, capsys, monkeypatch):
 
 def layouts_by_stamp(bag: Path, settings, stamps: set[float]) -> dict:
     """The scenario of each layout of ``bag`` whose stamp is in ``stamps``."""
-    traffic = TrafficState(settings.bridge, settings.classes, settings.default_class,
-                           settings.tolerance)
+    traffic = TrafficState(settings.bridge, settings.classes, settings.default_vehicle_class,
+                           settings.position_tolerance_m)
     out = {}
     for m in read_bag(bag):
         if m.topic.endswith("vehicle_parameters"):

@@ -17,6 +17,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
+from conftest import ROOT  # noqa: E402
 from test_node import CLASS_CAR, TRUCK, Harness, expected_bridge_hz  # noqa: E402
 
 
@@ -368,3 +369,38 @@ def test_the_one_level_vocabulary_is_diagnostic_status_own():
                                             DiagnosticStatus.ERROR, DiagnosticStatus.STALE]
     assert [lv.name for lv in Level] == ["OK", "WARN", "ERROR", "STALE"]
     assert max(Level.WARN, Level.ERROR) is Level.ERROR
+
+
+def test_the_running_monitor_declares_what_the_interface_page_says():
+    # The page users read (docs/interfaces.md) is the spec: every parameter it lists for the
+    # monitor is declared with that type, range and read-only flag, and nothing else is.
+    import re
+    from rcl_interfaces.msg import ParameterType as T
+    page = (ROOT / "docs" / "interfaces.md").read_text()
+    monitor = page.split("## The monitor")[1].split("## The identifier")[0]
+    cells = [[c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
+             for line in monitor.splitlines() if line.startswith("| `")]
+    rows = [c for c in cells if len(c) == 6]
+    kinds = {"double": T.PARAMETER_DOUBLE, "integer": T.PARAMETER_INTEGER,
+             "string": T.PARAMETER_STRING, "bool": T.PARAMETER_BOOL,
+             "double[]": T.PARAMETER_DOUBLE_ARRAY, "integer[]": T.PARAMETER_INTEGER_ARRAY,
+             "string[]": T.PARAMETER_STRING_ARRAY}
+    assert len(rows) >= 20
+    h = Harness()
+    try:
+        # (rclpy declares these two itself.)
+        declared = set(h.node._parameters) - {"use_sim_time", "start_type_description_service"}
+        assert declared == {r[0].strip("`") for r in rows}
+        for name, kind, _default, span, start_only, _text in rows:
+            (d,) = h.node.describe_parameters([name.strip("`")])
+            assert d.type == kinds[kind], name
+            assert d.read_only == (start_only == "yes"), name
+            m = re.fullmatch(r"([\[(])([-\d.e+]+), ([-\d.e+]+)\]", span)
+            if m is None:
+                assert span == "" and not d.integer_range and not d.floating_point_range
+                continue
+            r = (d.integer_range or d.floating_point_range)[0]
+            assert (r.from_value, r.to_value) == pytest.approx((float(m[2]), float(m[3])))
+            assert (d.additional_constraints == f"> {m[2]}") == (m[1] == "("), name
+    finally:
+        h.close()

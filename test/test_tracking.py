@@ -46,7 +46,7 @@ def test_light_traffic_maps_to_the_bridge_dominated_modes():
 def heavy_layout() -> Scenario:
     """Six vehicles, three of them trucks, from bag 2 at 34.1 s: the first bridge mode splits."""
     settings = load_monitor_settings(ROOT / "config" / "three_span_paper.yaml")
-    traffic = TrafficState(settings.bridge, settings.classes, settings.default_class)
+    traffic = TrafficState(settings.bridge, settings.classes, settings.default_vehicle_class)
     for m in read_bag(ROOT / "bags" / "2_mixed_three_span.mcap"):
         if m.topic.endswith("vehicle_parameters"):
             for st in m.message.status:

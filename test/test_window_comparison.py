@@ -152,7 +152,7 @@ def test_replay_chooses_the_counterpart_by_shape_and_does_not_grade_a_split_mode
     m1, m2 = row.modes[0], row.modes[1]
     assert m1.measured_hz == pytest.approx(f1 * 1.010)             # by shape, not nearest
     assert m1.deviation_percent == pytest.approx(1.0, rel=1e-6)
-    assert m1.level == ("ERROR" if settings.error <= 1.0 else
-                        "WARN" if settings.warn <= 1.0 else "OK")
+    assert m1.level == ("ERROR" if settings.error_deviation_percent <= 1.0 else
+                        "WARN" if settings.warn_deviation_percent <= 1.0 else "OK")
     assert m2.note == "split" and m2.level == "STALE" and math.isnan(m2.measured_hz)
     assert m2.reason.startswith("ambiguous")

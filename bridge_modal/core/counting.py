@@ -30,14 +30,13 @@ polished on F; J proves that none is missed.
 from __future__ import annotations
 
 import ctypes
-import os
-import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from bridge_modal.core import native
 from bridge_modal.core.layout import Layout
 from bridge_modal.core.section import (_SERIES, _SHORT_SERIES, clamped_count,
                                        frequency_parameter, short_section_matrices,
@@ -265,7 +264,7 @@ class CountingSystem:
 
     def __init__(self, layout: Layout):
         self.layout = layout
-        self._c_args: list | None = None
+        self._c_args: _Layout | None = None
         self._c_shapes = None
         self.vehicle_poles_rad_s = np.zeros(0)
         self._nv = len(layout.vehicles)
@@ -361,8 +360,8 @@ class CountingSystem:
                 t_terms[k] = pt + own_t(k)
             return w_terms[k], t_terms[k]
 
-        for k in np.flatnonzero(parent >= 0):
-            terms(int(k))
+        for node in np.flatnonzero(parent >= 0):
+            terms(int(node))
         M = max([1] + [len(t) for t in w_terms.values()] + [len(t) for t in t_terms.values()])
 
         def pack(own_loc: np.ndarray, own_fac: np.ndarray,
@@ -506,7 +505,7 @@ class CountingSystem:
         sz = np.zeros(8, dtype=np.int64)
         args = [nn, _addr(x), _addr(sup), _addr(L), _addr(span), nv,
                 _addr(wn), _addr(woff), SHORT_SECTION, MAX_SHORT_RUN, _addr(sz)]
-        if _KERNEL.index(*args, None, None) != 0:
+        if _kernel().index(*args, None, None) != 0:
             return False
         ng, M, s, n_se, n_ve, n_pad = (int(v) for v in sz[:6])
         sizes_i = [ns, nn, nn, nn, ng] + [nn * M] * 4 + [n_se] * 8 + [n_ve] * 8 \
@@ -514,7 +513,7 @@ class CountingSystem:
         sizes_f = [nn * M] * 2 + [n_se, n_ve, nv * 4 * M]
         ib = np.empty(sum(sizes_i), dtype=np.int64)
         fb = np.empty(sum(sizes_f))
-        if _KERNEL.index(*args, _addr(ib), _addr(fb)) != 0:
+        if _kernel().index(*args, _addr(ib), _addr(fb)) != 0:
             return False
         cut_i = np.cumsum([0] + sizes_i)
         cut_f = np.cumsum([0] + sizes_f)
@@ -552,8 +551,8 @@ class CountingSystem:
         """Each vehicle's rigid-ground modes, tyre stiffnesses and masses, for the
         condensation (per class: traffic repeats a few classes many times)."""
         index: dict[tuple, int] = {}
-        reps = []                          # one vehicle of each class
-        which = []
+        reps: list = []                    # one vehicle of each class
+        which: list[int] = []
         for v in layout.vehicles:
             k = index.get(v.parameter_key)
             if k is None:
@@ -561,17 +560,17 @@ class CountingSystem:
                 reps.append(v)
             which.append(k)
         tab = _class_tables(tuple(index), reps)
-        which = np.array(which)
+        which_arr = np.array(which)
         self.vehicle_poles_rad_s = tab.poles
-        om2, phi_all, ka = tab.om2[which], tab.phi[which], tab.ka[which]
+        om2, phi_all, ka = tab.om2[which_arr], tab.phi[which_arr], tab.ka[which_arr]
         #: Per vehicle in the model: ω² of its rigid-ground modes (rad²/s², (nv, 4)), the
         #: mass-normalised shapes ((nv, 4, 4), columns) and the tyre stiffnesses (N/m).
         self.vehicle_modes = (om2, phi_all, ka)
         #: Per vehicle: wheel masses, body mass (kg) and pitch inertia (kg·m²), (nv, 4).
-        self.vehicle_masses = tab.mass[which]
+        self.vehicle_masses = tab.mass[which_arr]
         self._ka, self._om2 = ka, om2
         # F carries det A = det M_vv · Π (ω_k² − ω²); the constant factor is dropped.
-        self._phiphi = tab.phiphi[which]                                  # (nv, 2, 2, 4)
+        self._phiphi = tab.phiphi[which_arr]                                  # (nv, 2, 2, 4)
         self._phi_wheels = phi_all[:, :2, :]                              # (nv, 2, 4)
 
     def node_values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -614,7 +613,7 @@ class CountingSystem:
                         int(np.sum(gs * gs)) + eoff[np.minimum(g, eoff.size - 1)] + a * nxt + b)
         return np.ascontiguousarray(flat, dtype=np.int64)
 
-    def _c_arguments(self) -> list:
+    def _c_arguments(self) -> _Layout:
         if self._c_args is None:
             mu4 = (self._m / self._EI) ** 0.25
             short = np.concatenate([_SHORT_SERIES["R"].ravel(), _SHORT_SERIES["L"].ravel()])
@@ -654,10 +653,9 @@ class CountingSystem:
             nrhs = rhs.shape[-1]
             x = np.empty_like(rhs)
             rhs_p, x_p = _addr(rhs), _addr(x)
-        rc = _KERNEL(ctypes.byref(self._c_arguments()), nb, _addr(w), _addr(count),
+        rc = _kernel().evaluate(ctypes.byref(self._c_arguments()), nb, _addr(w), _addr(count),
                      _addr(logf), _addr(signf), nrhs, rhs_p, x_p)
-        if rc != 0:
-            raise RuntimeError(f"counting kernel failed with code {rc}")
+        native.check(rc, "counting")
         return Evaluation(w, count, logf, signf), x
 
     def _evaluate_compiled(self, w: np.ndarray) -> Evaluation:
@@ -691,14 +689,13 @@ class CountingSystem:
             (lo.omega_rad_s, float), (hi.omega_rad_s, float), (lo.count, np.int64),
             (hi.count, np.int64), (lo.log_abs_f, float), (lo.sign_f, float),
             (hi.log_abs_f, float), (hi.sign_f, float), (guesses, float))]
-        rc = _KERNEL.roots(ctypes.byref(self._c_arguments()), n,
+        rc = _kernel().roots(ctypes.byref(self._c_arguments()), n,
                            *[_addr(a) for a in arrays[:8]], arrays[8].size,
                            _addr(arrays[8]), int(min(j_stop, 2 ** 62)),
                            tol, multiple_tol, 1000 + 400 * cap, cap,
                            _addr(root), _addr(mult), _addr(top),
                            _addr(jtop), _addr(n_out), _addr(stats))
-        if rc != 0:
-            raise RuntimeError(f"root search in the counting kernel failed with code {rc}")
+        native.check(rc, "the root search")
         k = int(n_out[0])
         return Isolated(root[:k], mult[:k], top[:k], jtop[:k], int(stats[0]), int(stats[1]),
                         bool(stats[2]), int(stats[3]), int(stats[4]))
@@ -769,8 +766,7 @@ class CountingSystem:
         rc = _KERNEL.modes(ctypes.byref(self._c_arguments()), ctypes.byref(self._shape_arguments()),
                            w.size, _addr(w), _addr(rhs), _addr(out),
                            _addr(special))
-        if rc != 0:
-            raise RuntimeError(f"mode vectors in the counting kernel failed with code {rc}")
+        native.check(rc, "the mode vectors")
         return None if (special > 0).any() else (out, _nudge_notes(w, special))
 
     def mode_set(self, omegas: np.ndarray, rhs: np.ndarray, x_m: np.ndarray
@@ -798,8 +794,7 @@ class CountingSystem:
                               ctypes.byref(self._shape_arguments()), w.size, _addr(w),
                               _addr(rhs), xs.size, _addr(xs), _addr(defl),
                               _addr(vdofs), _addr(fraction), _addr(special))
-        if rc != 0:
-            raise RuntimeError(f"mode set in the counting kernel failed with code {rc}")
+        native.check(rc, "the mode set")
         return None if (special > 0).any() else (defl, vdofs, fraction,
                                                   _nudge_notes(w, special))
 
@@ -835,13 +830,13 @@ class CountingSystem:
         Ks = np.stack([k11, k12, k13, k14, k12, k22, k23, k24,
                        k13, k23, k11, k34, k14, k24, k34, k22], axis=-1)
         for code, name in ((1, "R"), (2, "L")):
-            idx = np.flatnonzero(self._sec_kind == code)
-            if idx.size:
-                Ks[:, idx, :] = short_section_matrices(lam[:, idx], L[idx], EI[idx],
-                                                       name).reshape(nb, idx.size, 16)
+            short = np.flatnonzero(self._sec_kind == code)
+            if short.size:
+                Ks[:, short, :] = short_section_matrices(lam[:, short], L[short], EI[short],
+                                                         name).reshape(nb, short.size, 16)
         vals = [(Ks[:, self._sec_id, self._sec_comp] * self._sec_scale).ravel()]
         offsets = (np.arange(nb) * self._stride)[:, None]
-        idx = [(self._sec_flat[None, :] + offsets).ravel()]
+        idx: list[np.ndarray] = [(self._sec_flat[None, :] + offsets).ravel()]
         idx.append((self._pad_flat[None, :] + offsets).ravel())
         vals.append(np.ones(nb * self._pad_flat.size))
 
@@ -893,8 +888,7 @@ def sample_shapes(beta: np.ndarray, L: np.ndarray, ends: np.ndarray, at: np.ndar
     out = np.empty((nm, xs.size))
     rc = _KERNEL.sample(nm, nh, _addr(beta), _addr(L), _addr(ends), xs.size,
                         _addr(at), _addr(xs), _addr(out))
-    if rc != 0:
-        raise RuntimeError(f"shape sampling in the counting kernel failed with code {rc}")
+    native.check(rc, "shape sampling")
     return out
 
 
@@ -935,7 +929,8 @@ def _addr(a: np.ndarray) -> int:
     ``a.ctypes.data`` builds an object per call (~1.2 µs; a node re-solve passes ~100
     pointers); a ctypes view of a writable buffer costs a third of that."""
     try:
-        return ctypes.addressof(ctypes.c_char.from_buffer(a))
+        # (numpy's stubs do not declare the buffer protocol ndarray has.)
+        return ctypes.addressof(ctypes.c_char.from_buffer(a))  # type: ignore[arg-type]
     except (TypeError, ValueError, BufferError):     # read-only, or empty
         return a.ctypes.data
 
@@ -971,56 +966,50 @@ class _Shapes(ctypes.Structure):
         ("decoupled", _P), ("node_x", _P), ("mpl", _P), ("vmass", _P)]
 
 
-def _load_kernel(lib: Path | None = None):
+@dataclass(frozen=True)
+class _Kernel:
+    """The counting kernel's entry points (``_wwkernel.c``), each returning 0 or an error
+    code (``native.ERRORS``)."""
+
+    evaluate: Callable[..., int]        # ww_evaluate_layout: count, ln|det|, sign, solves
+    modes: Callable[..., int]           # ww_mode_vectors: null vectors of the roots
+    mode_set: Callable[..., int]        # ww_mode_set: deflections, vehicle DOFs, fractions
+    index: Callable[..., int]           # ww_index_maps: a layout's index maps
+    roots: Callable[..., int]           # ww_roots: bracketing and polishing in windows
+    derivatives: Callable[..., int]     # ww_section_derivatives: dF/dω² per section
+    sample: Callable[..., int]          # ww_sample_shapes: shapes at deck points
+
+
+def _load_kernel(lib: Path | None = None) -> _Kernel | None:
     """The compiled kernel (``lib``, by default ``_wwkernel`` + this interpreter's extension
-    suffix, built by ``setup.py``), or None: not built, or built for another calling
-    convention (a stale library from before a change of ``_wwkernel.c``). Setting
-    ``BRIDGE_MODAL_KERNEL=numpy`` forces the numpy path."""
-    if os.environ.get("BRIDGE_MODAL_KERNEL", "").lower() == "numpy":
-        return None
+    suffix, built by ``setup.py``), or None: not built, built for another calling convention
+    (a stale library from before a change of ``_wwkernel.c``), or ``BRIDGE_MODAL_KERNEL=numpy``
+    (see ``core/native.py``)."""
     if lib is None:
-        lib = Path(__file__).resolve().parent / ("_wwkernel"
-                                                 + sysconfig.get_config_var("EXT_SUFFIX"))
-    try:
-        dll = ctypes.CDLL(str(lib))
-        version = dll.ww_abi_version
-    except (OSError, AttributeError):
-        return None
-    version.restype = ctypes.c_int
-    if version() != ABI_VERSION:
-        return None
-    fn = dll.ww_evaluate_layout
-    fn.restype = ctypes.c_int
-    fn.argtypes = [ctypes.POINTER(_Layout), _I, _P, _P, _P, _P, _I, _P, _P]
-    modes = dll.ww_mode_vectors
-    modes.restype = ctypes.c_int
-    modes.argtypes = [ctypes.POINTER(_Layout), ctypes.POINTER(_Shapes), _I, _P, _P, _P, _P]
-    fn.modes = modes
-    mode_set = dll.ww_mode_set
-    mode_set.restype = ctypes.c_int
-    mode_set.argtypes = [ctypes.POINTER(_Layout), ctypes.POINTER(_Shapes), _I, _P, _P, _I,
-                         _P, _P, _P, _P, _P]
-    fn.mode_set = mode_set
-    index = dll.ww_index_maps
-    index.restype = ctypes.c_int
-    index.argtypes = [_I, _P, _P, _P, _P, _I, _P, _P, _D, _I, _P, _P, _P]
-    fn.index = index
-    roots = dll.ww_roots
-    roots.restype = ctypes.c_int
-    roots.argtypes = ([ctypes.POINTER(_Layout), _I] + [_P] * 8 + [_I, _P]
-                      + [_I, _D, _D, _I, _I] + [_P] * 6)
-    fn.roots = roots
-    deriv = dll.ww_section_derivatives
-    deriv.restype = ctypes.c_int
-    deriv.argtypes = [ctypes.POINTER(_Layout), _I, _P, _P]
-    fn.derivatives = deriv
-    sample = dll.ww_sample_shapes
-    sample.restype = ctypes.c_int
-    sample.argtypes = [_I, _I, _P, _P, _P, _I, _P, _P, _P]
-    fn.sample = sample
-    return fn
+        lib = native.library_path(Path(__file__).resolve().parent, "_wwkernel")
+    layout, shapes = ctypes.POINTER(_Layout), ctypes.POINTER(_Shapes)
+    fns = native.load(lib, "ww_abi_version", ABI_VERSION, {
+        "evaluate": ("ww_evaluate_layout", ctypes.c_int,
+                     [layout, _I, _P, _P, _P, _P, _I, _P, _P]),
+        "modes": ("ww_mode_vectors", ctypes.c_int, [layout, shapes, _I, _P, _P, _P, _P]),
+        "mode_set": ("ww_mode_set", ctypes.c_int,
+                     [layout, shapes, _I, _P, _P, _I, _P, _P, _P, _P, _P]),
+        "index": ("ww_index_maps", ctypes.c_int,
+                  [_I, _P, _P, _P, _P, _I, _P, _P, _D, _I, _P, _P, _P]),
+        "roots": ("ww_roots", ctypes.c_int,
+                  [layout, _I] + [_P] * 8 + [_I, _P] + [_I, _D, _D, _I, _I] + [_P] * 6),
+        "derivatives": ("ww_section_derivatives", ctypes.c_int, [layout, _I, _P, _P]),
+        "sample": ("ww_sample_shapes", ctypes.c_int, [_I, _I, _P, _P, _P, _I, _P, _P, _P]),
+    })
+    return None if fns is None else _Kernel(**fns)
 
 
 _KERNEL = _load_kernel()
+
+
+def _kernel() -> _Kernel:
+    """The compiled kernel, where a caller has chosen it (KERNEL == "compiled")."""
+    assert _KERNEL is not None, "the compiled counting kernel is not loaded"
+    return _KERNEL
 #: "compiled" or "numpy": which implementation ``CountingSystem.evaluate`` uses.
 KERNEL = "compiled" if _KERNEL is not None else "numpy"

@@ -26,6 +26,7 @@ import math
 from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bridge_modal.core.counting import CountingSystem
 from bridge_modal.core.layout import Layout, build_layout
@@ -35,18 +36,18 @@ from bridge_modal.core.results import ModalResult
 from bridge_modal.core.spectrum import find_roots
 
 
-def lowest_frequency_scale(layout: Layout, vehicle_frequencies: Sequence[float]) -> float:
+def lowest_frequency_scale(layout: Layout, vehicle_frequencies: ArrayLike) -> float:
     """A rough size (rad/s) of the lowest natural frequency: the lowest simply supported span
     frequency or the lowest of the vehicles' rigid-ground frequencies, whichever is lower."""
     b = layout.bridge
     spans = [(math.pi / L) ** 2 * math.sqrt(ei / m)
              for L, ei, m in zip(b.spans, b.flexural_rigidity, b.mass_per_length)]
-    return min(spans + list(vehicle_frequencies))
+    return min(spans + [float(f) for f in np.ravel(vehicle_frequencies)])
 
 
 def solve_exact(scenario: Scenario, *, modes: int | None = None,
                 max_frequency_hz: float | None = None,
-                warm_start: Sequence[float] | None = None,
+                warm_start: ArrayLike | None = None,
                 n_samples: int = 201,
                 windows_hz: Sequence[tuple[float, float]] | None = None) -> ModalResult:
     """Every natural frequency of the loaded bridge from 0 up to ``modes`` roots or
@@ -65,7 +66,7 @@ def solve_exact(scenario: Scenario, *, modes: int | None = None,
     cs = CountingSystem(layout)
     omega_max = None if max_frequency_hz is None else 2.0 * math.pi * max_frequency_hz
     guesses = None
-    if warm_start is not None and len(warm_start):
+    if warm_start is not None and np.size(warm_start):
         guesses = np.asarray(warm_start, dtype=float)
     # The vehicles' rigid-ground frequencies: the search scale and the poles that bracketing
     # points keep clear of.
@@ -77,7 +78,7 @@ def solve_exact(scenario: Scenario, *, modes: int | None = None,
                        avoid=poles if poles.size else None, windows=windows,
                        isolate=cs.isolate)
     problems = list(roots.problems)
-    mode_list = []
+    mode_list: list = []
     if roots.omegas.size:
         mode_list, notes = exact_modes(layout, cs, roots.omegas, roots.multiplicity, n_samples)
         problems.extend(notes)

@@ -108,7 +108,7 @@ def build_layout(scenario: Scenario, merge_tolerance_m: float | None = None) -> 
     x2 = x1 + np.array([v.wheelbase for v in vehicles], dtype=float)
     on = np.stack([(x1 >= -edge) & (x1 <= length + edge),
                    (x2 >= -edge) & (x2 <= length + edge)], axis=-1).reshape(-1, 2)
-    keep = on.any(axis=1)
+    keep = np.asarray(on.any(axis=1), dtype=bool)
     included: list[Vehicle] = [v for v, k in zip(vehicles, keep) if k]
     left_out = [LeftOutVehicle(v.id, "no wheel on the deck")
                 for v, k in zip(vehicles, keep) if not k]

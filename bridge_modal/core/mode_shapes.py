@@ -93,13 +93,13 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     if x is None:
         return None
     notes: list[str] = []
-    for k in np.flatnonzero(~np.all(np.isfinite(x), axis=(1, 2))):
+    for k in map(int, np.flatnonzero(~np.all(np.isfinite(x), axis=(1, 2)))):
         # A root polished onto an exactly zero pivot (F = 0 there) has no solve: solve just
         # beside it, as null_vectors and the kernel do.
         for nudge in SINGULAR_NUDGES:
-            xk = cs.solve(omegas[starts[k]:starts[k] + 1] * (1.0 + nudge), rhs[k:k + 1])[0]
-            if np.all(np.isfinite(xk)):
-                x[k] = xk
+            xk = cs.solve(omegas[starts[k]:starts[k] + 1] * (1.0 + nudge), rhs[k:k + 1])
+            if xk is not None and np.all(np.isfinite(xk[0])):
+                x[k] = xk[0]
                 notes.append(singular_note(omegas[starts[k]], nudge))
                 break
     wn, off = layout.wheel_node, layout.wheel_offset_m

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bridge_modal.core.counting import Evaluation, Isolated
 from bridge_modal.errors import BridgeModalError
@@ -155,8 +156,8 @@ def _aberth_sums(xa: np.ndarray, act: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
                omega_max: float | None = None, omega_scale: float = 1.0,
-               guesses: Sequence[float] | None = None, rel_tol: float = 1e-13,
-               max_rounds: int = 200, avoid: Sequence[float] | None = None,
+               guesses: ArrayLike | None = None, rel_tol: float = 1e-13,
+               max_rounds: int = 200, avoid: ArrayLike | None = None,
                windows: Sequence[tuple[float, float]] | None = None,
                isolate: Callable[..., Isolated] | None = None) -> RootSet:
     """All natural frequencies up to ``n_modes`` roots, up to ``omega_max``, or inside given
@@ -188,7 +189,7 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         guess_arr = guess_arr[np.isfinite(guess_arr) & (guess_arr > 0)]
         if guess_arr.size == 0:
             guess_arr = None
-    win = None
+    win: np.ndarray | None = None
     if windows is not None:
         win = np.array(sorted((float(a), float(b)) for a, b in windows)).reshape(-1, 2)
         between = np.zeros(0)
@@ -200,7 +201,7 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         if isolate is not None:
             return _windows_compiled(evaluate, isolate, win, between, guess_arr, avoid_arr)
     pts = _Points(evaluate, avoid_arr)
-    if windows is not None:
+    if win is not None:
         pts.add(between, exact=win.ravel())       # the proof needs J exactly at the ends
         inside = sum(int(pts.j[pts.w == b][0] - pts.j[pts.w == a][0]) for a, b in win)
         if inside > MAX_ROOTS:
@@ -326,6 +327,7 @@ def _proved_limit(pts: _Points, win: np.ndarray | None, omega_max: float | None
     if win is not None:
         j_at = {float(w): int(j) for w, j in zip(pts.w, pts.j)}
         return float(win[-1, 1]), sum(j_at[float(b)] - j_at[float(a)] for a, b in win)
+    assert omega_max is not None
     return float(omega_max), int(pts.j[np.searchsorted(pts.w, omega_max)])
 
 

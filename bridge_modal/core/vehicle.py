@@ -34,7 +34,9 @@ def _matrices(params: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
         (p["suspension_stiffness_1"], np.array([0.0, 0.0, -1.0, 0.0, 1.0, -s1a])),
         (p["suspension_stiffness_2"], np.array([0.0, 0.0, 0.0, -1.0, 1.0, s2a])),
     )
-    K = sum(k * np.outer(b, b) for k, b in springs)
+    K = np.zeros((6, 6))
+    for k, b in springs:
+        K += k * np.outer(b, b)
     M = np.diag([0.0, 0.0, p["wheel_mass_1"], p["wheel_mass_2"], p["body_mass"],
                  p["body_pitch_inertia"]])
     K.setflags(write=False)

@@ -30,6 +30,8 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
+from bridge_modal.interface import (DIAGNOSTICS, IDENTIFIED, MEASURED, POSITIONS, PREDICTED,
+                                    TEMPERATURE, VEHICLE_PARAMETERS)
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.schemas import schema_text, type_hash
 
@@ -77,24 +79,25 @@ class QoS:
             return QoS()
         p = profiles[0]
         # Humble-era bags store the policies as rmw enum integers.
-        reliability = {1: "reliable", 2: "best_effort"}.get(p.get("reliability"),
-                                                            p.get("reliability", "reliable"))
-        durability = {1: "transient_local", 2: "volatile"}.get(p.get("durability"),
-                                                               p.get("durability", "volatile"))
+        rel, dur = p.get("reliability", "reliable"), p.get("durability", "volatile")
+        reliability = {1: "reliable", 2: "best_effort"}.get(rel, rel) if isinstance(rel, int) \
+            else rel
+        durability = {1: "transient_local", 2: "volatile"}.get(dur, dur) if isinstance(dur, int) \
+            else dur
         return QoS(str(reliability), str(durability), int(p.get("depth") or 10))
 
 
 #: The project's topics, their types and the QoS their publishers offer.
 PARAMETERS_QOS = QoS(durability="transient_local", depth=100)
 TOPICS = {
-    "traffic/vehicle_positions": ("sensor_msgs/msg/JointState", QoS()),
-    "traffic/vehicle_parameters": ("diagnostic_msgs/msg/DiagnosticArray", PARAMETERS_QOS),
-    "modal/measured_frequencies": ("std_msgs/msg/Float64MultiArray", QoS()),
-    "modal/predicted_frequencies": ("std_msgs/msg/Float64MultiArray", QoS()),
-    "modal/identified_modes": ("diagnostic_msgs/msg/DiagnosticArray", QoS()),
+    POSITIONS: ("sensor_msgs/msg/JointState", QoS()),
+    VEHICLE_PARAMETERS: ("diagnostic_msgs/msg/DiagnosticArray", PARAMETERS_QOS),
+    MEASURED: ("std_msgs/msg/Float64MultiArray", QoS()),
+    PREDICTED: ("std_msgs/msg/Float64MultiArray", QoS()),
+    IDENTIFIED: ("diagnostic_msgs/msg/DiagnosticArray", QoS()),
     # Best effort: a recorder hears sensor-data and reliable publishers alike.
-    "environment/temperature": ("sensor_msgs/msg/Temperature", QoS("best_effort")),
-    "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", QoS()),
+    TEMPERATURE: ("sensor_msgs/msg/Temperature", QoS("best_effort")),
+    DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", QoS()),
 }
 
 

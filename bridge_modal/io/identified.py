@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Iterable, Sequence
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.levels import Level
@@ -67,7 +67,7 @@ def identified_statuses(prefix: str, start_ns: int, end_ns: int, modes: Sequence
                         sensors: Sequence[str], sample_rate_hz: float,
                         problems: Sequence[str] = (),
                         positions_m: Sequence[float] = (),
-                        excitation: Sequence[float] = (),
+                        excitation: Iterable[float] = (),
                         excitation_block_s: float = 0.0, segments: str = "") -> list[dict]:
     """Statuses of one window (dicts with the fields of DiagnosticStatus; ``modes`` are
     :class:`~bridge_modal.oma.IdentifiedMode`, their shapes at ``sensors``, which stand at
@@ -83,7 +83,8 @@ def identified_statuses(prefix: str, start_ns: int, end_ns: int, modes: Sequence
               ("modes", str(len(modes)))]
     if segments:
         window.append(("segments", segments))
-    if len(excitation):
+    excitation = [float(v) for v in excitation]
+    if excitation:
         window += [("excitation_block_s", _fmt(float(excitation_block_s))),
                    ("excitation_ms2", ",".join(f"{float(v):.4g}" for v in excitation))]
     out = [{"level": level, "name": f"{prefix}: window", "message": text, "hardware_id": prefix,

@@ -48,8 +48,9 @@ def recording_facts(paths: Sequence[str | os.PathLike]) -> dict:
         schemas = summary.schemas
         for ch in summary.channels.values():
             sc = schemas.get(ch.schema_id)
-            if sc is not None and sc.name == IMU and sensor_name(ch.topic):
-                sensors.add(sensor_name(ch.topic))
+            name = sensor_name(ch.topic)
+            if sc is not None and sc.name == IMU and name:
+                sensors.add(name)
         st = summary.statistics
         if st is not None and st.message_count:
             start = st.message_start_time if start is None else min(start,
@@ -70,5 +71,5 @@ def recording_facts(paths: Sequence[str | os.PathLike]) -> dict:
     return {"sensors": sorted(sensors) or None,
             "positions_m": pos if isinstance(pos, dict) else None,
             "sample_rate_hz": rate,
-            "duration_s": None if start is None else (end - start) * 1e-9,
+            "duration_s": None if start is None or end is None else (end - start) * 1e-9,
             "damage": js("damage") if isinstance(js("damage"), list) else None}

@@ -23,7 +23,8 @@ from bridge_modal.monitoring.diagnostics import diagnostics_report
 from bridge_modal.monitoring.measurement import MeasurementState
 from bridge_modal.monitoring.predictor import Prediction, Predictor
 from bridge_modal.monitoring.schedule import SolveSchedule
-from bridge_modal.monitoring.settings import DEFAULTS, MAX_WINDOW_S, MonitorSettings
+from bridge_modal.interface import MAX_WINDOW_S
+from bridge_modal.monitoring.settings import DEFAULTS, MonitorSettings
 from bridge_modal.monitoring.traffic import MAX_VEHICLES, TrafficState, parse_parameters
 from bridge_modal.monitoring.windows import (MAX_HISTORY, PredictionHistory,
                                              WindowedMeasurements, WindowStats)

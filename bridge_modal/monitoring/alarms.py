@@ -22,10 +22,15 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bridge_modal.errors import BridgeModalError
+
+if TYPE_CHECKING:
+    # (calibration imports this module: the type only, for the checker.)
+    from bridge_modal.monitoring.calibration import Calibration
 
 # scipy.stats and scipy.optimize are imported where they are used: ~30 MB of resident set that
 # a monitor without a baseline never needs.
@@ -75,7 +80,12 @@ class Limits:
     q_mode: float
     training_windows: int
     q_drift: float = math.nan
-    calibration: object = None
+    calibration: "Calibration | None" = None
+
+    @property
+    def lag1_correlation(self) -> float:
+        """The calibration's lag-1 correlation of the windows (0 when not calibrated)."""
+        return self.calibration.lag1_correlation if self.calibration is not None else 0.0
 
     @classmethod
     def of(cls, period_s: float, false_alarm_days: float, k: int, n: int, modes: int,

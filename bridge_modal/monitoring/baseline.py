@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bridge_modal.errors import BridgeModalError
 
@@ -178,7 +179,7 @@ class Baseline:
         hinge = max(0.0, self.knot_c - T) if math.isfinite(self.knot_c) else 0.0
         return c[:, 0] + c[:, 1] * T + c[:, 2] * hinge
 
-    def residuals(self, frequency_hz: Sequence[float],
+    def residuals(self, frequency_hz: ArrayLike,
                   temperature_c: float = math.nan) -> np.ndarray:
         """Measured − expected per mode (Hz; NaN where a mode is missing). Factor model: the
         part of the standardised vector outside the retained components, back in Hz (the
@@ -399,9 +400,9 @@ def _fit_temperature_mode(T, f, knot) -> tuple[np.ndarray, np.ndarray]:
     return np.append(beta, 0.0)[:3] if not math.isfinite(knot) else beta, keep
 
 
-def _cv_temperature(T, F, knot) -> tuple[np.ndarray, np.ndarray]:
-    """Cross-validated residuals (n, m) (NaN where not predicted or rejected) and their
-    normalised error per mode."""
+def _cv_temperature(T, F, knot) -> np.ndarray:
+    """Cross-validated residuals (n, m) of the temperature model with hinge ``knot`` (°C; NaN:
+    linear), Hz; NaN where not predicted or rejected."""
     n, m = F.shape
     res = np.full((n, m), np.nan)
     for blk in _blocks(n):

@@ -66,7 +66,8 @@ def validate_measured(values: Sequence[float]) -> np.ndarray:
     return f
 
 
-def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz: np.ndarray,
+def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float],
+            measured_hz: np.ndarray | None,
             measured_age_s: float, *, warn_percent: float, error_percent: float,
             timeout_s: float, match_percent: float = MATCH_PERCENT,
             compared_hz: Sequence[float] | None = None,
@@ -89,6 +90,7 @@ def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz
     """
     out = []
     fresh = measured_hz is not None and measured_age_s <= timeout_s
+    measured = np.zeros(0) if measured_hz is None else measured_hz
     used: set[int] = set()
     compared = list(predicted_hz if compared_hz is None else compared_hz)
     for i, (p, b) in enumerate(zip(predicted_hz, bare_hz), 1):
@@ -118,12 +120,12 @@ def compare(predicted_hz: Sequence[float], bare_hz: Sequence[float], measured_hz
             else:
                 reason = (f"not identified in the window (no mode within {match_percent:g} % "
                           f"with its shape)")
-        elif fresh and measured_hz.size and math.isfinite(c):
-            d = np.abs(measured_hz - c) / c * 100.0
+        elif fresh and measured.size and math.isfinite(c):
+            d = np.abs(measured - c) / c * 100.0
             for j in np.argsort(d):
                 if int(j) not in used and d[j] <= match_percent:
                     used.add(int(j))
-                    m = float(measured_hz[j])
+                    m = float(measured[j])
                     break
             if math.isnan(m):
                 reason = f"not identified (no measured frequency within {match_percent:g} %)"

@@ -105,28 +105,31 @@ def diagnostics_report(prefix: str, prediction: Prediction | None, settings: Mon
     if prediction is None:
         return out
     for st in compare(prediction.predicted_hz, prediction.bare_hz, measured_hz, measured_age_s,
-                      warn_percent=settings.warn, error_percent=settings.error,
-                      timeout_s=settings.timeout, compared_hz=compared_hz, matched=matched):
+                      warn_percent=settings.warn_deviation_percent,
+                      error_percent=settings.error_deviation_percent,
+                      timeout_s=settings.measurement_timeout_s, compared_hz=compared_hz,
+                      matched=matched):
         text = st.reason or _MODE_MESSAGES[st.level]
-        values = [("predicted_hz", st.predicted_hz), ("bare_hz", st.bare_hz),
-                  ("measured_hz", st.measured_hz), ("deviation_percent", st.deviation_percent),
-                  ("traffic_shift_percent", st.traffic_shift_percent),
-                  ("compensated_hz", st.compensated_hz), ("compared_hz", st.compared_hz)]
+        nums: list[tuple[str, float]] = [
+            ("predicted_hz", st.predicted_hz), ("bare_hz", st.bare_hz),
+            ("measured_hz", st.measured_hz), ("deviation_percent", st.deviation_percent),
+            ("traffic_shift_percent", st.traffic_shift_percent),
+            ("compensated_hz", st.compensated_hz), ("compared_hz", st.compared_hz)]
         if window is not None and st.index <= len(window.mean_hz):
             k = st.index - 1
-            values += [("window_mean_hz", window.mean_hz[k]), ("window_min_hz", window.min_hz[k]),
-                       ("window_max_hz", window.max_hz[k]), ("window_std_hz", window.std_hz[k])]
-        level = st.level
+            nums += [("window_mean_hz", window.mean_hz[k]), ("window_min_hz", window.min_hz[k]),
+                     ("window_max_hz", window.max_hz[k]), ("window_std_hz", window.std_hz[k])]
+        mode_level = st.level
         if health is not None:
             k = st.index - 1
             a = assessment
-            level, text = baseline_judgement(health, a, k)
+            mode_level, text = baseline_judgement(health, a, k)
             if a is not None and k < len(a.mode_levels):
-                values += [("baseline_hz", a.expected_hz[k]), ("residual_hz", a.residual_hz[k]),
-                           ("z", a.z[k]), ("z_limit", a.z_limit)]
-        out.append({"level": Level[level], "name": f"{prefix}: mode {st.index}",
+                nums += [("baseline_hz", a.expected_hz[k]), ("residual_hz", a.residual_hz[k]),
+                         ("z", a.z[k]), ("z_limit", a.z_limit)]
+        out.append({"level": Level[mode_level], "name": f"{prefix}: mode {st.index}",
                     "message": text, "hardware_id": hw,
-                    "values": [{"key": k, "value": _fmt(v)} for k, v in values]})
+                    "values": [{"key": key, "value": _fmt(v)} for key, v in nums]})
     if spans is not None and (spans.last is not None or spans.problem):
         out.append(spans.status(prefix, hw))
     return out

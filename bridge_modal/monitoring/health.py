@@ -24,15 +24,15 @@ from dataclasses import dataclass, replace
 from typing import Protocol, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.interface import MAX_TRAINING
 from bridge_modal.monitoring.alarms import Ewma, Limits, Persistence, ewma_scale
 from bridge_modal.levels import Level
 from bridge_modal.monitoring.baseline import MODELS, Baseline, TrainingSet, fit_baseline
 from bridge_modal.monitoring.temperature import WindowTemperature
 
-#: Most training windows kept (a year of 10-minute windows).
-MAX_TRAINING = 60_000
 #: A temperature this far outside the training range (°C) is flagged as an extrapolation.
 EXTRAPOLATION_C = 3.0
 
@@ -98,7 +98,7 @@ class Store(Protocol):
 
     def training_windows(self) -> list | None: ...
 
-    def append_training(self, end_s: float, frequency_hz: Sequence[float],
+    def append_training(self, end_s: float, frequency_hz: ArrayLike,
                         temperature_c: float) -> None: ...
 
     def save_baseline(self, baseline: Baseline) -> str: ...
@@ -176,8 +176,8 @@ def check_baseline(baseline: Baseline, settings: HealthSettings, where: str) -> 
     mine, theirs = settings.bridge, baseline.bridge
     if mine is not None and theirs is not None:
         for key in ("spans", "flexural_rigidity", "mass_per_length"):
-            a, b = np.atleast_1d(mine.get(key)).astype(float), \
-                np.atleast_1d(theirs.get(key)).astype(float)
+            a, b = np.atleast_1d(np.asarray(mine.get(key), float)), \
+                np.atleast_1d(np.asarray(theirs.get(key), float))
             if a.shape != b.shape or not np.allclose(a, b, rtol=1e-9):
                 raise BridgeModalError(f"{where}: baseline is for another bridge ({key} "
                                        f"{list(b)} against this bridge's {list(a)})")
@@ -239,6 +239,12 @@ class HealthMonitor:
 
     # --- state ---------------------------------------------------------------------------
     @property
+    def _limits(self) -> Limits:
+        # Set with the baseline (use): what judges a window has both.
+        assert self.limits is not None, "no baseline in use"
+        return self.limits
+
+    @property
     def state(self) -> str:
         """NO_BASELINE, TRAINING or MONITORING."""
         if self.training is not None:
@@ -254,7 +260,7 @@ class HealthMonitor:
         self._t2 = Persistence(s.k, s.n)
         self._modes = [Persistence(s.k, s.n) for _ in baseline.modes]
         self._ewma = Ewma(len(baseline.modes), s.ewma_lambda, min(baseline.windows),
-                          self.limits.calibration.lag1_correlation) \
+                          self.limits.lag1_correlation) \
             if s.ewma_lambda > 0 else None
         self._missed = [0] * len(baseline.modes)
         self._lost_after = lost_after(baseline, self.limits.rate_per_window)
@@ -267,11 +273,12 @@ class HealthMonitor:
         """Limits from the training's residuals and the later windows so far (the EWMA's
         state is kept; its scale follows the new lag-1 correlation)."""
         b = self.baseline
+        assert b is not None
         self.limits = limits_for(b, self.settings, [t for t, _ in self._later],
                                  np.array([r for _, r in self._later]))
         self._calibrated_on = len(self._later)
         if self._ewma is not None:
-            self._ewma.scale = ewma_scale(self._ewma.lam, self.limits.calibration.lag1_correlation,
+            self._ewma.scale = ewma_scale(self._ewma.lam, self.limits.lag1_correlation,
                                           min(b.windows))
 
     def intervention(self, end_s: float, new_training: bool = True) -> str:
@@ -355,7 +362,7 @@ class HealthMonitor:
         return baseline
 
     # --- one window ----------------------------------------------------------------------
-    def assess(self, end_s: float, frequency_hz: Sequence[float],
+    def assess(self, end_s: float, frequency_hz: ArrayLike,
                temperature: WindowTemperature | None) -> Assessment:
         """Judge one window: ``frequency_hz`` per bare mode 1…modes (traffic-compensated, Hz,
         NaN where not identified or not graded), its temperature. Collected when training;
@@ -394,7 +401,7 @@ class HealthMonitor:
         expected = f - r if b.model == "factor" else b.expected(T)
         z = r / np.sqrt(np.diag(b.residual_cov))
         t2, p = b.t2(r)
-        t2_limit = self.limits.t2_limit(p)
+        t2_limit = self._limits.t2_limit(p)
         out_exp, out_r, out_z, levels, lost = self._per_mode(cols, f, r, z, expected, m)
         level, msg, drift, drift_limit = self._window_level(r, z, expected, t2, p, t2_limit)
         if self.training is not None and np.isfinite(r).any():
@@ -409,7 +416,7 @@ class HealthMonitor:
         return Assessment(end_s, self.state, level, "; ".join([msg] + notes), float(T),
                           tuple(float(x) for x in f_all),
                           tuple(out_exp), tuple(out_r), tuple(out_z), tuple(levels), t2,
-                          t2_limit, p, self.limits.z_limit, n_train, drift, drift_limit,
+                          t2_limit, p, self._limits.z_limit, n_train, drift, drift_limit,
                           tuple(b.modes[j] for j in lost))
 
     def _collect(self, end_s: float, f_all: np.ndarray, T: float, notes: list) -> None:
@@ -446,7 +453,7 @@ class HealthMonitor:
             out_exp[c] = float(expected[j])
             if math.isfinite(r[j]):
                 out_r[c], out_z[c] = float(r[j]), float(z[j])
-                levels[c] = self._modes[j].push(abs(z[j]) > self.limits.z_limit)
+                levels[c] = self._modes[j].push(abs(z[j]) > self._limits.z_limit)
             # A mode missing while others are found is evidence (a window with none found is
             # a data problem, and says nothing about any one mode).
             if found[j]:
@@ -462,7 +469,7 @@ class HealthMonitor:
                       p: int, t2_limit: float) -> tuple[str, str, float, float]:
         """The window's level and message from the novelty (T², k-of-n) and the drift
         (EWMA); and the drift index and its limit (NaN without a drift alarm)."""
-        b, lim = self.baseline, self.limits
+        b, lim = self.baseline, self._limits
         assert b is not None
         drift = drift_limit = math.nan
         if self._ewma is not None:
@@ -511,7 +518,8 @@ class HealthMonitor:
                          "`bridge-modal baseline fit`)")
         elif a.state == "TRAINING" and state == "MONITORING":
             # The last window was judged while training; the fit came after it.
-            level, text = "STALE", (f"baseline fitted ({self.baseline.model} model); the next "
+            model = self.baseline.model if self.baseline is not None else ""
+            level, text = "STALE", (f"baseline fitted ({model} model); the next "
                                     "window is the first judged against it")
         else:
             level, text = a.level, a.message
@@ -532,7 +540,7 @@ class HealthMonitor:
                   ("ewma_lambda", f"{self.settings.ewma_lambda:g}"),
                   ("false_alarm_rate_per_window", f"{lim.rate_per_window:.6g}" if lim else "")]
         cal = lim.calibration if lim is not None else None
-        if cal is not None:
+        if cal is not None and b is not None:
             promise = cal.promise(b.window_period_s)
             lo, hi = cal.rate_interval_per_window
             values += [("stated_rate_per_window", f"{cal.stated_rate_per_window:.6g}"),

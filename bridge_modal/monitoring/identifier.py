@@ -19,13 +19,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from bridge_modal.core.model import Bridge, Scenario
 from bridge_modal.core.results import deflections_at
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.interface import IDENTIFIER_PARAMETERS
 from bridge_modal.io.identified import identified_statuses
 from bridge_modal.io.plausible import check_bridge
 from bridge_modal.oma import Guide, IdentifiedMode, excitation_profile, identify
@@ -35,34 +36,11 @@ from bridge_modal.oma.windowing import Window, WindowAssembler
 from bridge_modal.solver import solve
 
 #: The identifier's parameters: name → (default, description). ``None``: not set (no model).
-PARAMETERS: dict[str, tuple[object, str]] = {
-    "sensors": (["a1"], "accelerometer names: topic sensors/<name>/imu each (set at start)"),
-    "sensor_positions_m": ([0.0], "x of each sensor along the deck from its left end, m "
-                                  "(set at start)"),
-    "sample_rate_hz": (100.0, "the sensors' sample rate, Hz"),
-    "window_s": (600.0, "identification window, s"),
-    "window_overlap": (0.5, "overlap of consecutive windows, 0…0.95"),
-    "f_min_hz": (0.3, "lowest frequency identified, Hz"),
-    "f_max_hz": (0.0, "highest frequency identified, Hz (0: 0.4 × sample rate, or the "
-                      "model's band)"),
-    "max_order": (60, "highest SSI model order"),
-    "silence_timeout_s": (10.0, "a sensor this far behind the others is left out of a "
-                                "window, s"),
-    "bridge.spans": (None, "span lengths, m, left to right (with EI and m: model-guided)"),
-    "bridge.flexural_rigidity": (None, "EI per span (or one for all), N·m²"),
-    "bridge.mass_per_length": (None, "mass per length per span (or one for all), kg/m"),
-    "modes": (5, "bare modes the model guides (with a bridge)"),
-    "bridge_id": ("", "the bridge's id: hardware_id of the /diagnostics status (empty: the "
-                      "node's full name; set at start)"),
-    "traffic_aware": (True, "with a bridge: identify from the samples when traffic/"
-                            "vehicle_positions left the deck empty, when there are enough "
-                            "(false: always the whole window)"),
-    "vehicle_length_m": (20.0, "traffic-aware: the wheelbase assumed for a vehicle whose own "
-                               "was not announced on traffic/vehicle_parameters, m"),
-}
+#: Each parameter's (default, description), from the interface table.
+PARAMETERS: dict[str, tuple[object, str]] = {p.name: (p.default, p.text)
+                                             for p in IDENTIFIER_PARAMETERS}
 #: Parameters fixed once the node runs.
-READ_ONLY = ("sensors", "sensor_positions_m", "bridge.spans", "bridge.flexural_rigidity",
-             "bridge.mass_per_length", "modes", "bridge_id")
+READ_ONLY = tuple(p.name for p in IDENTIFIER_PARAMETERS if p.read_only)
 
 
 class IdentifierSettings:
@@ -72,7 +50,8 @@ class IdentifierSettings:
         unknown = sorted(set(values) - set(PARAMETERS))
         if unknown:
             raise BridgeModalError(f"{unknown[0]}: unknown identifier parameter")
-        v = {k: d for k, (d, _) in PARAMETERS.items()}
+        # Checked one by one below.
+        v: dict[str, Any] = {k: d for k, (d, _) in PARAMETERS.items()}
         v.update(values)
         #: The parameters as given (with the defaults filled in).
         self.values: dict[str, object] = dict(v)

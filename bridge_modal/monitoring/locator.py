@@ -54,6 +54,7 @@ from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.levels import Level
@@ -182,7 +183,7 @@ class SpanLocator:
         self._ref = np.zeros((m, m))   # the reference's own covariance (a fitted baseline)
         self.windows = 0
 
-    def update(self, end_s: float, shift: Sequence[float], std: Sequence[float],
+    def update(self, end_s: float, shift: ArrayLike, std: ArrayLike,
                correlation: np.ndarray | None = None,
                reference_cov: np.ndarray | None = None) -> SpanEstimate:
         """Add one window: ``shift`` per mode (ln of measured over reference, NaN where the
@@ -318,6 +319,7 @@ class SpanLocator:
             groups.append(f"spans {i}+{j} together {np.expm1(theta[i] + theta[j]) * 100:+.2f} "
                           f"± {math.sqrt(max(v, 0.0)) * 100:.2f} %")
         group_text = "; ".join(groups)
+        named: tuple[int, ...]
         if null - best[0] <= self.z_call ** 2:
             j = int(np.argmax(np.abs(z)))
             kind, named = "none", ()
@@ -398,7 +400,8 @@ class SpanTracker:
         self.locator = SpanLocator(S, half_life_windows=half_life_windows,
                                    response=response) if S is not None else None
         # Bounded: a node runs for years, and the spread is re-taken each window.
-        self._history = [deque(maxlen=SCATTER_HISTORY) for _ in range(modes)]
+        self._history: list[deque[float]] = [deque(maxlen=SCATTER_HISTORY)
+                                             for _ in range(modes)]
         self.against = "the bare model"
         self.last: SpanEstimate | None = None
         self._last_end = -math.inf
@@ -406,9 +409,9 @@ class SpanTracker:
         self._calls: deque = deque(maxlen=CALL_WINDOWS)
         self._rho: tuple[object, float] | None = None
 
-    def window(self, start_s: float, end_s: float, compensated_hz: Sequence[float],
-               bare_hz: Sequence[float], baseline=None,
-               expected_hz: Sequence[float] | None = None) -> SpanEstimate | None:
+    def window(self, start_s: float, end_s: float, compensated_hz: ArrayLike,
+               bare_hz: ArrayLike, baseline=None,
+               expected_hz: ArrayLike | None = None) -> SpanEstimate | None:
         """One judged window [start_s, end_s] (stamps s; per bare mode 1…modes the compensated
         and bare frequency, Hz, NaN where not found); ``baseline`` and its ``expected_hz`` for
         the window when the monitor judges against one. The estimate (the last one when this

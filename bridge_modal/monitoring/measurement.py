@@ -9,6 +9,7 @@ from typing import Sequence
 
 import numpy as np
 
+from bridge_modal.io.history import HistoryWriter
 from bridge_modal.io.identified import parse_identified
 from bridge_modal.levels import Level
 from bridge_modal.monitoring.compare import compare, validate_measured
@@ -46,7 +47,7 @@ class MeasurementState:
         self.windows = WindowedMeasurements(settings)
         # The alarm side (None: no baseline_file) and the temperatures it needs.
         self.health = health
-        self.temperatures = TemperatureHistory(settings.temperature_timeout)
+        self.temperatures = TemperatureHistory(settings.temperature_timeout_s)
         self.assessment: Assessment | None = None
         self.bare_hz: tuple[float, ...] | None = None
         self.measured_hz: np.ndarray | None = None
@@ -64,7 +65,7 @@ class MeasurementState:
         # comes again (a latched history, a second subscription) is judged once.
         self._judged: deque = deque(maxlen=64)
         # Where each judged window is kept (``io.history.HistoryWriter``; None: nowhere).
-        self.history = None
+        self.history: HistoryWriter | None = None
 
     def age_s(self, now_s: float) -> float:
         """Age of the last paired measurement (s; inf before the first)."""
@@ -92,7 +93,8 @@ class MeasurementState:
         judged = h is not None and h.baseline is not None and a is not None and \
             a.end_s == window.end_s and a.state == "MONITORING"
         self.spans.window(window.start_s, window.end_s, comp, self.bare_hz,
-                          h.baseline if judged else None, a.expected_hz if judged else None)
+                          h.baseline if judged and h is not None else None,
+                          a.expected_hz if judged and a is not None else None)
         if self.history is not None:
             # The evidence kept (io.history): a store that fails is reported, and keeps what
             # it could not write for the next window; the monitoring goes on.
@@ -147,8 +149,11 @@ class MeasurementState:
 
     def _statuses(self) -> list:
         s = self.settings
+        if self.compared_hz is None or self.bare_hz is None:
+            return []                   # nothing paired yet
         return compare(self.compared_hz, self.bare_hz, self.measured_hz, 0.0,
-                       warn_percent=s.warn, error_percent=s.error, timeout_s=math.inf,
+                       warn_percent=s.warn_deviation_percent,
+                       error_percent=s.error_deviation_percent, timeout_s=math.inf,
                        matched=self.matched)
 
     def compensated(self) -> np.ndarray:
@@ -179,8 +184,10 @@ class MeasurementState:
         """Pair the waiting measurement with ``prediction`` if that covers its layout (the
         prediction's own, or ``layout_s`` when a newer layout left it unchanged); whether it
         did."""
-        stamp = prediction.stamp_s if prediction is not None and layout_s is None else layout_s
-        if self.waiting is None or prediction is None or stamp < self.waiting[2]:
+        if self.waiting is None or prediction is None:
+            return False
+        stamp = prediction.stamp_s if layout_s is None else layout_s
+        if stamp < self.waiting[2]:
             return False
         f, at, _ = self.waiting
         self._pair(f, at, prediction.predicted_hz, None)
@@ -242,7 +249,7 @@ class MeasurementState:
             health = health.with_settings(settings.health)
         new = MeasurementState(settings, health if settings.health.baseline_file else None)
         new.windows.history = self.windows.history
-        new.temperatures = self.temperatures.with_timeout(settings.temperature_timeout)
+        new.temperatures = self.temperatures.with_timeout(settings.temperature_timeout_s)
         new.assessment, new.bare_hz = self.assessment, self.bare_hz
         new.measured_hz, new.measured_at_s = self.measured_hz, self.measured_at_s
         new.compared_hz, new.window, new.waiting = self.compared_hz, self.window, self.waiting

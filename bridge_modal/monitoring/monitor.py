@@ -103,8 +103,8 @@ class Monitor:
 
     @staticmethod
     def _new_traffic(settings: MonitorSettings) -> TrafficState:
-        return TrafficState(settings.bridge, settings.classes, settings.default_class,
-                            settings.tolerance)
+        return TrafficState(settings.bridge, settings.classes, settings.default_vehicle_class,
+                            settings.position_tolerance_m)
 
     # ---- inputs ------------------------------------------------------------------------
     def report(self, level: str, text: str, source: str = "") -> Step:
@@ -129,7 +129,7 @@ class Monitor:
         # One line per vehicle: a truck modelled as a car is a wrong prediction.
         logs = tuple(f"vehicle {vid!r}: no parameters received in the {DEFAULT_GRACE_S:g} s "
                      f"since it appeared; modelled as default_vehicle_class "
-                     f"{self.settings.default_class!r} until they come"
+                     f"{self.settings.default_vehicle_class!r} until they come"
                      for vid in self.traffic.take_new_defaults(stamp_s))
         note = self.traffic.stamp_note
         if note:
@@ -280,7 +280,9 @@ class Monitor:
             return []
         s, p, m = self.settings, self.prediction, self.meas
         return compare(p.predicted_hz, p.bare_hz, m.measured_hz, m.age_s(now_ns * 1e-9),
-                       warn_percent=s.warn, error_percent=s.error, timeout_s=s.timeout,
+                       warn_percent=s.warn_deviation_percent,
+                       error_percent=s.error_deviation_percent,
+                       timeout_s=s.measurement_timeout_s,
                        compared_hz=m.compared_hz, matched=m.matched)
 
     def diagnostics(self, name: str, hardware_id: str, now_ns: int,

@@ -73,7 +73,7 @@ class Predictor:
                 wins[-1][1] = hi
             else:
                 wins.append([lo, hi])
-        self.windows_hz = [tuple(w) for w in wins]
+        self.windows_hz = [(lo, hi) for lo, hi in wins]
         self._last: ModalResult | None = None
 
     def bare_shapes_at(self, x_m: Sequence[float]) -> np.ndarray:

@@ -3,51 +3,32 @@ or a node config file), with what is built from them."""
 
 from __future__ import annotations
 
+import copy
 import math
-from typing import Mapping, Sequence
+import numbers
+from dataclasses import replace
+from typing import Any, Iterable, Mapping, Sequence
 
 
 from bridge_modal.core.model import Bridge
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.interface import MONITOR_PARAMETERS
 from bridge_modal.io.paths import resolve_file
 from bridge_modal.io.plausible import check_bridge
 from bridge_modal.io.scenario import load_vehicle_classes
-from bridge_modal.monitoring.health import MAX_TRAINING, HealthSettings
+from bridge_modal.monitoring.health import HealthSettings
 
 
-#: Defaults of the monitor's parameters (the bridge has none: it must be given).
-DEFAULTS: dict[str, object] = {
-    "bridge.spans": None, "bridge.flexural_rigidity": None, "bridge.mass_per_length": None,
-    "modes": 5, "vehicle_classes_file": "", "default_vehicle_class": "",
-    "max_solve_rate_hz": 20.0, "position_tolerance_m": 0.05, "warn_deviation_percent": 1.0,
-    "error_deviation_percent": 3.0, "measurement_timeout_s": 10.0, "record_path": "",
-    "measurement_window_s": 0.0,
-    "baseline_file": "", "baseline_model": "temperature", "baseline_factors": 1,
-    "false_alarm_days": 30.0, "alarm_persistence": [2, 3], "ewma_lambda": 0.1,
-    "baseline_training_windows": 0,
-    "temperature_timeout_s": 3600.0, "bridge_id": "", "history_file": "",
-}
-
-#: The longest measurement window the monitor keeps predictions for (s): two hours.
-MAX_WINDOW_S = 7200.0
+#: Defaults of the monitor's parameters (the bridge has none: it must be given), from the
+#: interface table.
+DEFAULTS: dict[str, Any] = {p.name: p.default for p in MONITOR_PARAMETERS}
 
 #: Allowed range of each numeric parameter: (low, high, low excluded). One table for the
 #: validation here and the node's parameter descriptors (``ros param describe`` shows it and
 #: rclpy refuses a value outside it before the node sees it).
 RANGES: dict[str, tuple[float, float, bool]] = {
-    "modes": (1, 100, False),
-    "max_solve_rate_hz": (0.0, 1000.0, True),
-    "position_tolerance_m": (0.0, 10.0, False),
-    "warn_deviation_percent": (0.0, 100.0, True),
-    "error_deviation_percent": (0.0, 100.0, True),
-    "measurement_timeout_s": (0.0, 86400.0, True),
-    "measurement_window_s": (0.0, MAX_WINDOW_S, False),
-    "temperature_timeout_s": (0.0, 7 * 86400.0, True),
-    "false_alarm_days": (0.0, 36500.0, True),
-    "ewma_lambda": (0.0, 0.99, False),
-    "baseline_factors": (1, 99, False),
-    "baseline_training_windows": (0, MAX_TRAINING, False),
-}
+    p.name: (p.low, p.high, p.low_open) for p in MONITOR_PARAMETERS
+    if p.low is not None and p.high is not None}
 
 
 def bridge_fingerprint(bridge: Bridge) -> dict:
@@ -60,12 +41,31 @@ def bridge_fingerprint(bridge: Bridge) -> dict:
 class MonitorSettings:
     """Validated monitor parameters (the node's ROS parameters, or a node config file read
     for an offline replay) and what is built from them; raises BridgeModalError naming the
-    parameter and the value."""
+    parameter and the value. Frozen: new values make new settings. Each attribute named like
+    a parameter holds that parameter (see ``bridge_modal.interface``); ``bridge``, ``classes``
+    and ``health`` are built from several."""
+
+    bridge: Bridge
+    modes: int
+    classes: dict[str, dict[str, float]]
+    default_vehicle_class: str
+    max_solve_rate_hz: float
+    position_tolerance_m: float
+    warn_deviation_percent: float
+    error_deviation_percent: float
+    measurement_timeout_s: float
+    measurement_window_s: float
+    record_path: str
+    bridge_id: str
+    history_file: str
+    temperature_timeout_s: float
+    health: HealthSettings
 
     def __init__(self, values: Mapping[str, object], bases: Sequence = ()):
         # ``bases``: folders of the config or params files the values came from, where a
         # relative file parameter is also looked for (``io.paths.resolve_file``).
         values = {**DEFAULTS, **values}
+
         def num(name: str) -> float:
             v = values[name]
             lo, hi, strict = RANGES[name]
@@ -75,60 +75,90 @@ class MonitorSettings:
                                        f"{hi:g}], got {v!r}")
             return float(v)
 
-        for key in ("bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length"):
-            if values.get(key) is None:
-                raise BridgeModalError(f"{key}: parameter not set")
-        self.bridge = check_bridge(Bridge(
-            spans=tuple(values["bridge.spans"]),
-            flexural_rigidity=tuple(values["bridge.flexural_rigidity"]),
-            mass_per_length=tuple(values["bridge.mass_per_length"])))
+        def whole(name: str) -> int:
+            v = values[name]
+            if not isinstance(v, int) or isinstance(v, bool):
+                raise BridgeModalError(f"{name}: expected int, got {v!r}")
+            return v
+
+        def text(name: str) -> str:
+            v = values[name]
+            if not isinstance(v, str):
+                raise BridgeModalError(f"{name}: expected str, got {v!r}")
+            return v
+
+        def floats(name: str) -> tuple[float, ...]:
+            v = values.get(name)
+            if v is None:
+                raise BridgeModalError(f"{name}: parameter not set")
+            if isinstance(v, numbers.Real) and not isinstance(v, bool):
+                return (float(v),)
+            items = list(v) if isinstance(v, Iterable) and not isinstance(v, (str, bytes)) \
+                else None
+            if items is None or not all(isinstance(x, numbers.Real) and not isinstance(x, bool)
+                                        for x in items):
+                raise BridgeModalError(f"{name}: expected numbers, got {v!r}")
+            return tuple(float(x) for x in items)
+
+        put = self._put
+        spans, ei, mass = (floats(k) for k in ("bridge.spans", "bridge.flexural_rigidity",
+                                               "bridge.mass_per_length"))
+        put("bridge", check_bridge(Bridge(spans=spans, flexural_rigidity=ei,
+                                          mass_per_length=mass)))
         modes = values["modes"]
         if not isinstance(modes, int) or isinstance(modes, bool) or \
                 not RANGES["modes"][0] <= modes <= RANGES["modes"][1]:
             raise BridgeModalError(f"modes: must be an integer in 1…100, got {modes!r}")
-        self.modes = modes
-        path = values["vehicle_classes_file"]
+        put("modes", modes)
+        path = text("vehicle_classes_file")
         if path:
-            path = resolve_file(str(path), "vehicle_classes_file", bases)
-        self.classes = load_vehicle_classes(path) if path else {}
-        self.default_class = values["default_vehicle_class"]
-        if self.default_class and self.default_class not in self.classes:
-            raise BridgeModalError(f"default_vehicle_class: {self.default_class!r} is not in "
+            path = str(resolve_file(path, "vehicle_classes_file", bases))
+        put("classes", load_vehicle_classes(path) if path else {})
+        default = text("default_vehicle_class")
+        if default and default not in self.classes:
+            raise BridgeModalError(f"default_vehicle_class: {default!r} is not in "
                                    f"vehicle_classes_file {path!r}")
-        self.max_rate = num("max_solve_rate_hz")
-        self.tolerance = num("position_tolerance_m")
-        self.warn = num("warn_deviation_percent")
-        self.error = num("error_deviation_percent")
-        if self.error < self.warn:
-            raise BridgeModalError(f"error_deviation_percent: must be ≥ warn_deviation_percent "
-                                   f"({self.warn:g}), got {self.error:g}")
-        self.timeout = num("measurement_timeout_s")
-        self.window = num("measurement_window_s")
-        self.record_path = values["record_path"]
+        put("default_vehicle_class", default)
+        for name in ("max_solve_rate_hz", "position_tolerance_m", "warn_deviation_percent",
+                     "error_deviation_percent", "measurement_timeout_s", "measurement_window_s",
+                     "temperature_timeout_s"):
+            put(name, num(name))
+        if self.error_deviation_percent < self.warn_deviation_percent:
+            raise BridgeModalError(
+                f"error_deviation_percent: must be ≥ warn_deviation_percent "
+                f"({self.warn_deviation_percent:g}), got {self.error_deviation_percent:g}")
+        put("record_path", text("record_path"))
         bid = values["bridge_id"]
         if not isinstance(bid, str) or len(bid) > 200 or not bid.isprintable():
             raise BridgeModalError(f"bridge_id: expected printable text of at most 200 "
                                    f"characters, got {bid!r}")
-        self.bridge_id = bid
+        put("bridge_id", bid)
         hist = values["history_file"]
         if not isinstance(hist, str):
             raise BridgeModalError(f"history_file: expected a path, got {hist!r}")
-        self.history_file = hist
-        self.temperature_timeout = num("temperature_timeout_s")
+        put("history_file", hist)
         persistence = values["alarm_persistence"]
         if not (isinstance(persistence, (list, tuple)) and len(persistence) == 2 and
                 all(isinstance(v, int) and not isinstance(v, bool) for v in persistence)):
             raise BridgeModalError(f"alarm_persistence: expected [k, n] (alarm when k of the "
                                    f"last n windows exceed), got {persistence!r}")
-        for key, kind in (("baseline_file", str), ("baseline_model", str),
-                          ("baseline_factors", int), ("baseline_training_windows", int)):
-            if not isinstance(values[key], kind) or isinstance(values[key], bool):
-                raise BridgeModalError(f"{key}: expected {kind.__name__}, got "
-                                       f"{values[key]!r}")
-        self.health = HealthSettings(
-            baseline_file=values["baseline_file"], model=values["baseline_model"],
-            factors=values["baseline_factors"], false_alarm_days=num("false_alarm_days"),
+        put("health", HealthSettings(
+            baseline_file=text("baseline_file"), model=text("baseline_model"),
+            factors=whole("baseline_factors"), false_alarm_days=num("false_alarm_days"),
             k=int(persistence[0]), n=int(persistence[1]),
             ewma_lambda=num("ewma_lambda"),
-            training_windows=values["baseline_training_windows"],
-            bridge=bridge_fingerprint(self.bridge), modes=self.modes).check()
+            training_windows=whole("baseline_training_windows"),
+            bridge=bridge_fingerprint(self.bridge), modes=self.modes).check())
+
+    def with_baseline_file(self, path: str) -> "MonitorSettings":
+        """The same settings with the baseline kept at ``path`` (a command's ``--baseline``)."""
+        new = copy.copy(self)
+        new._put("health", replace(self.health, baseline_file=str(path)))
+        return new
+
+    def _put(self, name: str, value: object) -> None:
+        object.__setattr__(self, name, value)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"MonitorSettings is frozen: {name} cannot be set (make new "
+                             "settings from new values)")

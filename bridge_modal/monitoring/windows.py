@@ -150,7 +150,7 @@ class WindowedMeasurements:
 
     def __init__(self, settings: MonitorSettings):
         self.settings = settings
-        self.history = PredictionHistory(max(self.KEEP_S, 1.5 * settings.window))
+        self.history = PredictionHistory(max(self.KEEP_S, 1.5 * settings.measurement_window_s))
         self._stamped_at: float | None = None
 
     def predicted(self, stamp_s: float, predicted_hz: Sequence[float]) -> None:
@@ -160,17 +160,18 @@ class WindowedMeasurements:
     def plain_is_windowed(self, now_s: float) -> bool:
         """Whether a plain array arriving at ``now_s`` is judged over a window (else it is
         compared instantaneously by the caller)."""
-        return self.settings.window > 0 or self._recent(now_s)
+        return self.settings.measurement_window_s > 0 or self._recent(now_s)
 
     def _recent(self, now_s: float) -> bool:
-        return self._stamped_at is not None and now_s - self._stamped_at <= self.settings.timeout
+        return self._stamped_at is not None and \
+            now_s - self._stamped_at <= self.settings.measurement_timeout_s
 
     def plain(self, layout_stamp_s: float, now_s: float) -> WindowStats | None:
         """The window of a plain array (None: ignore it — a duplicate of stamped output, or
         no prediction covers its window yet)."""
         if self._recent(now_s):
             return None
-        T = self.settings.window
+        T = self.settings.measurement_window_s
         return self.history.window(layout_stamp_s - T, layout_stamp_s)
 
     def stamped(self, start_s: float, end_s: float, now_s: float,

@@ -333,14 +333,14 @@ def _physical_stable(model: SubspaceModel, o: Options, lo: float, hi: float, ord
     orders = list(range(2, top + 1, 2))
     for n in orders:
         p = model.poles(n)
-        m = mpc(p.shapes) if p.shapes.size else np.zeros(0)
+        m = np.asarray(mpc(p.shapes)) if p.shapes.size else np.zeros(0)
         ok = ((p.frequency_hz >= lo) & (p.frequency_hz <= hi)
               & (p.damping_ratio > 0) & (p.damping_ratio < o.max_damping) & (m >= o.min_mpc))
         f, z, phi, mm = p.frequency_hz[ok], p.damping_ratio[ok], p.shapes[:, ok], m[ok]
         stable = np.zeros(f.size, bool)
         if prev is not None and f.size and prev[0].size:
             pf, pz, pphi = prev
-            macs = mac(phi, pphi)
+            macs = np.asarray(mac(phi, pphi))
             for a in range(f.size):
                 df = np.abs(pf - f[a]) / f[a]
                 dz = np.abs(pz - z[a]) / z[a]
@@ -454,6 +454,7 @@ def _all_clusters(parts: list[tuple[np.ndarray, float, np.ndarray | None]], plan
 def _select(clusters: list[dict], o: Options, guide: Guide | None
             ) -> list[tuple[dict, int | None, float]]:
     """The modes: (cluster, bare mode 1-based or None, MAC with its predicted shape)."""
+    out: list[tuple[dict, int | None, float]] = []
     if guide is None:
         return [(c, None, math.nan) for c in clusters if c["support"] >= o.min_share]
     f = np.asarray(guide.frequencies_hz, float)
@@ -482,7 +483,6 @@ def _select(clusters: list[dict], o: Options, guide: Guide | None
             continue
         taken_c[j] = (k + 1, m)
         taken_k.add(k)
-    out = []
     for j, c in enumerate(clusters):
         if j in taken_c:
             out.append((c, taken_c[j][0], taken_c[j][1]))
@@ -611,6 +611,6 @@ def identify_with_diagram(acc: np.ndarray, sample_rate_hz: float, *,
         out.append(IdentifiedMode(c["f"], c["z"], fstd, zstd, float(c["mpc"]),
                                   tuple(float(v) for v in real_shape(c["phi"])), int(c["n"]),
                                   bare, float(m), float(c["support"]), reason))
-    modes = tuple(sorted(out, key=lambda md: md.frequency_hz))
-    diagram.selected_hz = [md.frequency_hz for md in modes]
-    return modes, diagram
+    found = tuple(sorted(out, key=lambda md: md.frequency_hz))
+    diagram.selected_hz = [md.frequency_hz for md in found]
+    return found, diagram

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def mac(a: np.ndarray, b: np.ndarray) -> float | np.ndarray:
     """MAC between the columns of ``a`` (channels, m) and ``b`` (channels, n): |aᴴb|² /
     ((aᴴa)(bᴴb)), (m, n), 1 for collinear shapes. 1-D inputs give a scalar."""
     A = np.atleast_2d(np.asarray(a).T).T if np.ndim(a) == 1 else np.asarray(a)
@@ -16,7 +16,7 @@ def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return float(out[0, 0]) if np.ndim(a) == 1 and np.ndim(b) == 1 else out
 
 
-def mpc(phi: np.ndarray) -> np.ndarray:
+def mpc(phi: np.ndarray) -> float | np.ndarray:
     """Modal phase collinearity (Pappa et al.) of each column of ``phi`` (channels, n): 1 when
     every component has the same phase (a real, classically damped mode), 0 when the phases
     are spread evenly. A 1-D input gives a scalar."""

@@ -69,8 +69,8 @@ class WindowAssembler:
         self.max_gap = float(max_gap_fraction)
         self.min_sensors = int(min_sensors)
         cap = int((window_s + step_s) * self.fs * 1.5) + 16
-        self._t = {s: deque(maxlen=cap) for s in sensors}
-        self._v = {s: deque(maxlen=cap) for s in sensors}
+        self._t: dict[str, deque[int]] = {s: deque(maxlen=cap) for s in sensors}
+        self._v: dict[str, deque[float]] = {s: deque(maxlen=cap) for s in sensors}
         self._next_end: int | None = None
         self.skipped: list[str] = []
         # Samples dropped because their stamp was not after the sensor's newest, since the

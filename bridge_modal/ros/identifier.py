@@ -33,7 +33,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
@@ -42,26 +41,23 @@ from std_msgs.msg import Float64MultiArray
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.io.bag import imu_sample
 from bridge_modal.levels import Level
-from bridge_modal.monitoring.identifier import PARAMETERS as IDENTIFIER_PARAMETERS
+from bridge_modal.interface import (DIAGNOSTICS, IDENTIFIED, IDENTIFIER_NODE,
+                                    IDENTIFIER_PARAMETERS, MEASURED, POSITIONS, VEHICLE_PARAMETERS,
+                                    imu_topic)
 from bridge_modal.monitoring.identifier import (READ_ONLY, DeckOccupancy, IdentifierSettings,
                                                 WindowIdentifier)
 from bridge_modal.oma.windowing import NS, Window
-from bridge_modal.ros.messages import status_message
+from bridge_modal.ros.messages import PARAMETER_TYPES, status_message
 
-NODE_NAME = "bridge_modal_identifier"
+NODE_NAME = IDENTIFIER_NODE
 #: The identified windows a late-joining monitor gets on arrival.
 IDENTIFIED_HISTORY = 20
 IDENTIFIED_QOS = QoSProfile(depth=IDENTIFIED_HISTORY, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-_TYPES = {"sensors": Parameter.Type.STRING_ARRAY, "sensor_positions_m": Parameter.Type.DOUBLE_ARRAY,
-          "max_order": Parameter.Type.INTEGER, "modes": Parameter.Type.INTEGER,
-          "bridge_id": Parameter.Type.STRING, "traffic_aware": Parameter.Type.BOOL,
-          "bridge.spans": Parameter.Type.DOUBLE_ARRAY,
-          "bridge.flexural_rigidity": Parameter.Type.DOUBLE_ARRAY,
-          "bridge.mass_per_length": Parameter.Type.DOUBLE_ARRAY}
-#: (name, type, default, description) of each parameter (``monitoring/identifier.py``).
-PARAMETERS = tuple((name, _TYPES.get(name, Parameter.Type.DOUBLE), default, text)
-                   for name, (default, text) in IDENTIFIER_PARAMETERS.items())
+#: (name, type, default, description) of each parameter, from the interface table.
+PARAMETERS = tuple((p.name, PARAMETER_TYPES[p.kind], p.default,
+                    p.text + (" (set at start)" if p.read_only else ""))
+                   for p in IDENTIFIER_PARAMETERS)
 
 
 class ModalIdentifier(Node):
@@ -91,7 +87,7 @@ class ModalIdentifier(Node):
         # Raw: at 1000 messages a second, decoding whole Imu messages (three covariance arrays
         # each) is most of the node's CPU; the stamp and z are read from the CDR bytes.
         for name in self._settings.sensors:
-            self.create_subscription(Imu, f"sensors/{name}/imu",
+            self.create_subscription(Imu, imu_topic(name),
                                      lambda data, n=name: self._on_imu_cdr(n, data), qos,
                                      raw=True)
         # Traffic-aware identification: when the deck was empty (with a bridge to say where
@@ -100,32 +96,32 @@ class ModalIdentifier(Node):
         self._occupancy = DeckOccupancy(keep_s=4 * self._settings.window_s + 60.0)
         self._wheelbase: dict[str, float] = {}
         if self._settings.bridge is not None:
-            self.create_subscription(JointState, "traffic/vehicle_positions",
+            self.create_subscription(JointState, POSITIONS,
                                      self._on_positions,
                                      QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                                                 history=HistoryPolicy.KEEP_LAST, depth=100))
             for durability in (DurabilityPolicy.TRANSIENT_LOCAL, DurabilityPolicy.VOLATILE):
                 self.create_subscription(
-                    DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
+                    DiagnosticArray, VEHICLE_PARAMETERS, self._on_parameters,
                     QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=durability,
                                history=HistoryPolicy.KEEP_LAST, depth=5000))
-        self._pub_f = self.create_publisher(Float64MultiArray, "modal/measured_frequencies", 10)
+        self._pub_f = self.create_publisher(Float64MultiArray, MEASURED, 10)
         # One precious message per window: reliable, and latched for the last IDENTIFIED_HISTORY
         # windows, so a monitor that (re)starts late still gets them.
-        self._pub_modes = self.create_publisher(DiagnosticArray, "modal/identified_modes",
+        self._pub_modes = self.create_publisher(DiagnosticArray, IDENTIFIED,
                                                 IDENTIFIED_QOS)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         self.create_timer(1.0, self._publish_status)
         self._thread = threading.Thread(target=self._work, name="bridge_modal_oma", daemon=True)
         self._thread.start()
         r = self.resolve_topic_name
         self.get_logger().info(
-            "listening to " + ", ".join(r(f"sensors/{n}/imu") for n in self._settings.sensors)
-            + (f", {r('traffic/vehicle_positions')} and {r('traffic/vehicle_parameters')} "
+            "listening to " + ", ".join(r(imu_topic(n)) for n in self._settings.sensors)
+            + (f", {r(POSITIONS)} and {r(VEHICLE_PARAMETERS)} "
                "(traffic-aware)" if self._settings.bridge is not None and
                self._settings.traffic_aware else "")
-            + f"; publishing {r('modal/measured_frequencies')}, "
-              f"{r('modal/identified_modes')} and /diagnostics")
+            + f"; publishing {r(MEASURED)}, "
+              f"{r(IDENTIFIED)} and /diagnostics")
 
     def _values(self, override: dict | None = None) -> dict:
         vals = {}

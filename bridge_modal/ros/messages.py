@@ -4,6 +4,14 @@
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rclpy.parameter import Parameter
+
+#: The ROS type of each kind of parameter in the interface table (``bridge_modal.interface``).
+PARAMETER_TYPES = {"double": Parameter.Type.DOUBLE, "integer": Parameter.Type.INTEGER,
+                   "string": Parameter.Type.STRING, "bool": Parameter.Type.BOOL,
+                   "double[]": Parameter.Type.DOUBLE_ARRAY,
+                   "integer[]": Parameter.Type.INTEGER_ARRAY,
+                   "string[]": Parameter.Type.STRING_ARRAY}
 
 
 def status_message(st: dict) -> DiagnosticStatus:

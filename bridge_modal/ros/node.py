@@ -36,7 +36,7 @@ import math
 import sys
 import threading
 import time
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -52,7 +52,11 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from bridge_modal.errors import BridgeModalError
+from bridge_modal.interface import (DIAGNOSTICS, IDENTIFIED, MEASURED, MONITOR_NODE,
+                                    MONITOR_PARAMETERS, POSITIONS, PREDICTED, TEMPERATURE,
+                                    VEHICLE_PARAMETERS)
 from bridge_modal.workflows.baseline_file import BaselineStore
+from bridge_modal.io.history import HistoryWriter
 from bridge_modal.io.paths import params_file_dirs
 from bridge_modal.monitoring.health import open_health
 from bridge_modal.monitoring import (DEFAULTS, Level, MonitorSettings, Prediction,
@@ -60,61 +64,20 @@ from bridge_modal.monitoring import (DEFAULTS, Level, MonitorSettings, Predictio
 from bridge_modal.monitoring.diagnostics import stamp_ns
 from bridge_modal.monitoring.monitor import Monitor, Step
 from bridge_modal.monitoring.settings import RANGES
-from bridge_modal.ros.messages import status_message
+from bridge_modal.ros.messages import PARAMETER_TYPES, status_message
 from bridge_modal.ros.recorder import Recorder
 
-NODE_NAME = "bridge_modal_monitor"
+NODE_NAME = MONITOR_NODE
 #: Parameters that can only be given at start (files the node opens once).
-READ_ONLY = ("record_path", "baseline_file", "bridge_id", "history_file")
+READ_ONLY = tuple(p.name for p in MONITOR_PARAMETERS if p.read_only)
 #: History kept for vehicle announcements (one message per vehicle is common): a late joiner
 #: gets up to this many from a transient-local publisher that holds them.
 PARAMETERS_DEPTH = 5000
-PARAMETERS = (
-    # name, type, description (defaults: bridge_modal.monitoring.DEFAULTS)
-    ("bridge.spans", Parameter.Type.DOUBLE_ARRAY, "span lengths, m, left to right"),
-    ("bridge.flexural_rigidity", Parameter.Type.DOUBLE_ARRAY,
-     "EI, N·m²: one value or one per span"),
-    ("bridge.mass_per_length", Parameter.Type.DOUBLE_ARRAY,
-     "mass per length, kg/m: one value or one per span"),
-    ("modes", Parameter.Type.INTEGER, "bridge modes whose loaded frequencies to publish"),
-    ("vehicle_classes_file", Parameter.Type.STRING, "YAML of named vehicle parameter sets"),
-    ("default_vehicle_class", Parameter.Type.STRING,
-     "class for vehicles whose parameters never arrived (empty: none)"),
-    ("max_solve_rate_hz", Parameter.Type.DOUBLE, "at most this many solves per second"),
-    ("position_tolerance_m", Parameter.Type.DOUBLE,
-     "a vehicle moving less than this is not a new layout, m"),
-    ("warn_deviation_percent", Parameter.Type.DOUBLE,
-     "|measured − predicted| / predicted at which a mode is WARN, %"),
-    ("error_deviation_percent", Parameter.Type.DOUBLE,
-     "|measured − predicted| / predicted at which a mode is ERROR, %"),
-    ("measurement_timeout_s", Parameter.Type.DOUBLE,
-     "no measurement for this long makes the modes STALE, s"),
-    ("measurement_window_s", Parameter.Type.DOUBLE,
-     "a plain measured array covers this long before its layout, s (0: that instant)"),
-    ("record_path", Parameter.Type.STRING,
-     "record every input and output topic to this MCAP file (empty: off; set at start)"),
-    ("baseline_file", Parameter.Type.STRING,
-     "the healthy baseline (JSON; empty: fixed percentages instead; set at start)"),
-    ("baseline_model", Parameter.Type.STRING,
-     "baseline to train: temperature (linear + freezing hinge), factor (PCA), mean"),
-    ("baseline_factors", Parameter.Type.INTEGER, "factor model: retained components"),
-    ("false_alarm_days", Parameter.Type.DOUBLE,
-     "stated false-alarm rate: one per this many days"),
-    ("alarm_persistence", Parameter.Type.INTEGER_ARRAY,
-     "[k, n]: alarm when k of the last n windows exceed their limit"),
-    ("ewma_lambda", Parameter.Type.DOUBLE,
-     "drift index: weight of the newest window in the residuals' EWMA (0: off)"),
-    ("baseline_training_windows", Parameter.Type.INTEGER,
-     "> 0: with no baseline, train at start and fit after this many windows"),
-    ("temperature_timeout_s", Parameter.Type.DOUBLE,
-     "a temperature sensor silent this long before a window's end is stale, s"),
-    ("history_file", Parameter.Type.STRING,
-     "every judged window kept in this SQLite file, one per bridge (empty: off; set at "
-     "start)"),
-    ("bridge_id", Parameter.Type.STRING,
-     "the bridge's id: hardware_id of every /diagnostics status (empty: the node's full "
-     "name; set at start)"),
-)
+#: (name, type, description) of each parameter, from the interface table (defaults:
+#: ``monitoring.DEFAULTS``).
+PARAMETERS = tuple((p.name, PARAMETER_TYPES[p.kind],
+                    p.text + ("; set at start" if p.read_only else ""))
+                   for p in MONITOR_PARAMETERS)
 
 
 def _stamp_ns(stamp) -> int:
@@ -164,6 +127,9 @@ class MonitorWork(_NodeBase):
     _settings: MonitorSettings | None = None
     _running = False
     _recorder: Recorder | None = None
+    # Made by _configure, dropped by _release (only configured phases use them).
+    _monitor: Monitor
+    _schedule: SolveSchedule
 
     def _declare(self) -> None:
         for name, ptype, text in PARAMETERS:
@@ -194,9 +160,10 @@ class MonitorWork(_NodeBase):
                 self.get_logger().warning(text)
             elif text:
                 self.get_logger().info(text)
-        history, history_problem, kept = None, "", None
+        history: HistoryWriter | None = None
+        history_problem, kept = "", None
         if settings.history_file:
-            from bridge_modal.io.history import HistoryWriter, WindowHistory, read_history
+            from bridge_modal.io.history import WindowHistory, read_history
             try:
                 history = HistoryWriter(WindowHistory(settings.history_file, settings.bridge))
             except (BridgeModalError, OSError) as exc:
@@ -221,12 +188,13 @@ class MonitorWork(_NodeBase):
         with self._lock:
             self._settings = settings
             self._monitor = monitor
-            self._schedule = SolveSchedule(settings.max_rate)
+            self._schedule = SolveSchedule(settings.max_solve_rate_hz)
             self._duplicate = ""
 
     def _activate(self) -> None:
         # The recording first, so that a bad record_path fails before anything is running.
         # A managed node activated again records beside its earlier file (never over it).
+        assert self._settings is not None, "activated before configured"
         path = self._settings.record_path
         if path:
             if self._recordings:
@@ -248,39 +216,39 @@ class MonitorWork(_NodeBase):
             # Best effort hears both best-effort (sensor-data) and reliable publishers: a
             # traffic system that publishes positions as sensor data is heard too. Each layout
             # supersedes the last, so a layout lost in transit costs nothing lasting.
-            sub(JointState, "traffic/vehicle_positions", self._on_positions,
+            sub(JointState, POSITIONS, self._on_positions,
                 qos_profile_sensor_data),
             # The best-effort subscription below hears any announcer, so these two do not
             # complain (in rclpy's log) of a publisher they cannot match.
-            sub(DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
+            sub(DiagnosticArray, VEHICLE_PARAMETERS, self._on_parameters,
                 params_qos, event_callbacks=SubscriptionEventCallbacks(
                     incompatible_qos=lambda event: None)),
-            sub(DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
+            sub(DiagnosticArray, VEHICLE_PARAMETERS, self._on_parameters,
                 volatile_qos, event_callbacks=SubscriptionEventCallbacks(
                     incompatible_qos=lambda event: None)),
             # A best-effort announcer matches neither of the two above.
-            sub(DiagnosticArray, "traffic/vehicle_parameters", self._on_parameters,
+            sub(DiagnosticArray, VEHICLE_PARAMETERS, self._on_parameters,
                 qos_profile_sensor_data),
-            sub(Float64MultiArray, "modal/measured_frequencies", self._on_measured,
+            sub(Float64MultiArray, MEASURED, self._on_measured,
                 qos_profile_sensor_data),
-            sub(DiagnosticArray, "modal/identified_modes", self._on_identified,
+            sub(DiagnosticArray, IDENTIFIED, self._on_identified,
                 qos_profile_sensor_data),
             # The identifier latches its last windows: a monitor that starts late gets them
             # here (a window heard on both subscriptions is judged once).
-            sub(DiagnosticArray, "modal/identified_modes", self._on_identified,
+            sub(DiagnosticArray, IDENTIFIED, self._on_identified,
                 QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL),
                 event_callbacks=SubscriptionEventCallbacks(
                     incompatible_qos=lambda event: None)),
-            sub(Temperature, "environment/temperature", self._on_temperature,
+            sub(Temperature, TEMPERATURE, self._on_temperature,
                 qos_profile_sensor_data),
             srv(Trigger, "~/start_training", self._on_start_training),
             srv(Trigger, "~/stop_training", self._on_stop_training),
             srv(Trigger, "~/record_intervention", self._on_intervention)]
-        self._pub_pred = pub(Float64MultiArray, "modal/predicted_frequencies", 10,
-                             event_callbacks=self._incompatible("modal/predicted_frequencies"))
-        self._pub_diag = pub(DiagnosticArray, "/diagnostics", 10,
-                             event_callbacks=self._incompatible("/diagnostics"))
+        self._pub_pred = pub(Float64MultiArray, PREDICTED, 10,
+                             event_callbacks=self._incompatible(PREDICTED))
+        self._pub_diag = pub(DiagnosticArray, DIAGNOSTICS, 10,
+                             event_callbacks=self._incompatible(DIAGNOSTICS))
         # The heartbeat and the graph check run on wall time: aggregators mark a status stale
         # after 5 s without an update, whatever the time source.
         steady = SteadyClock(clock_type=ClockType.STEADY_TIME)
@@ -294,10 +262,10 @@ class MonitorWork(_NodeBase):
         self._thread.start()
         r = self.resolve_topic_name
         self.get_logger().info(
-            f"listening to {r('traffic/vehicle_positions')}, "
-            f"{r('traffic/vehicle_parameters')}, {r('modal/measured_frequencies')}, "
-            f"{r('modal/identified_modes')}, {r('environment/temperature')}; publishing "
-            f"{r('modal/predicted_frequencies')} and /diagnostics"
+            f"listening to {r(POSITIONS)}, "
+            f"{r(VEHICLE_PARAMETERS)}, {r(MEASURED)}, "
+            f"{r(IDENTIFIED)}, {r(TEMPERATURE)}; publishing "
+            f"{r(PREDICTED)} and /diagnostics"
             + (f"; recording to {self._recorder.path}" if self._recorder else ""))
 
     def _incompatible(self, topic: str) -> PublisherEventCallbacks:
@@ -338,11 +306,13 @@ class MonitorWork(_NodeBase):
     def _release(self) -> None:
         self._close_history()
         with self._lock:
-            self._settings = self._monitor = self._schedule = None
+            self._settings = None
+            for name in ("_monitor", "_schedule"):
+                self.__dict__.pop(name, None)
 
     # ---- parameters --------------------------------------------------------------------
     def _values(self, override: dict | None = None) -> dict:
-        vals = {}
+        vals: dict[str, Any] = {}
         for name, *_ in PARAMETERS:
             p = self.get_parameter(name)
             vals[name] = None if p.type_ == Parameter.Type.NOT_SET else p.value
@@ -373,7 +343,7 @@ class MonitorWork(_NodeBase):
             return SetParametersResult(successful=False, reason=str(exc))
         with self._lock:
             self._settings = new
-            self._schedule = SolveSchedule(new.max_rate)
+            self._schedule = SolveSchedule(new.max_solve_rate_hz)
             self._monitor.with_settings(new)
             if self._monitor.pending is not None:
                 self._schedule.arrived(time.monotonic(), periodic=False)
@@ -468,7 +438,8 @@ class MonitorWork(_NodeBase):
         """The statuses' hardware_id: the bridge_id parameter, else the node's full name
         (unique on the graph, so two monitors' statuses on the global /diagnostics stay
         apart)."""
-        return self._settings.bridge_id or self.get_fully_qualified_name()
+        bridge_id = self._settings.bridge_id if self._settings is not None else ""
+        return bridge_id or self.get_fully_qualified_name()
 
     def _on_intervention(self, request, response):
         # The node's clock (sim time under a replay) stamps the intervention.

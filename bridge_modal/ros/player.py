@@ -16,6 +16,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
 
 from bridge_modal.errors import BridgeModalError
@@ -47,7 +48,7 @@ class Player:
         if not msgs:
             raise BridgeModalError(f"replay --publish: no messages to play in {path!r}")
         self.messages: list[BagMessage] = msgs
-        self._publishers = {}
+        self._publishers: dict[str, Publisher] = {}
         for m in msgs:
             if m.topic not in self._publishers:
                 self._publishers[m.topic] = node.create_publisher(

@@ -21,6 +21,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Imu, JointState, Temperature
 from std_msgs.msg import Float64MultiArray
 
+from bridge_modal.interface import DIAGNOSTICS
 from bridge_modal.io.bag import TOPICS, BagWriter, QoS
 
 #: Message classes of the types the project records and plays (``io/schemas.py: TYPES``).
@@ -65,7 +66,7 @@ class Recorder:
         self._clock = node.get_clock()
         # /diagnostics is global: on a graph with two bridges it carries both monitors'
         # statuses. Only this node's own (its hardware_id, its name before ": ") are recorded.
-        self._diagnostics = node.resolve_topic_name("/diagnostics")
+        self._diagnostics = node.resolve_topic_name(DIAGNOSTICS)
         self._own = hardware_id or node.get_fully_qualified_name()
         self._own_name = node.get_name() + ": "
         self._writer = BagWriter(path, metadata={"bridge_modal": {
@@ -96,9 +97,10 @@ class Recorder:
         if self.failed:
             return
         if topic == self._diagnostics:
-            data = self._own_statuses(data)
-            if data is None:
+            own = self._own_statuses(data)
+            if own is None:
                 return
+            data = own
         try:
             # Log time on the node's clock: simulated time under use_sim_time, so a bag
             # recorded from a replay has the replay's timeline, not the wall clock's.

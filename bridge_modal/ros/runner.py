@@ -17,6 +17,7 @@ from typing import Callable, Sequence
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from bridge_modal.errors import BridgeModalError
@@ -51,7 +52,7 @@ def warn_undeclared(node) -> list[str]:
     return extra
 
 
-def run_node(name: str, make_node: Callable[[], object], argv: Sequence[str] | None = None,
+def run_node(name: str, make_node: Callable[[], Node], argv: Sequence[str] | None = None,
              help_text: str = "") -> int:
     """Run the node ``make_node()`` until a stop signal; 0 then, 1 with one line on stderr
     when the node refuses its parameters (``BridgeModalError`` or ``ParameterException``).
@@ -74,7 +75,7 @@ def run_node(name: str, make_node: Callable[[], object], argv: Sequence[str] | N
         stopped.append(signum)
 
     previous = {s: signal.signal(s, stop) for s in STOP_SIGNALS}
-    node = None
+    node: Node | None = None
     try:
         try:
             rclpy.init(args=args,

@@ -75,7 +75,8 @@ class TemperatureModel:
             t = number("temperature", value)
             return cls(mean_c=t, reference_c=t)
         check_keys(value, cls.KEYS, (), "temperature")
-        kw = {k: number(f"temperature: {k}", v) for k, v in value.items() if k != "series"}
+        kw: dict[str, Any] = {k: number(f"temperature: {k}", v) for k, v in value.items()
+                              if k != "series"}
         for k in ("alpha_per_c", "freezing_alpha_per_c"):
             if abs(kw.get(k, 0.0)) > MAX_ALPHA_PER_C:
                 raise BridgeModalError(f"temperature: {k}: |{kw[k]:g}| per °C is beyond "
@@ -91,16 +92,16 @@ class TemperatureModel:
             if not isinstance(s, Mapping) or set(s) != {"t_s", "temperature_c"}:
                 raise BridgeModalError("temperature: series: expected {t_s: [...], "
                                        f"temperature_c: [...]}}, got {s!r}")
-            t = [number(f"temperature: series: t_s[{i}]", x) for i, x in enumerate(s["t_s"])]
-            c = [number(f"temperature: series: temperature_c[{i}]", x)
-                 for i, x in enumerate(s["temperature_c"])]
-            if len(t) != len(c) or not t:
+            ts = [number(f"temperature: series: t_s[{i}]", x) for i, x in enumerate(s["t_s"])]
+            cs = [number(f"temperature: series: temperature_c[{i}]", x)
+                  for i, x in enumerate(s["temperature_c"])]
+            if len(ts) != len(cs) or not ts:
                 raise BridgeModalError("temperature: series: t_s and temperature_c must have "
-                                       f"the same non-zero length, got {len(t)} and {len(c)}")
-            if any(b <= a for a, b in zip(t, t[1:])):
+                                       f"the same non-zero length, got {len(ts)} and {len(cs)}")
+            if any(b <= a for a, b in zip(ts, ts[1:])):
                 raise BridgeModalError("temperature: series: t_s must increase, got "
                                        f"{s['t_s']!r}")
-            kw["series_t_s"], kw["series_c"] = tuple(t), tuple(c)
+            kw["series_t_s"], kw["series_c"] = tuple(ts), tuple(cs)
         model = cls(**kw)
         scale = model.stiffness_scale(model.temperature_c(np.array([0.0])))
         if not scale[0] > 0:

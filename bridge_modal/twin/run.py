@@ -180,8 +180,8 @@ def _vehicle(where: str, data: Any, classes: Mapping[str, Mapping[str, float]]) 
         raise BridgeModalError(f"{where}: {exc}") from None
     speed = number(f"{where}: speed_m_s", data["speed_m_s"], low=-MAX_SPEED_M_S,
                    high=MAX_SPEED_M_S)
-    damp = tuple(number(f"{where}: {k}", data.get(k, 0.0), low=0.0) for k in VEHICLE_EXTRA_KEYS)
-    return TwinVehicle(v, speed, damp, cls or "")
+    d1, d2 = (number(f"{where}: {k}", data.get(k, 0.0), low=0.0) for k in VEHICLE_EXTRA_KEYS)
+    return TwinVehicle(v, speed, (d1, d2), cls or "")
 
 
 def _is_negative(value: Any) -> bool:

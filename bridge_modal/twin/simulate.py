@@ -203,11 +203,11 @@ def simulate(run: TwinRun, *, kernel: str = "auto",
     out_acc += na * math.sqrt(fs / 2.0) * noise[0]
     out_defl += nd * math.sqrt(fs / 2.0) * noise[1]
     t_out = np.arange(n_out) / fs
-    rows = np.arange(n_out) * sub
+    picked = np.arange(n_out) * sub
     return TwinResponse(
         t_s=t_out, sensor_names=tuple(s.name for s in run.sensors), sensor_x_m=sx,
-        acceleration_m_s2=out_acc, deflection_m=out_defl, temperature_c=temp[rows],
-        stiffness_scale=scale[rows], damage_loss=dmg[rows], energy_j=out_e,
+        acceleration_m_s2=out_acc, deflection_m=out_defl, temperature_c=temp[picked],
+        stiffness_scale=scale[picked], damage_loss=dmg[picked], energy_j=out_e,
         vehicles=run.vehicles, bare_frequencies_hz=deck.omega_rad_s / (2 * math.pi),
         time_step_s=dt, element_length_m=deck.element_length_m,
         kernel="compiled" if use_c else "numpy")

@@ -111,7 +111,7 @@ def truth(run, f_max_hz: float = 20.0, visible: float = 0.15) -> Truth:
         bridge_hz += list(loaded.frequencies_hz)
     peak = np.max(np.abs(shapes), axis=0)
     keep = [k for k in range(len(bare.modes)) if freqs[k] <= f_max_hz and peak[k] >= visible]
-    veh = set()
+    veh: set[float] = set()
     for name in CLASSES:
         veh.update(float(w) / (2 * math.pi)          # rad/s → Hz
                    for w in rigid_ground_frequencies(_vehicle(run.classes[name])))

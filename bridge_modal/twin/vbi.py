@@ -37,13 +37,14 @@ from __future__ import annotations
 
 import ctypes
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import scipy.linalg
 
+from bridge_modal.core import native
 from bridge_modal.core.vehicle import vehicle_matrices
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.twin.deck import DeckModes
@@ -307,23 +308,15 @@ class _Sys(ctypes.Structure):
 ABI_VERSION = 1
 
 
-def _load_kernel():
-    if os.environ.get("BRIDGE_MODAL_KERNEL", "").lower() == "numpy":
-        return None
-    here = Path(__file__).resolve().parent
-    for lib in sorted(here.glob("_vbikernel*.so")) + sorted(here.glob("_vbikernel*.pyd")):
-        try:
-            dll = ctypes.CDLL(str(lib))
-        except OSError:
-            continue
-        if dll.vbi_abi_version() != ABI_VERSION:
-            continue
-        fn = dll.vbi_steps
-        fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.POINTER(_Sys), ctypes.c_int64, ctypes.c_void_p, ctypes.c_void_p,
-                       ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
-        return fn
-    return None
+def _load_kernel() -> Callable[..., int] | None:
+    """``vbi_steps`` of the compiled step loop (``_vbikernel.c``, built by ``setup.py``), or
+    None: the numpy path (see ``core/native.py``)."""
+    fns = native.load(native.library_path(Path(__file__).resolve().parent, "_vbikernel"),
+                      "vbi_abi_version", ABI_VERSION, {
+                          "steps": ("vbi_steps", ctypes.c_int,
+                                    [ctypes.POINTER(_Sys), ctypes.c_int64] +
+                                    [ctypes.c_void_p] * 6)})
+    return None if fns is None else fns["steps"]
 
 
 _KERNEL = _load_kernel()
@@ -364,10 +357,12 @@ class CompiledSteps:
     def __call__(self, Q, scale, dmg, acc, defl, energy) -> None:
         """Advance by ``len(Q)`` steps, as :func:`steps_numpy`."""
         arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (Q, scale, dmg)]
+        assert _KERNEL is not None          # (a _Compiled is made only when it is loaded)
         rc = _KERNEL(ctypes.byref(self._s), ctypes.c_int64(Q.shape[0]),
                      *[a.ctypes.data for a in arrays], acc.ctypes.data, defl.ctypes.data,
                      energy.ctypes.data)
         if rc != 0:
             raise BridgeModalError(f"twin: the coupled system lost positive definiteness at "
-                                   f"step {self._s.n + 1} (code {rc}): a stiffness went negative")
+                                   f"step {self._s.n + 1} ({native.explain(rc)}): a stiffness "
+                                   "went negative")
         self.st.n = int(self._s.n)

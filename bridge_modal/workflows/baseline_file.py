@@ -18,7 +18,9 @@ import math
 import os
 import time
 from pathlib import Path
-from typing import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.monitoring.baseline import Baseline, baseline_from_dict
@@ -130,12 +132,13 @@ class BaselineStore:
                     continue
         return rows
 
-    def append_training(self, end_s: float, frequency_hz: Sequence[float],
+    def append_training(self, end_s: float, frequency_hz: ArrayLike,
                         temperature_c: float) -> None:
         """Append one training window and flush it to disk (OSError propagates)."""
         def num(v):
             return None if not math.isfinite(v) else float(v)
-        line = json.dumps({"t_s": float(end_s), "frequency_hz": [num(v) for v in frequency_hz],
+        line = json.dumps({"t_s": float(end_s),
+                           "frequency_hz": [num(v) for v in np.ravel(frequency_hz)],
                            "temperature_c": num(float(temperature_c))})
         self.training_path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.training_path, "a", encoding="utf-8") as fh:

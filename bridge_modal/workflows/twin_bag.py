@@ -29,6 +29,7 @@ from typing import Callable
 
 import numpy as np
 
+from bridge_modal import interface
 from bridge_modal.io.bag import PARAMETERS_QOS, QoS, BagWriter
 from bridge_modal.levels import Level
 from bridge_modal.twin.run import TwinRun
@@ -45,8 +46,8 @@ TEMPERATURE = "sensor_msgs/msg/Temperature"
 
 
 def imu_topic(name: str) -> str:
-    """The topic of accelerometer ``name``."""
-    return f"/sensors/{name}/imu"
+    """The topic of accelerometer ``name`` (absolute, as recorded)."""
+    return "/" + interface.imu_topic(name)
 
 
 def _stamp(t_ns: int) -> dict:
@@ -132,9 +133,9 @@ def write_twin_bag(path: str | os.PathLike, run: TwinRun, resp: TwinResponse, *,
         topics = [imu_topic(s) for s in resp.sensor_names]
         for topic in topics:
             w.add_topic(topic, IMU, SENSOR_QOS)
-        w.add_topic("/environment/temperature", TEMPERATURE, QoS())
-        w.add_topic("/traffic/vehicle_positions", "sensor_msgs/msg/JointState", QoS())
-        w.add_topic("/traffic/vehicle_parameters", "diagnostic_msgs/msg/DiagnosticArray",
+        w.add_topic("/" + interface.TEMPERATURE, TEMPERATURE, QoS())
+        w.add_topic("/" + interface.POSITIONS, "sensor_msgs/msg/JointState", QoS())
+        w.add_topic("/" + interface.VEHICLE_PARAMETERS, "diagnostic_msgs/msg/DiagnosticArray",
                     PARAMETERS_QOS)
         templates = [_ImuTemplate(w, s, var) for s in resp.sensor_names]
         acc = resp.acceleration_m_s2 + g
@@ -155,21 +156,21 @@ def write_twin_bag(path: str | os.PathLike, run: TwinRun, resp: TwinResponse, *,
                                        "hardware_id": "bridge_modal-twin",
                                        "values": [{"key": key, "value": repr(float(val))}
                                                   for key, val in tv.vehicle.parameters().items()]})
-                    w.write("/traffic/vehicle_parameters",
+                    w.write("/" + interface.VEHICLE_PARAMETERS,
                             {"header": {"stamp": _stamp(ti), "frame_id": ""}, "status": status},
                             ti)
-                w.write("/traffic/vehicle_positions", {
+                w.write("/" + interface.POSITIONS, {
                     "header": {"stamp": _stamp(ti), "frame_id": "deck"},
                     "name": [resp.vehicles[j].id for j in on],
                     "position": [float(x[j]) for j in on],
                     "velocity": [float(resp.vehicles[j].speed_m_s) for j in on],
                     "effort": []}, ti)
             if i % every_temp == 0:
-                w.write("/environment/temperature", {
+                w.write("/" + interface.TEMPERATURE, {
                     "header": {"stamp": _stamp(ti), "frame_id": "deck"},
                     "temperature": float(resp.temperature_c[i]), "variance": 0.0}, ti)
-            for j in range(k):
-                w.write_cdr(topics[j], templates[j].message(ti, float(acc[i, j])), ti)
+            for c in range(k):
+                w.write_cdr(topics[c], templates[c].message(ti, float(acc[i, c])), ti)
             if progress is not None and (i % 2000 == 0 or i == n - 1):
                 progress(i + 1, n)
         return w.message_count

@@ -25,7 +25,7 @@ import re
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -247,9 +247,10 @@ def load_windows(paths: Sequence[str | os.PathLike], settings=None, **csv_option
                        ", ".join(x.source for x in tables))
 
 
-def write_table(path: str | os.PathLike, table: WindowTable, extra: dict[str, Sequence] = {}
-                ) -> None:
+def write_table(path: str | os.PathLike, table: WindowTable,
+                extra: Mapping[str, Sequence] | None = None) -> None:
     """Write a tracked CSV (plus ``extra`` columns), refusing an existing file."""
+    extra = {} if extra is None else extra
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     try:

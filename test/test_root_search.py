@@ -281,7 +281,7 @@ def test_the_kernel_mode_set_equals_the_uncondensed_solution(name):
 def test_the_kernel_mode_set_refuses_points_out_of_order():
     cs = CountingSystem(build_layout(SCENARIOS["mixed"]))
     om = solve(SCENARIOS["mixed"], modes=2).omegas_rad_s
-    with pytest.raises(RuntimeError, match="code -3"):
+    with pytest.raises(RuntimeError, match=r"sample points not in ascending order \(rc -3\)"):
         cs.mode_set(om, np.ones((2, cs.n_unknowns)), np.array([0.0, 5.0, 4.0]))
 
 

@@ -508,43 +508,36 @@ class CountingSystem:
         if _kernel().index(*args, None, None) != 0:
             return False
         ng, M, s, n_se, n_ve, n_pad = (int(v) for v in sz[:6])
-        sizes_i = [ns, nn, nn, nn, ng] + [nn * M] * 4 + [n_se] * 8 + [n_ve] * 8 \
-            + [nv * 4 * M] * 2 + [nv, n_pad]
-        sizes_f = [nn * M] * 2 + [n_se, n_ve, nv * 4 * M]
-        ib = np.empty(sum(sizes_i), dtype=np.int64)
-        fb = np.empty(sum(sizes_f))
+        ints, floats = _index_fields(ns, nn, ng, M, n_se, n_ve, nv, n_pad)
+        ib = np.empty(sum(n for _, n in ints), dtype=np.int64)
+        fb = np.empty(sum(n for _, n in floats))
         if _kernel().index(*args, _addr(ib), _addr(fb)) != 0:
             return False
-        cut_i = np.cumsum([0] + sizes_i)
-        cut_f = np.cumsum([0] + sizes_f)
-        ii = [ib[a:b] for a, b in zip(cut_i[:-1], cut_i[1:])]
-        ff = [fb[a:b] for a, b in zip(cut_f[:-1], cut_f[1:])]
-        kind, group, w_local, t_local, fill = ii[:5]
-        Wn, Wl, Tn, Tl = (a.reshape(nn, M) for a in ii[5:9])
-        Wf, Tf = (a.reshape(nn, M) for a in ff[:2])
-        self._sec_kind = kind
+        i, f = _fields(ib, ints), _fields(fb, floats)
+        Wn, Wl, Tn, Tl = (i[k].reshape(nn, M) for k in ("Wn", "Wl", "Tn", "Tl"))
+        Wf, Tf = (f[k].reshape(nn, M) for k in ("Wf", "Tf"))
+        self._sec_kind = i["sec_kind"]
         self.short_sections = int(sz[7])
         self.n_groups, self.block_size, self.max_group_size = ng, s, s
         self.n_unknowns = int(sz[6])
-        self._group, self._w_local, self._t_local = group, w_local, t_local
+        self._group, self._w_local, self._t_local = i["group"], i["w_local"], i["t_local"]
         self._w_terms, self._t_terms = (Wn, Wl, Wf), (Tn, Tl, Tf)
+        fill = i["fill"]
         self._group_sizes = fill
         self._stride = ng * s * s + max(ng - 1, 0) * s * s
-        self._cond_index = (np.concatenate([[0], np.cumsum(fill)[:-1]]), group)
-        se_id, se_comp, se_g, se_a, se_b, se_same, se_flat, se_flat0 = ii[9:17]
-        self._sec_id, self._sec_comp, self._sec_flat = se_id, se_comp, se_flat
-        self._sec_where = [se_g, se_a, se_b, se_same]
-        self._sec_scale, self._sec_flat0 = ff[2], se_flat0
-        self._pad_flat = ii[-1]
+        self._cond_index = (np.concatenate([[0], np.cumsum(fill)[:-1]]), i["group"])
+        self._sec_id, self._sec_comp, self._sec_flat = i["se_id"], i["se_comp"], i["se_flat"]
+        self._sec_where = [i["se_g"], i["se_a"], i["se_b"], i["se_same"]]
+        self._sec_scale, self._sec_flat0 = f["se_scale"], i["se_flat0"]
+        self._pad_flat = i["pad"]
         if nv:
-            ve_id, ve_comp, ve_g, ve_a, ve_b, ve_same, ve_flat, ve_flat0 = ii[17:25]
-            self._veh_id, self._veh_comp, self._veh_flat = ve_id, ve_comp, ve_flat
-            self._veh_where = [ve_g, ve_a, ve_b, ve_same]
-            self._veh_scale, self._veh_flat0 = ff[3], ve_flat0
+            self._veh_id, self._veh_comp, self._veh_flat = i["ve_id"], i["ve_comp"], i["ve_flat"]
+            self._veh_where = [i["ve_g"], i["ve_a"], i["ve_b"], i["ve_same"]]
+            self._veh_scale, self._veh_flat0 = f["ve_scale"], i["ve_flat0"]
             shape = (nv, 2, 2 * M)
-            self._wheel_terms = (ii[25].reshape(shape), ii[26].reshape(shape),
-                                 ff[4].reshape(shape))
-            self._host_group = ii[27]
+            self._wheel_terms = (i["wt_g"].reshape(shape), i["wt_l"].reshape(shape),
+                                 f["wt_f"].reshape(shape))
+            self._host_group = i["host"]
         return True
 
     def _vehicle_classes(self, layout: Layout) -> None:
@@ -889,6 +882,34 @@ def sample_shapes(beta: np.ndarray, L: np.ndarray, ends: np.ndarray, at: np.ndar
     rc = _KERNEL.sample(nm, nh, _addr(beta), _addr(L), _addr(ends), xs.size,
                         _addr(at), _addr(xs), _addr(out))
     native.check(rc, "shape sampling")
+    return out
+
+
+def _index_fields(ns: int, nn: int, ng: int, M: int, n_se: int, n_ve: int, nv: int,
+                  n_pad: int) -> tuple[list[tuple[str, int]], list[tuple[str, int]]]:
+    """The integer and float outputs of ``ww_index_maps``, (name, length) in the order the
+    kernel writes them (``_wwkernel.c``): the sections' kinds, the node groups and local
+    indices, the fill per group, the condensed deflection and slope terms, the section and
+    vehicle entries (element, component, group, row, column, same-group, flat index, first
+    flat index), the wheel terms, each vehicle's host group, the padding."""
+    entries = ("id", "comp", "g", "a", "b", "same", "flat", "flat0")
+    ints = ([("sec_kind", ns), ("group", nn), ("w_local", nn), ("t_local", nn), ("fill", ng)]
+            + [(k, nn * M) for k in ("Wn", "Wl", "Tn", "Tl")]
+            + [(f"se_{k}", n_se) for k in entries] + [(f"ve_{k}", n_ve) for k in entries]
+            + [("wt_g", nv * 4 * M), ("wt_l", nv * 4 * M), ("host", nv), ("pad", n_pad)])
+    floats = [("Wf", nn * M), ("Tf", nn * M), ("se_scale", n_se), ("ve_scale", n_ve),
+              ("wt_f", nv * 4 * M)]
+    return ints, floats
+
+
+def _fields(buf: np.ndarray, fields: list[tuple[str, int]]) -> dict[str, np.ndarray]:
+    """``buf`` cut into the named consecutive ``fields`` ((name, length) each)."""
+    out: dict[str, np.ndarray] = {}
+    at = 0
+    for name, n in fields:
+        out[name] = buf[at:at + n]
+        at += n
+    assert at == buf.size, "the kernel's output layout and _index_fields disagree"
     return out
 
 

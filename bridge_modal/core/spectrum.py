@@ -182,60 +182,28 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         raise ValueError("give exactly one of n_modes, omega_max and windows")
     avoid_arr = None if avoid is None else np.sort(np.asarray(avoid, dtype=float))
     problems: list[str] = []
-
-    # ---- 1. bracket -----------------------------------------------------------------------
     guess_arr = np.unique(np.asarray(guesses, dtype=float)) if guesses is not None else None
     if guess_arr is not None:
         guess_arr = guess_arr[np.isfinite(guess_arr) & (guess_arr > 0)]
         if guess_arr.size == 0:
             guess_arr = None
+
+    # ---- 1. bracket: by request -----------------------------------------------------------
     win: np.ndarray | None = None
     if windows is not None:
         win = np.array(sorted((float(a), float(b)) for a, b in windows)).reshape(-1, 2)
-        between = np.zeros(0)
-        if guess_arr is not None:
-            g = guess_arr[np.any((guess_arr[:, None] > win[None, :, 0])
-                                 & (guess_arr[:, None] < win[None, :, 1]), axis=1)]
-            if g.size > 1:
-                between = np.sqrt(g[:-1] * g[1:])
+        between = _between_guesses(win, guess_arr)
         if isolate is not None:
             return _windows_compiled(evaluate, isolate, win, between, guess_arr, avoid_arr)
-    pts = _Points(evaluate, avoid_arr)
-    if win is not None:
-        pts.add(between, exact=win.ravel())       # the proof needs J exactly at the ends
-        inside = sum(int(pts.j[pts.w == b][0] - pts.j[pts.w == a][0]) for a, b in win)
-        if inside > MAX_ROOTS:
-            raise BridgeModalError(f"windows_hz: they hold {inside} modes; at most "
-                                   f"{MAX_ROOTS} in one solve")
-        top_w = float(win[-1, 1])
+        pts = _Points(evaluate, avoid_arr)
+        top_w = _bracket_windows(pts, win, between)
     elif omega_max is not None:
-        pts.add(np.array([omega_max]))
-        if pts.j[-1] > MAX_ROOTS:
-            raise BridgeModalError(f"max_frequency_hz: {omega_max / (2 * np.pi):.6g} Hz "
-                                   f"holds {int(pts.j[-1])} modes; at most {MAX_ROOTS} in one "
-                                   "solve")
-        if guess_arr is not None:
-            g = guess_arr[guess_arr < omega_max]
-            if g.size:
-                pts.add(np.concatenate([[g[0] * 0.8], np.sqrt(g[:-1] * g[1:])]))
-        elif isolate is None:            # (the compiled isolation splits [0, ω_max] itself)
-            pts.add(_grid(omega_max, max(8, 2 * int(pts.j[-1]))))
-        top_w = omega_max
+        pts = _Points(evaluate, avoid_arr)
+        top_w = _bracket_below(pts, omega_max, guess_arr, grid=isolate is None)
     else:
         assert n_modes is not None
-        if guess_arr is not None:
-            g = guess_arr
-            pts.add(np.concatenate([[g[0] * 0.8], np.sqrt(g[:-1] * g[1:]), [g[-1] * 1.02]]))
-        while pts.j[-1] < n_modes:
-            base = max(pts.w[-1], omega_scale)
-            pts.add(base * 2.0 ** np.arange(1, 7))
-            if pts.w[-1] > 1e12 * omega_scale:
-                raise RuntimeError("count does not grow: no roots found")
-        top_w = pts.w[np.argmax(pts.j >= n_modes)]
-        if guess_arr is None and isolate is None:
-            # (The compiled isolation splits a bracket into as many pieces as it holds roots,
-            # one evaluation at a time: the doubling points are start enough for it.)
-            pts.add(_grid(top_w, max(8, 2 * n_modes)))
+        pts = _Points(evaluate, avoid_arr)
+        top_w = _bracket_lowest(pts, n_modes, omega_scale, guess_arr, grid=isolate is None)
 
     def wanted(jlo: np.ndarray) -> np.ndarray:
         return jlo < n_modes if n_modes is not None else np.ones(jlo.shape, bool)
@@ -249,8 +217,86 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
     if isolate is not None:
         return _isolate_compiled(pts, isolate, n_modes, win, omega_max, top_w, guess_arr,
                                  wanted, in_scope)
+    # ---- 2. isolate, 3. polish, the proof: here, batched on ``evaluate`` -------------------
+    _isolate(pts, wanted, in_scope, max_rounds, problems)
+    lo, hi = pts.w[:-1], pts.w[1:]
+    jlo, jhi = pts.j[:-1], pts.j[1:]
+    active = wanted(jlo) & in_scope(lo, hi) & (jhi - jlo > 0)
+    omegas, mult = _polish_brackets(pts, active, guess_arr, rel_tol, problems)
+    if win is not None or omega_max is not None:
+        limit, count = _proved_limit(pts, win, omega_max)
+    elif active.any():
+        last = np.flatnonzero(active)[-1]
+        limit, count = float(hi[last]), int(jhi[last])
+    else:
+        limit, count = float(top_w), int(pts.j[np.searchsorted(pts.w, top_w)])
+    return _result(pts, omegas, mult, limit, count, problems, pts.non_monotone)
 
-    # ---- 2. isolate -----------------------------------------------------------------------
+
+def _between_guesses(win: np.ndarray, guess_arr: np.ndarray | None) -> np.ndarray:
+    """Bracketing points between consecutive warm-start guesses inside the windows (rad/s):
+    their geometric means."""
+    if guess_arr is None:
+        return np.zeros(0)
+    g = guess_arr[np.any((guess_arr[:, None] > win[None, :, 0])
+                         & (guess_arr[:, None] < win[None, :, 1]), axis=1)]
+    return np.sqrt(g[:-1] * g[1:]) if g.size > 1 else np.zeros(0)
+
+
+def _bracket_windows(pts: _Points, win: np.ndarray, between: np.ndarray) -> float:
+    """Stage 1 for windows: J exactly at every window's ends (the proof needs them) and at
+    ``between``; the top of the search (rad/s)."""
+    pts.add(between, exact=win.ravel())
+    inside = sum(int(pts.j[pts.w == b][0] - pts.j[pts.w == a][0]) for a, b in win)
+    if inside > MAX_ROOTS:
+        raise BridgeModalError(f"windows_hz: they hold {inside} modes; at most "
+                               f"{MAX_ROOTS} in one solve")
+    return float(win[-1, 1])
+
+
+def _bracket_below(pts: _Points, omega_max: float, guess_arr: np.ndarray | None,
+                   grid: bool) -> float:
+    """Stage 1 up to ``omega_max`` (rad/s): J there, then points between the warm-start
+    guesses below it, or (``grid``: no compiled isolation, which splits [0, ω_max] itself) a
+    grid twice as fine as the roots; the top of the search (rad/s)."""
+    pts.add(np.array([omega_max]))
+    if pts.j[-1] > MAX_ROOTS:
+        raise BridgeModalError(f"max_frequency_hz: {omega_max / (2 * np.pi):.6g} Hz "
+                               f"holds {int(pts.j[-1])} modes; at most {MAX_ROOTS} in one "
+                               "solve")
+    if guess_arr is not None:
+        g = guess_arr[guess_arr < omega_max]
+        if g.size:
+            pts.add(np.concatenate([[g[0] * 0.8], np.sqrt(g[:-1] * g[1:])]))
+    elif grid:
+        pts.add(_grid(omega_max, max(8, 2 * int(pts.j[-1]))))
+    return omega_max
+
+
+def _bracket_lowest(pts: _Points, n_modes: int, omega_scale: float,
+                    guess_arr: np.ndarray | None, grid: bool) -> float:
+    """Stage 1 for the ``n_modes`` lowest roots: around the warm-start guesses, then doubling
+    from ``omega_scale`` (rad/s) until the count holds them, and (``grid``, cold) a grid below
+    that; the top of the search (rad/s)."""
+    if guess_arr is not None:
+        g = guess_arr
+        pts.add(np.concatenate([[g[0] * 0.8], np.sqrt(g[:-1] * g[1:]), [g[-1] * 1.02]]))
+    while pts.j[-1] < n_modes:
+        base = max(pts.w[-1], omega_scale)
+        pts.add(base * 2.0 ** np.arange(1, 7))
+        if pts.w[-1] > 1e12 * omega_scale:
+            raise RuntimeError("count does not grow: no roots found")
+    top_w = float(pts.w[np.argmax(pts.j >= n_modes)])
+    if guess_arr is None and grid:
+        # (The compiled isolation splits a bracket into as many pieces as it holds roots, one
+        # evaluation at a time: the doubling points are start enough for it.)
+        pts.add(_grid(top_w, max(8, 2 * n_modes)))
+    return top_w
+
+
+def _isolate(pts: _Points, wanted, in_scope, max_rounds: int, problems: list[str]) -> None:
+    """Stage 2: multisect every wanted bracket that holds several roots (or starts at 0)
+    until each holds one, or a repeated root narrower than MULTIPLE_ROOT_TOLERANCE."""
     rounds = 0
     while True:
         lo, hi = pts.w[:-1], pts.w[1:]
@@ -261,23 +307,26 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         at_zero = active & (lo == 0.0)
         need = multi | at_zero
         if not need.any():
-            break
+            return
         rounds += 1
         if rounds > max_rounds:
             problems.append("isolation stopped at the round limit")
-            break
+            return
         # Multisection: k interior points per bracket in one batch shrink it k+1-fold per
         # round; a round costs about the same whatever the batch size.
         k = np.minimum(4 * np.maximum(jump[need], 1) + 3, 15)
-        new = [np.linspace(l, h, kk + 2)[1:-1] for l, h, kk in zip(lo[need], hi[need], k)]
+        new = [np.linspace(a, b, kk + 2)[1:-1] for a, b, kk in zip(lo[need], hi[need], k)]
         # Refinement must be free to approach a pole: vehicle modes cluster right next to it.
         pts.add(np.concatenate(new), keep_off_poles=False)
 
-    # ---- 3. polish ------------------------------------------------------------------------
+
+def _polish_brackets(pts: _Points, active: np.ndarray, guess_arr: np.ndarray | None,
+                     rel_tol: float, problems: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Stage 3: each single root polished in its bracket (a repeated one is the middle of its
+    tiny bracket); (roots rad/s ascending, each listed as often as its multiplicity; the
+    multiplicities)."""
     lo, hi = pts.w[:-1], pts.w[1:]
-    jlo, jhi = pts.j[:-1], pts.j[1:]
-    jump = jhi - jlo
-    active = wanted(jlo) & in_scope(lo, hi) & (jump > 0)
+    jump = pts.j[1:] - pts.j[:-1]
     roots: list[tuple[float, int]] = []
     singles = np.flatnonzero(active & (jump == 1))
     for k in np.flatnonzero(active & (jump >= 2)):
@@ -290,7 +339,7 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
             inside = (cand > lo[singles]) & (cand < hi[singles])
             guess_for = np.where(inside, cand, np.nan)
         polished, failed = _polish(pts, singles, guess_for, rel_tol)
-        for k, w in zip(singles, polished):
+        for w in polished:
             roots.append((float(w), 1))
         if failed:
             problems.append(f"{failed} root(s) were finished by bisection on the count (F had "
@@ -298,15 +347,7 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
     roots.sort()
     omegas = np.array([w for w, m in roots for _ in range(m)])
     mult = np.array([m for w, m in roots for _ in range(m)], dtype=np.int64)
-    # ---- proof ------------------------------------------------------------------------------
-    if win is not None or omega_max is not None:
-        limit, count = _proved_limit(pts, win, omega_max)
-    elif active.any():
-        last = np.flatnonzero(active)[-1]
-        limit, count = float(hi[last]), int(jhi[last])
-    else:
-        limit, count = float(top_w), int(pts.j[np.searchsorted(pts.w, top_w)])
-    return _result(pts, omegas, mult, limit, count, problems, pts.non_monotone)
+    return omegas, mult
 
 
 def _result(pts: _Points, omegas: np.ndarray, mult: np.ndarray, limit: float, count: int,

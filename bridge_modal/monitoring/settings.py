@@ -7,6 +7,7 @@ import copy
 import math
 import numbers
 from dataclasses import replace
+from functools import partial
 from typing import Any, Iterable, Mapping, Sequence
 
 
@@ -38,6 +39,47 @@ def bridge_fingerprint(bridge: Bridge) -> dict:
             "mass_per_length": [float(v) for v in bridge.mass_per_length]}
 
 
+def _number(values: Mapping[str, object], name: str) -> float:
+    """Parameter ``name``, a number within its RANGES entry, or BridgeModalError."""
+    v = values[name]
+    lo, hi, strict = RANGES[name]
+    if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) \
+            or (v <= lo if strict else v < lo) or v > hi:
+        raise BridgeModalError(f"{name}: must be in {'(' if strict else '['}{lo:g}, "
+                               f"{hi:g}], got {v!r}")
+    return float(v)
+
+
+def _whole(values: Mapping[str, object], name: str) -> int:
+    """Parameter ``name``, an integer, or BridgeModalError."""
+    v = values[name]
+    if not isinstance(v, int) or isinstance(v, bool):
+        raise BridgeModalError(f"{name}: expected int, got {v!r}")
+    return v
+
+
+def _text(values: Mapping[str, object], name: str) -> str:
+    """Parameter ``name``, a string, or BridgeModalError."""
+    v = values[name]
+    if not isinstance(v, str):
+        raise BridgeModalError(f"{name}: expected str, got {v!r}")
+    return v
+
+
+def _floats(values: Mapping[str, object], name: str) -> tuple[float, ...]:
+    """Parameter ``name``, one number or a list of them, or BridgeModalError."""
+    v = values.get(name)
+    if v is None:
+        raise BridgeModalError(f"{name}: parameter not set")
+    if isinstance(v, numbers.Real) and not isinstance(v, bool):
+        return (float(v),)
+    items = list(v) if isinstance(v, Iterable) and not isinstance(v, (str, bytes)) else None
+    if items is None or not all(isinstance(x, numbers.Real) and not isinstance(x, bool)
+                                for x in items):
+        raise BridgeModalError(f"{name}: expected numbers, got {v!r}")
+    return tuple(float(x) for x in items)
+
+
 class MonitorSettings:
     """Validated monitor parameters (the node's ROS parameters, or a node config file read
     for an offline replay) and what is built from them; raises BridgeModalError naming the
@@ -65,44 +107,10 @@ class MonitorSettings:
         # ``bases``: folders of the config or params files the values came from, where a
         # relative file parameter is also looked for (``io.paths.resolve_file``).
         values = {**DEFAULTS, **values}
-
-        def num(name: str) -> float:
-            v = values[name]
-            lo, hi, strict = RANGES[name]
-            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) \
-                    or (v <= lo if strict else v < lo) or v > hi:
-                raise BridgeModalError(f"{name}: must be in {'(' if strict else '['}{lo:g}, "
-                                       f"{hi:g}], got {v!r}")
-            return float(v)
-
-        def whole(name: str) -> int:
-            v = values[name]
-            if not isinstance(v, int) or isinstance(v, bool):
-                raise BridgeModalError(f"{name}: expected int, got {v!r}")
-            return v
-
-        def text(name: str) -> str:
-            v = values[name]
-            if not isinstance(v, str):
-                raise BridgeModalError(f"{name}: expected str, got {v!r}")
-            return v
-
-        def floats(name: str) -> tuple[float, ...]:
-            v = values.get(name)
-            if v is None:
-                raise BridgeModalError(f"{name}: parameter not set")
-            if isinstance(v, numbers.Real) and not isinstance(v, bool):
-                return (float(v),)
-            items = list(v) if isinstance(v, Iterable) and not isinstance(v, (str, bytes)) \
-                else None
-            if items is None or not all(isinstance(x, numbers.Real) and not isinstance(x, bool)
-                                        for x in items):
-                raise BridgeModalError(f"{name}: expected numbers, got {v!r}")
-            return tuple(float(x) for x in items)
-
+        num, text = partial(_number, values), partial(_text, values)
         put = self._put
-        spans, ei, mass = (floats(k) for k in ("bridge.spans", "bridge.flexural_rigidity",
-                                               "bridge.mass_per_length"))
+        spans, ei, mass = (_floats(values, k) for k in (
+            "bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length"))
         put("bridge", check_bridge(Bridge(spans=spans, flexural_rigidity=ei,
                                           mass_per_length=mass)))
         modes = values["modes"]
@@ -144,10 +152,11 @@ class MonitorSettings:
                                    f"last n windows exceed), got {persistence!r}")
         put("health", HealthSettings(
             baseline_file=text("baseline_file"), model=text("baseline_model"),
-            factors=whole("baseline_factors"), false_alarm_days=num("false_alarm_days"),
+            factors=_whole(values, "baseline_factors"),
+            false_alarm_days=num("false_alarm_days"),
             k=int(persistence[0]), n=int(persistence[1]),
             ewma_lambda=num("ewma_lambda"),
-            training_windows=whole("baseline_training_windows"),
+            training_windows=_whole(values, "baseline_training_windows"),
             bridge=bridge_fingerprint(self.bridge), modes=self.modes).check())
 
     def with_baseline_file(self, path: str) -> "MonitorSettings":

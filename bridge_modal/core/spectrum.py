@@ -456,139 +456,172 @@ def _isolate_compiled(pts: _Points, isolate: Callable[..., Isolated], n_modes: i
 
 def _polish(pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
             rel_tol: float) -> tuple[np.ndarray, int]:
-    """Polish one root in each bracket ``[w[k], w[k+1]]`` (indices into ``pts`` at call time).
+    """Polish one root in each bracket ``[w[k], w[k+1]]`` (indices into ``pts`` at call time);
+    (the roots, rad/s; how many had to be finished by bisection on the count).
 
     Newton's method with the derivative of F from a second point close by, evaluated in the
     same batch (a round costs about the same for one point or two), with the Ehrlich–Aberth
     correction for the other roots polished alongside, and safeguarded by the bracket:
     a Newton step that would leave it is replaced by an Illinois (modified regula falsi) step on
     the bracket's end values, and every evaluation narrows the bracket. Values of F are carried
-    as ln|F| and sign and only ratios are formed, so nothing overflows.
+    as ln|F| and sign and only ratios are formed, so nothing overflows. The count has the last
+    word (:meth:`_Polisher.verify`).
     """
-    a = pts.w[brackets].copy()
-    b = pts.w[brackets + 1].copy()
-    sa = pts.sign[brackets].copy()
-    sb = pts.sign[brackets + 1].copy()
-    la = pts.logf[brackets].copy()
-    lb = pts.logf[brackets + 1].copy()
-    no_change = ~(sa * sb < 0)
-    a0, b0 = a.copy(), b.copy()                 # the brackets the count proved
-    done = no_change.copy()
-    wa = np.zeros(a.size)            # Illinois: ln of the factor applied to a retained end
-    wb = np.zeros(a.size)
-    last = np.zeros(a.size, dtype=np.int8)
+    p = _Polisher(pts, brackets, guesses, rel_tol)
+    for _ in range(200):
+        act = np.flatnonzero(~p.done)
+        if act.size == 0:
+            break
+        p.round(act)
+    else:
+        p.root[~p.done] = 0.5 * (p.a[~p.done] + p.b[~p.done])
+    return p.verify()
 
-    def falsi(idx: np.ndarray) -> np.ndarray:
+
+class _Polisher:
+    """The state of :func:`_polish`: each bracket's ends with their ln|F| and sign, the
+    Illinois weights, the Newton iterates and their step sizes, the roots taken."""
+
+    def __init__(self, pts: _Points, brackets: np.ndarray, guesses: np.ndarray | None,
+                 rel_tol: float):
+        self.pts, self.brackets, self.rel_tol = pts, brackets, rel_tol
+        self.a = pts.w[brackets].copy()
+        self.b = pts.w[brackets + 1].copy()
+        self.sa = pts.sign[brackets].copy()
+        self.sb = pts.sign[brackets + 1].copy()
+        self.la = pts.logf[brackets].copy()
+        self.lb = pts.logf[brackets + 1].copy()
+        n = self.a.size
+        self.no_change = ~(self.sa * self.sb < 0)
+        self.a0, self.b0 = self.a.copy(), self.b.copy()     # the brackets the count proved
+        self.done = self.no_change.copy()
+        self.wa = np.zeros(n)        # Illinois: ln of the factor applied to a retained end
+        self.wb = np.zeros(n)
+        self.last = np.zeros(n, dtype=np.int8)
+        x = self.falsi(np.arange(n))
+        if guesses is not None:
+            x = np.where(np.isfinite(guesses) & (guesses > self.a) & (guesses < self.b),
+                         guesses, x)
+        self.x = x
+        self.root = x.copy()
+        self.hrel = np.full(n, 1e-7)
+        self.newton_ok = np.ones(n, dtype=bool)      # quartiles only once Newton has failed
+
+    def falsi(self, idx: np.ndarray) -> np.ndarray:
+        """The Illinois (weighted regula falsi) point of brackets ``idx`` (the middle where
+        it falls outside)."""
+        a, b, la, lb, wa, wb = self.a, self.b, self.la, self.lb, self.wa, self.wb
         ref = np.maximum(la[idx] + wa[idx], lb[idx] + wb[idx])
-        fa = sa[idx] * np.exp(la[idx] + wa[idx] - ref)
-        fb = sb[idx] * np.exp(lb[idx] + wb[idx] - ref)
+        fa = self.sa[idx] * np.exp(la[idx] + wa[idx] - ref)
+        fb = self.sb[idx] * np.exp(lb[idx] + wb[idx] - ref)
         with np.errstate(all="ignore"):
             x = b[idx] - fb * (b[idx] - a[idx]) / (fb - fa)
         ok = np.isfinite(x) & (x > a[idx]) & (x < b[idx])
         return np.where(ok, x, 0.5 * (a[idx] + b[idx]))
 
-    every = np.arange(a.size)
-    x = falsi(every)
-    if guesses is not None:
-        x = np.where(np.isfinite(guesses) & (guesses > a) & (guesses < b), guesses, x)
-    root = x.copy()
-    hrel = np.full(a.size, 1e-7)
-    newton_ok = np.ones(a.size, dtype=bool)      # quartiles only once Newton has failed
-    for _ in range(200):
-        act = np.flatnonzero(~done)
-        if act.size == 0:
-            break
-        xa = x[act]
-        h = hrel[act] * xa
-        n = act.size
-        # Where Newton failed last round, three quartile points of the bracket ride along in
-        # the same batch: the bracket then shrinks at least fourfold per round.
-        slow = act[~newton_ok[act]]
-        quart = (a[slow, None] + (b[slow] - a[slow])[:, None] * np.array([0.25, 0.5, 0.75])
-                 ).ravel()
-        ev = pts._evaluate(np.concatenate([xa, xa + h, quart]))
-        pts.n_evals += 2 * n + quart.size
-        s0, s1 = ev.sign_f[:n], ev.sign_f[n:2 * n]
-        l0, l1 = ev.log_abs_f[:n], ev.log_abs_f[n:2 * n]
-        exact = s0 == 0
+    def _narrow(self, act: np.ndarray, xa: np.ndarray, h: np.ndarray, slow: np.ndarray,
+                quart: np.ndarray, ev) -> None:
+        """Narrow the brackets with every evaluated point that falls inside them (point
+        groups with distinct owners, applied in turn: x, x + h, then each quartile), and keep
+        the Illinois books: an end that stays put twice running has its value halved."""
+        n, ns = act.size, slow.size
+        a, b = self.a, self.b
         a_old = a[act].copy()
-        # Narrow the brackets with every point that falls inside them.
-        # Point groups with distinct owners, applied in turn: x, x + h, then each quartile.
-        ns = slow.size
         groups = [(act, xa, slice(0, n)), (act, xa + h, slice(n, 2 * n))]
         groups += [(slow, quart[q::3], slice(2 * n + q, 2 * n + 3 * ns, 3)) for q in range(3)]
         for own, xs, sl in groups:
             ss, ls = ev.sign_f[sl], ev.log_abs_f[sl]
             inside = (a[own] < xs) & (xs < b[own]) & (ss != 0)
-            left = inside & (ss == sa[own])
+            left = inside & (ss == self.sa[own])
             right = inside & ~left
-            a[own[left]], la[own[left]] = xs[left], ls[left]
-            b[own[right]], lb[own[right]], sb[own[right]] = xs[right], ls[right], ss[right]
-        # Illinois bookkeeping: halve the value of an end that stays put twice running.
+            a[own[left]], self.la[own[left]] = xs[left], ls[left]
+            b[own[right]], self.lb[own[right]], self.sb[own[right]] = \
+                xs[right], ls[right], ss[right]
         moved_a = a[act] != a_old
+        wa, wb, last = self.wa, self.wb, self.last
         wa[act] = np.where(moved_a, 0.0, np.where(last[act] == 2, wa[act] - np.log(2), wa[act]))
         wb[act] = np.where(~moved_a, 0.0, np.where(last[act] == 1, wb[act] - np.log(2), wb[act]))
         last[act] = np.where(moved_a, 1, 2)
+
+    def round(self, act: np.ndarray) -> None:
+        """One Newton–Aberth round on the brackets ``act`` still open."""
+        xa = self.x[act]
+        h = self.hrel[act] * xa
+        n = act.size
+        # Where Newton failed last round, three quartile points of the bracket ride along in
+        # the same batch: the bracket then shrinks at least fourfold per round.
+        slow = act[~self.newton_ok[act]]
+        a, b = self.a, self.b
+        quart = (a[slow, None] + (b[slow] - a[slow])[:, None] * np.array([0.25, 0.5, 0.75])
+                 ).ravel()
+        ev = self.pts._evaluate(np.concatenate([xa, xa + h, quart]))
+        self.pts.n_evals += 2 * n + quart.size
+        s0, s1 = ev.sign_f[:n], ev.sign_f[n:2 * n]
+        l0, l1 = ev.log_abs_f[:n], ev.log_abs_f[n:2 * n]
+        exact = s0 == 0
+        self._narrow(act, xa, h, slow, quart, ev)
         with np.errstate(all="ignore"):
             ratio = s0 * s1 * np.exp(l1 - l0)            # F(x+h) / F(x)
             newton = -h / (ratio - 1.0)                  # Newton: −F/F'
             # Ehrlich–Aberth: divide out the other roots being polished, so a cluster of
             # close roots (identical vehicles) converges as fast as an isolated one.
-            others = _aberth_sums(xa, act, x)
+            others = _aberth_sums(xa, act, self.x)
             step = newton / (1.0 + newton * others)
         xn = xa + step
         aa, bb = a[act], b[act]
         ok = np.isfinite(xn) & (xn > aa) & (xn < bb)
-        newton_ok[act] = ok
-        xn = np.where(ok, xn, falsi(act))
+        self.newton_ok[act] = ok
+        xn = np.where(ok, xn, self.falsi(act))
         # Done when the plain Newton step is below 10·rel_tol — or, earlier, when the error
         # left after this step is sure to be far below VERIFY_TOLERANCE: the verification
         # probes at root·(1 ± VERIFY_TOLERANCE) then bracket the root and the secant between
-        # them (below) finishes it. That error is about r²·x·|F''/2F'|, and |F''/2F'| is at
+        # them (verify) finishes it. That error is about r²·x·|F''/2F'|, and |F''/2F'| is at
         # most ~(roots nearby)/(distance to them); no other root lies in the bracket the count
         # proved, so its distance from x bounds that distance from below. Judged on the plain
         # step, i.e. F itself is ~0 here: the Aberth step is also tiny when two estimates sit
         # on one another, which proves nothing.
         r = np.abs(newton) / xa
-        room = np.minimum(xa - a0[act], b0[act] - xa) / xa
+        room = np.minimum(xa - self.a0[act], self.b0[act] - xa) / xa
         early = (r <= SECANT_READY) & (r * r <= EARLY_MARGIN * VERIFY_TOLERANCE * room)
-        conv = np.isfinite(step) & ((r <= 10 * rel_tol) | early)
-        tight = (bb - aa) <= rel_tol * bb
+        conv = np.isfinite(step) & ((r <= 10 * self.rel_tol) | early)
+        tight = (bb - aa) <= self.rel_tol * bb
         fin = conv | tight | exact
-        root[act] = np.where(exact, xa, np.where(conv, np.clip(xa + step, aa, bb),
-                                                 np.where(tight, 0.5 * (aa + bb), xn)))
-        done[act[fin]] = True
-        x[act] = xn
+        self.root[act] = np.where(exact, xa, np.where(conv, np.clip(xa + step, aa, bb),
+                                                      np.where(tight, 0.5 * (aa + bb), xn)))
+        self.done[act[fin]] = True
+        self.x[act] = xn
         with np.errstate(all="ignore"):
             hr = np.clip(1e-3 * np.abs(step) / xa, 1e-11, 1e-7)
-        hrel[act] = np.where(np.isfinite(hr), hr, 1e-7)
-    else:
-        root[~done] = 0.5 * (a[~done] + b[~done])
-    # The count has the last word: a root is accepted only if J steps up across it. Newton
-    # can be fooled where F is noisy (ill-conditioned blocks) and a step looks converged;
-    # those roots, and brackets without a sign change, are finished by bisection on J.
-    lo_count = pts.j[brackets]
-    probe = np.concatenate([root * (1 - VERIFY_TOLERANCE), root * (1 + VERIFY_TOLERANCE)])
-    ev = pts._evaluate(probe)
-    pts.n_evals += probe.size
-    m = root.size
-    good = (ev.count[:m] == lo_count) & (ev.count[m:] == lo_count + 1)
-    # The count has proved the root lies between the two probes; where F changes sign between
-    # them too, their secant puts it within ~(probe gap)²·|F''/F'| of the root, far below
-    # rel_tol for any F that is smooth on a 2e-10 interval.
-    s_lo, s_hi = ev.sign_f[:m], ev.sign_f[m:]
-    straddle = good & (s_lo * s_hi < 0)
-    with np.errstate(all="ignore"):
-        ratio = np.exp(ev.log_abs_f[m:] - ev.log_abs_f[:m])     # |F(hi)| / |F(lo)|
-        sec = probe[:m] + (probe[m:] - probe[:m]) / (1.0 + ratio)
-    ok = straddle & np.isfinite(sec) & (sec >= probe[:m]) & (sec <= probe[m:])
-    root = np.where(ok, sec, root)
-    bad = np.flatnonzero(~good | no_change)
-    if bad.size:
-        root[bad] = _multisect_on_count(pts, np.minimum(a[bad], pts.w[brackets[bad]]),
-                                        np.maximum(b[bad], pts.w[brackets[bad] + 1]),
-                                        lo_count[bad], rel_tol)
-    return root, int(bad.size)
+        self.hrel[act] = np.where(np.isfinite(hr), hr, 1e-7)
+
+    def verify(self) -> tuple[np.ndarray, int]:
+        """The count has the last word: a root is accepted only if J steps up across it.
+        Newton can be fooled where F is noisy (ill-conditioned blocks) and a step looks
+        converged; those roots, and brackets without a sign change, are finished by bisection
+        on J. (The roots; how many were.)"""
+        pts, brackets, root = self.pts, self.brackets, self.root
+        lo_count = pts.j[brackets]
+        probe = np.concatenate([root * (1 - VERIFY_TOLERANCE), root * (1 + VERIFY_TOLERANCE)])
+        ev = pts._evaluate(probe)
+        pts.n_evals += probe.size
+        m = root.size
+        good = (ev.count[:m] == lo_count) & (ev.count[m:] == lo_count + 1)
+        # The count has proved the root lies between the two probes; where F changes sign
+        # between them too, their secant puts it within ~(probe gap)²·|F''/F'| of the root,
+        # far below rel_tol for any F that is smooth on a 2e-10 interval.
+        s_lo, s_hi = ev.sign_f[:m], ev.sign_f[m:]
+        straddle = good & (s_lo * s_hi < 0)
+        with np.errstate(all="ignore"):
+            ratio = np.exp(ev.log_abs_f[m:] - ev.log_abs_f[:m])     # |F(hi)| / |F(lo)|
+            sec = probe[:m] + (probe[m:] - probe[:m]) / (1.0 + ratio)
+        ok = straddle & np.isfinite(sec) & (sec >= probe[:m]) & (sec <= probe[m:])
+        root = np.where(ok, sec, root)
+        bad = np.flatnonzero(~good | self.no_change)
+        if bad.size:
+            root[bad] = _multisect_on_count(pts, np.minimum(self.a[bad], pts.w[brackets[bad]]),
+                                            np.maximum(self.b[bad], pts.w[brackets[bad] + 1]),
+                                            lo_count[bad], self.rel_tol)
+        return root, int(bad.size)
 
 
 def _multisect_on_count(pts: _Points, lo: np.ndarray, hi: np.ndarray, j_lo: np.ndarray,

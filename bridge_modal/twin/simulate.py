@@ -135,33 +135,73 @@ def simulate(run: TwinRun, *, kernel: str = "auto",
     sys = vbi.System(deck, veh, road, zeta, dt, sx)
 
     t_all = np.arange(n_steps + 1) * dt
+    temp, scale, dmg = _environment(run, t_all)
+    modal_forces = _ambient_forces(run, deck, dt, rng_amb)
+    st = sys.initial_state(modal_forces(0, 1)[0], float(scale[0]), dmg[0],
+                           rest=run.initial_state == "rest")
+    step = vbi.CompiledSteps(sys, st) if use_c else None
+    out_acc, out_defl, out_e = _integrate(run, sys, st, step, modal_forces, scale, dmg,
+                                          n_steps, sub, progress)
+    if not (np.all(np.isfinite(out_acc)) and np.all(np.isfinite(out_defl))):
+        raise BridgeModalError("twin: the response is not finite (an input far outside the "
+                               "physical range?)")
+    n_out, k = out_acc.shape
+    na = run.noise.acceleration_m_s2_per_sqrt_hz
+    nd = run.noise.deflection_m_per_sqrt_hz
+    noise = rng_noise.standard_normal((2, n_out, k))
+    out_acc += na * math.sqrt(fs / 2.0) * noise[0]
+    out_defl += nd * math.sqrt(fs / 2.0) * noise[1]
+    t_out = np.arange(n_out) / fs
+    picked = np.arange(n_out) * sub
+    return TwinResponse(
+        t_s=t_out, sensor_names=tuple(s.name for s in run.sensors), sensor_x_m=sx,
+        acceleration_m_s2=out_acc, deflection_m=out_defl, temperature_c=temp[picked],
+        stiffness_scale=scale[picked], damage_loss=dmg[picked], energy_j=out_e,
+        vehicles=run.vehicles, bare_frequencies_hz=deck.omega_rad_s / (2 * math.pi),
+        time_step_s=dt, element_length_m=deck.element_length_m,
+        kernel="compiled" if use_c else "numpy")
+
+
+def _environment(run: TwinRun, t_all: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """At every step time ``t_all`` (s): the deck temperature (°C), the EI scale it gives,
+    and each damage's loss (steps, damages)."""
     temp = run.temperature.temperature_c(t_all)
     scale = run.temperature.stiffness_scale(temp)
     if not np.all(scale > 0):
         raise BridgeModalError("temperature: EI(T) falls to zero or below during the run")
     dmg = np.stack([d.loss_at(t_all) for d in run.damage], 1) if run.damage else \
-        np.zeros((n_steps + 1, 0))
-    amb = None
-    phi_amb = np.zeros((0, deck.n_modes))
-    if run.ambient is not None and run.ambient.force_psd_n2_per_hz > 0:
-        px = L * (np.arange(run.ambient.points) + 0.5) / run.ambient.points
-        amb = AmbientLoad(px, run.ambient.force_psd_n2_per_hz, run.ambient.band_hz,
-                          run.ambient.end_s, dt, rng_amb)
-        phi_amb = deck.shapes_at(px)
+        np.zeros((t_all.size, 0))
+    return temp, scale, dmg
 
-    def modal_forces(n0: int, m: int) -> np.ndarray:
-        if amb is None:
-            return np.zeros((m, deck.n_modes))
-        return amb.forces(n0, m) @ phi_amb
 
-    st = sys.initial_state(modal_forces(0, 1)[0], float(scale[0]), dmg[0],
-                           rest=run.initial_state == "rest")
-    k = sx.size
+def _ambient_forces(run: TwinRun, deck, dt: float, rng: np.random.Generator
+                    ) -> Callable[[int, int], np.ndarray]:
+    """``forces(n0, m)``: the ambient load's modal forces for steps n0 … n0+m−1 (N), (m,
+    modes); zero without an ambient load."""
+    n_modes = deck.n_modes
+    if run.ambient is None or not run.ambient.force_psd_n2_per_hz > 0:
+        return lambda n0, m: np.zeros((m, n_modes))
+    L = run.deck_length_m
+    px = L * (np.arange(run.ambient.points) + 0.5) / run.ambient.points
+    amb = AmbientLoad(px, run.ambient.force_psd_n2_per_hz, run.ambient.band_hz,
+                      run.ambient.end_s, dt, rng)
+    phi_amb = deck.shapes_at(px)
+    return lambda n0, m: amb.forces(n0, m) @ phi_amb
+
+
+def _integrate(run: TwinRun, sys, st, step, modal_forces: Callable[[int, int], np.ndarray],
+               scale: np.ndarray, dmg: np.ndarray, n_steps: int, sub: int,
+               progress: Callable[[int, int], None] | None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Step the coupled system from state ``st`` in chunks (``step``: the compiled loop, or
+    None for the numpy one), anti-aliased when the run asks, and keep every ``sub``-th
+    sample: (accelerations m/s², deflections m, (samples, sensors); energy J, (samples,))."""
+    fs = run.sample_rate_hz
+    k = sys.Ps.shape[0]
     acc0, defl0 = sys.Ps @ st.qdd, sys.Ps @ st.q
-    on0 = np.flatnonzero(veh.n_on == 0)
+    on0 = np.flatnonzero(sys.veh.n_on == 0)
     e0 = sys.energy(st, on0, 0.0, float(scale[0]), dmg[0])
-    step = vbi.CompiledSteps(sys, st) if use_c else None
-
     n_out = n_steps // sub + 1
     out_acc = np.empty((n_out, k))
     out_defl = np.empty((n_out, k))
@@ -194,20 +234,4 @@ def simulate(run: TwinRun, *, kernel: str = "auto",
         done += m
         if progress is not None:
             progress(done, n_steps)
-    if not (np.all(np.isfinite(out_acc)) and np.all(np.isfinite(out_defl))):
-        raise BridgeModalError("twin: the response is not finite (an input far outside the "
-                               "physical range?)")
-    na = run.noise.acceleration_m_s2_per_sqrt_hz
-    nd = run.noise.deflection_m_per_sqrt_hz
-    noise = rng_noise.standard_normal((2, n_out, k))
-    out_acc += na * math.sqrt(fs / 2.0) * noise[0]
-    out_defl += nd * math.sqrt(fs / 2.0) * noise[1]
-    t_out = np.arange(n_out) / fs
-    picked = np.arange(n_out) * sub
-    return TwinResponse(
-        t_s=t_out, sensor_names=tuple(s.name for s in run.sensors), sensor_x_m=sx,
-        acceleration_m_s2=out_acc, deflection_m=out_defl, temperature_c=temp[picked],
-        stiffness_scale=scale[picked], damage_loss=dmg[picked], energy_j=out_e,
-        vehicles=run.vehicles, bare_frequencies_hz=deck.omega_rad_s / (2 * math.pi),
-        time_step_s=dt, element_length_m=deck.element_length_m,
-        kernel="compiled" if use_c else "numpy")
+    return out_acc, out_defl, out_e

@@ -249,15 +249,7 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
     identifier = with_bridge(identifier, settings)
     run = MonitorRun(identifier=identifier)
     facts = recording_facts(paths)
-    writer = None
-    if outputs is not None:
-        writer = BagWriter(outputs, metadata={"bridge_modal": {
-            "monitor_of": ",".join(os.path.basename(str(p)) for p in paths),
-            "synthetic": "false"}})
-        for topic in (IDENTIFIED, MEASURED,
-                      PREDICTED, DIAGNOSTICS):
-            type_name, qos = TOPICS[topic]
-            writer.add_topic(topic if topic.startswith("/") else "/" + topic, type_name, qos)
+    writer = _outputs_writer(outputs, paths)
     monitor = OfflineMonitor(settings, writer, max_solve_rate_hz=max_solve_rate_hz)
     if history:
         from bridge_modal.io.history import HistoryWriter, WindowHistory, read_history
@@ -272,36 +264,8 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
             raise
     ident = WindowIdentifier(identifier)
     asm = identifier.assembler()
-    wanted = set(identifier.sensors)
-    modes = settings.modes
     try:
-        stream = _merged(paths, run.damaged)
-        for m in (progress(stream) if progress else stream):
-            run.messages += 1
-            if run.messages == 1:
-                run.t0_ns = m.log_time_ns
-            if m.type_name == IMU:
-                name = sensor_name(m.topic)
-                if name is None or name not in wanted:
-                    continue
-                s = imu_sample(m.data)
-                if s is None:
-                    continue
-                asm.add(name, s[0], s[1])
-                nxt = asm.next_end_ns
-                if nxt is not None and s[0] >= nxt:
-                    for w in asm.ready():
-                        _judge(run, monitor, ident, w, m.log_time_ns, modes, writer,
-                               traffic_aware)
-                continue
-            kind = topic_kind(m.topic, m.type_name)
-            if kind in ("measured", "identified"):
-                run.skipped_topics[m.topic] = run.skipped_topics.get(m.topic, 0) + 1
-                continue
-            if kind:
-                monitor.feed(m)
-        # The recording's end: the last window that every sensor completed is already out.
-        monitor.finish()
+        _feed(paths, run, monitor, ident, asm, writer, settings.modes, traffic_aware, progress)
     finally:
         if writer is not None:
             writer.close()
@@ -312,7 +276,63 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
     run.skipped = list(asm.skipped)
     run.problems = list(monitor.result.problems)
     run.assessments = list(monitor.result.assessments)
-    for d in facts["damage"] or []:
+    run.events.extend(_damage_events(facts["damage"] or []))
+    return run
+
+
+def _outputs_writer(outputs: str | os.PathLike | None, paths: Sequence[str | os.PathLike]
+                    ) -> BagWriter | None:
+    """The MCAP of what the nodes would publish (None: not asked for)."""
+    if outputs is None:
+        return None
+    writer = BagWriter(outputs, metadata={"bridge_modal": {
+        "monitor_of": ",".join(os.path.basename(str(p)) for p in paths),
+        "synthetic": "false"}})
+    for topic in (IDENTIFIED, MEASURED, PREDICTED, DIAGNOSTICS):
+        type_name, qos = TOPICS[topic]
+        writer.add_topic(topic if topic.startswith("/") else "/" + topic, type_name, qos)
+    return writer
+
+
+def _feed(paths, run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, asm,
+          writer: BagWriter | None, modes: int, traffic_aware: bool, progress) -> None:
+    """The recordings' messages in log-time order: accelerometer samples into windows (each
+    finished window identified and judged), traffic and temperature to the monitor; the
+    recording's own measured or identified frequencies are counted and left out."""
+    wanted = set(ident.settings.sensors)
+    stream = _merged(paths, run.damaged)
+    for m in (progress(stream) if progress else stream):
+        run.messages += 1
+        if run.messages == 1:
+            run.t0_ns = m.log_time_ns
+        if m.type_name == IMU:
+            name = sensor_name(m.topic)
+            if name is None or name not in wanted:
+                continue
+            s = imu_sample(m.data)
+            if s is None:
+                continue
+            asm.add(name, s[0], s[1])
+            nxt = asm.next_end_ns
+            if nxt is not None and s[0] >= nxt:
+                for w in asm.ready():
+                    _judge(run, monitor, ident, w, m.log_time_ns, modes, writer, traffic_aware)
+            continue
+        kind = topic_kind(m.topic, m.type_name)
+        if kind in ("measured", "identified"):
+            run.skipped_topics[m.topic] = run.skipped_topics.get(m.topic, 0) + 1
+            continue
+        if kind:
+            monitor.feed(m)
+    # The recording's end: the last window that every sensor completed is already out.
+    monitor.finish()
+
+
+def _damage_events(damage: Sequence) -> list[Event]:
+    """The twin's damage, as the recording's metadata states it, as events (times from the
+    run's start, which is the recording's first message)."""
+    out = []
+    for d in damage:
         try:
             start, end = float(d["start_s"]), _num(d.get("end_s"))
             text = (f"damage: span {int(d['span'])} loses {100 * float(d['loss']):g} % of its "
@@ -321,9 +341,8 @@ def monitor_recording(paths: Sequence[str | os.PathLike], settings: MonitorSetti
                     f"EI over {float(d['x0_m']):g}…{_num(d.get('x1_m')):g} m")
         except (KeyError, TypeError, ValueError):
             continue
-        # The twin's times are from the run's start, which is the recording's first message.
-        run.events.append(Event(start, end, text))
-    return run
+        out.append(Event(start, end, text))
+    return out
 
 
 def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w: Window,

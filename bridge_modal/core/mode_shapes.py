@@ -84,67 +84,94 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
     """
     layout = cs.layout
     starts = _distinct(omegas)
-    n_cond = cs.n_unknowns
     nrhs = int(multiplicity.max()) + 1 if multiplicity.max() > 1 else 1
-    rhs = rng.standard_normal((starts.size, n_cond, nrhs))
-    nv = len(layout.vehicles)
-    nn = layout.n_nodes
-    x = cs.solve(omegas[starts], rhs)
-    if x is None:
+    rhs = rng.standard_normal((starts.size, cs.n_unknowns, nrhs))
+    nv, nn = len(layout.vehicles), layout.n_nodes
+    solved = _inverse_iteration(cs, omegas[starts], rhs)
+    if solved is None:
         return None
-    notes: list[str] = []
-    for k in map(int, np.flatnonzero(~np.all(np.isfinite(x), axis=(1, 2)))):
-        # A root polished onto an exactly zero pivot (F = 0 there) has no solve: solve just
-        # beside it, as null_vectors and the kernel do.
-        for nudge in SINGULAR_NUDGES:
-            xk = cs.solve(omegas[starts[k]:starts[k] + 1] * (1.0 + nudge), rhs[k:k + 1])
-            if xk is not None and np.all(np.isfinite(xk[0])):
-                x[k] = xk[0]
-                notes.append(singular_note(omegas[starts[k]], nudge))
-                break
-    wn, off = layout.wheel_node, layout.wheel_offset_m
-    if nv:
-        lam2, phi, ka = cs.vehicle_modes        # (nv, 4), (nv, 4, 4), (nv, 2)
-        decoupled = cs.decoupled_vehicles
+    x, notes = solved
     # All distinct roots and right-hand sides at once: x is (roots, n_cond, nrhs). At a root
     # the solution is huge (that is the point of inverse iteration): rescale it first.
     with np.errstate(all="ignore"):
         x = x / np.max(np.abs(x), axis=1, keepdims=True)
     w, th = cs.node_values(np.swapaxes(x, 1, 2))                             # (d, r, nodes)
     w, th = np.swapaxes(w, 1, 2), np.swapaxes(th, 1, 2)                      # (d, nodes, r)
-    if nv:
-        om2 = (omegas[starts] ** 2)[:, None, None]
-        gap = lam2[None] - om2                                               # (d, nv, 4)
-        nodes = np.clip(wn, 0, None)
-        with np.errstate(all="ignore"):
-            wc = np.where((wn >= 0)[None, :, :, None],
-                          w[:, nodes, :] + off[None, :, :, None] * th[:, nodes, :], 0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            q = np.einsum("vak,dvar->dvkr", phi[:, :2, :], ka[None, :, :, None] * wc) \
-                / gap[..., None]
-        q = np.where(decoupled[None, :, None, None], 0.0, q)
-        y = np.einsum("vik,dvkr->dvir", phi, q)                              # (d, nv, 4, r)
-        hits = decoupled[None, :, None] & (np.abs(gap) <= 1e-8 * om2)
-    else:
-        y = np.zeros((starts.size, 0, 4, nrhs))
-        hits = np.zeros((starts.size, 0, 4), dtype=bool)
+    y, hits = _vehicle_dofs(cs, omegas[starts], w, th, nrhs)
     flat = np.concatenate([w, th, y.reshape(starts.size, nv * 4, nrhs)], axis=1)  # (d, n, r)
     if not np.all(np.isfinite(flat[~hits.any(axis=(1, 2))])):
         return None
+    V = np.array(_mode_rows(cs, flat, hits, multiplicity[starts], nn))
+    return V[:, :nn], V[:, nn:2 * nn], V[:, 2 * nn:].reshape(V.shape[0], nv, 4), notes
+
+
+def _inverse_iteration(cs: CountingSystem, omegas: np.ndarray, rhs: np.ndarray
+                       ) -> tuple[np.ndarray, list[str]] | None:
+    """The condensed system solved at each distinct root ``omegas`` (rad/s) for ``rhs``
+    (roots, unknowns, right-hand sides); a root polished onto an exactly zero pivot is solved
+    just beside it (noted). None without the kernel."""
+    x = cs.solve(omegas, rhs)
+    if x is None:
+        return None
+    notes: list[str] = []
+    for k in map(int, np.flatnonzero(~np.all(np.isfinite(x), axis=(1, 2)))):
+        # F = 0 there has no solve: solve just beside it, as null_vectors and the kernel do.
+        for nudge in SINGULAR_NUDGES:
+            xk = cs.solve(omegas[k:k + 1] * (1.0 + nudge), rhs[k:k + 1])
+            if xk is not None and np.all(np.isfinite(xk[0])):
+                x[k] = xk[0]
+                notes.append(singular_note(omegas[k], nudge))
+                break
+    return x, notes
+
+
+def _vehicle_dofs(cs: CountingSystem, omegas: np.ndarray, w: np.ndarray, th: np.ndarray,
+                  nrhs: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each vehicle's DOFs from its own equations, ``Y = A⁻¹ diag(k_a) w_contact``, for the
+    deck solutions ``w``, ``th`` (roots, nodes, rhs) at ``omegas`` (rad/s): (Y (roots, nv, 4,
+    rhs); where a decoupled vehicle sits at its own frequency (roots, nv, 4))."""
+    layout = cs.layout
+    nv = len(layout.vehicles)
+    if not nv:
+        return np.zeros((omegas.size, 0, 4, nrhs)), np.zeros((omegas.size, 0, 4), dtype=bool)
+    wn, off = layout.wheel_node, layout.wheel_offset_m
+    lam2, phi, ka = cs.vehicle_modes        # (nv, 4), (nv, 4, 4), (nv, 2)
+    decoupled = cs.decoupled_vehicles
+    om2 = (omegas ** 2)[:, None, None]
+    gap = lam2[None] - om2                                                   # (d, nv, 4)
+    nodes = np.clip(wn, 0, None)
+    with np.errstate(all="ignore"):
+        wc = np.where((wn >= 0)[None, :, :, None],
+                      w[:, nodes, :] + off[None, :, :, None] * th[:, nodes, :], 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.einsum("vak,dvar->dvkr", phi[:, :2, :], ka[None, :, :, None] * wc) \
+            / gap[..., None]
+    q = np.where(decoupled[None, :, None, None], 0.0, q)
+    y = np.einsum("vik,dvkr->dvir", phi, q)                                  # (d, nv, 4, r)
+    hits = decoupled[None, :, None] & (np.abs(gap) <= 1e-8 * om2)
+    return y, hits
+
+
+def _mode_rows(cs: CountingSystem, flat: np.ndarray, hits: np.ndarray, mult: np.ndarray,
+               nn: int) -> list[np.ndarray]:
+    """One mode vector per root and multiplicity ``mult`` from the solutions ``flat`` (roots,
+    unknowns, rhs): a simple root's first solution, normalised; at a repeated root, or a
+    decoupled vehicle at its own frequency, the vehicles' own modes and then an orthonormal
+    basis of the rest of the solutions."""
+    nv, nrhs = hits.shape[1], flat.shape[2]
     with np.errstate(all="ignore"):           # special roots' rows are not used
         simple = flat[:, :, 0] / np.linalg.norm(flat[:, :, 0], axis=1, keepdims=True)
-    special = (multiplicity[starts] > 1) | hits.any(axis=(1, 2))
-    rows = []
-    for k, i in enumerate(starts):
-        m = int(multiplicity[i])
+    special = (mult > 1) | hits.any(axis=(1, 2))
+    rows: list[np.ndarray] = []
+    for k in range(flat.shape[0]):
+        m = int(mult[k])
         if not special[k]:
             rows.append(simple[k])
             continue
-        # A repeated root, or a decoupled vehicle at its own frequency.
         own = []
         for iv, kk in zip(*np.nonzero(hits[k])):
             yv = np.zeros((nv, 4))
-            yv[iv] = phi[iv][:, kk]
+            yv[iv] = cs.vehicle_modes[1][iv][:, kk]
             own.append(np.concatenate([np.zeros(2 * nn), yv.ravel()]))
         # The decoupled vehicles' own modes are modes at this root; the deck solutions
         # (inverse iteration) only fill what the multiplicity leaves.
@@ -157,8 +184,7 @@ def condensed_null_vectors(cs: CountingSystem, omegas: np.ndarray, multiplicity:
                 cand = cand - (cand @ o.T) @ o
             _, _, vt = np.linalg.svd(cand, full_matrices=False)
             rows.extend(vt[:m - len(own)])
-    V = np.array(rows)
-    return V[:, :nn], V[:, nn:2 * nn], V[:, 2 * nn:].reshape(V.shape[0], nv, 4), notes
+    return rows
 
 
 def _section_coefficients(ends: np.ndarray, beta: np.ndarray, L: np.ndarray) -> np.ndarray:

@@ -487,49 +487,9 @@ def fit_baseline(data: TrainingSet, model: str = "temperature", *, factors: int 
         if T_ok.sum() < need:
             raise BridgeModalError(f"training: {int(T_ok.sum())} windows have a temperature; "
                                    f"the temperature model needs {need}")
-        def score(res):
-            ok = np.isfinite(res).any(axis=0)
-            return float(np.sum(np.nanmean(res[:, ok] ** 2, axis=0)
-                                / np.maximum(raw_std[ok] ** 2, 1e-30)))
-        linear_res = _cv_temperature(T, F, math.nan)
-        linear = score(linear_res)
-        best, best_res = math.inf, linear_res
-        Ts = np.sort(T[T_ok])
-        if Ts.size > 2 * MIN_BELOW_KNOT:
-            lo = max(KNOT_RANGE_C[0], float(Ts[MIN_BELOW_KNOT]))
-            hi = min(KNOT_RANGE_C[1], float(Ts[-MIN_BELOW_KNOT]))
-            for k in np.arange(math.floor(lo * 2) / 2, hi + 1e-9, 0.5):
-                if np.sum(Ts < k) < MIN_BELOW_KNOT or np.sum(Ts > k) < MIN_BELOW_KNOT:
-                    continue
-                res = _cv_temperature(T, F, float(k))
-                if np.any(np.isfinite(linear_res).any(axis=0) & ~np.isfinite(res).any(axis=0)):
-                    continue        # some mode has too few windows below this knot
-                s = score(res)
-                if s < best:
-                    best, best_res, knot = s, res, float(k)
-        # The best knot, if it beats the plain linear model by HINGE_GAIN; else no hinge.
-        if not best < linear * (1.0 - HINGE_GAIN):
-            best_res, knot = linear_res, math.nan
-        coef = np.zeros((m, 3))
-        kept = np.zeros(m, int)
-        for j in range(m):
-            coef[j], keep = _fit_temperature_mode(T, F[:, j], knot)
-            kept[j] = int(keep.sum())
-        res = best_res
+        coef, knot, res, kept = _fit_temperature(T, F, raw_std)
     elif model == "mean":
-        coef = np.zeros((m, 3))
-        res = np.full((n, m), np.nan)
-        kept = np.zeros(m, int)
-        for j in range(m):
-            f = F[:, j]
-            med, s = np.nanmedian(f), _robust_sigma(f)
-            keep = np.isfinite(f) & (np.abs(f - med) <= REJECT_SIGMA * s if s > 0 else True)
-            coef[j, 0] = float(np.mean(f[keep]))
-            kept[j] = int(keep.sum())
-            for blk in _blocks(n):
-                train = np.ones(n, bool)
-                train[blk] = False
-                res[blk, j] = f[blk] - np.mean(f[train & keep])
+        coef, res, kept = _fit_mean(F)
     else:
         if not 1 <= factors < m:
             raise BridgeModalError(f"baseline factors: must be in 1…{m - 1} for {m} modes, "
@@ -542,6 +502,66 @@ def fit_baseline(data: TrainingSet, model: str = "temperature", *, factors: int 
                     (float(t[0]), float(t[-1])), cv_rms, raw_std, bridge, int(n),
                     tuple(int(c) for c in counts), _longest_miss(F),
                     _tracking(tracking, "tracking"), t.copy(), np.asarray(res, float))
+
+
+def _fit_temperature(T: np.ndarray, F: np.ndarray, raw_std: np.ndarray
+                     ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """The temperature model: linear in T per mode, with a freezing hinge at the knot (°C,
+    on a 0.5 °C grid) whose cross-validated residuals are best, if it beats the plain line by
+    HINGE_GAIN. (Coefficients (modes, 3); the knot, NaN for none; cross-validated residuals
+    (windows, modes), Hz; windows kept per mode.)"""
+    m = F.shape[1]
+    T_ok = np.isfinite(T)
+
+    def score(res):
+        ok = np.isfinite(res).any(axis=0)
+        return float(np.sum(np.nanmean(res[:, ok] ** 2, axis=0)
+                            / np.maximum(raw_std[ok] ** 2, 1e-30)))
+    linear_res = _cv_temperature(T, F, math.nan)
+    linear = score(linear_res)
+    best, best_res, knot = math.inf, linear_res, math.nan
+    Ts = np.sort(T[T_ok])
+    if Ts.size > 2 * MIN_BELOW_KNOT:
+        lo = max(KNOT_RANGE_C[0], float(Ts[MIN_BELOW_KNOT]))
+        hi = min(KNOT_RANGE_C[1], float(Ts[-MIN_BELOW_KNOT]))
+        for k in np.arange(math.floor(lo * 2) / 2, hi + 1e-9, 0.5):
+            if np.sum(Ts < k) < MIN_BELOW_KNOT or np.sum(Ts > k) < MIN_BELOW_KNOT:
+                continue
+            res = _cv_temperature(T, F, float(k))
+            if np.any(np.isfinite(linear_res).any(axis=0) & ~np.isfinite(res).any(axis=0)):
+                continue        # some mode has too few windows below this knot
+            s = score(res)
+            if s < best:
+                best, best_res, knot = s, res, float(k)
+    # The best knot, if it beats the plain linear model by HINGE_GAIN; else no hinge.
+    if not best < linear * (1.0 - HINGE_GAIN):
+        best_res, knot = linear_res, math.nan
+    coef = np.zeros((m, 3))
+    kept = np.zeros(m, int)
+    for j in range(m):
+        coef[j], keep = _fit_temperature_mode(T, F[:, j], knot)
+        kept[j] = int(keep.sum())
+    return coef, knot, best_res, kept
+
+
+def _fit_mean(F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The mean model: each mode's mean after outlier rejection. (Coefficients (modes, 3);
+    cross-validated residuals (windows, modes), Hz; windows kept per mode.)"""
+    n, m = F.shape
+    coef = np.zeros((m, 3))
+    res = np.full((n, m), np.nan)
+    kept = np.zeros(m, int)
+    for j in range(m):
+        f = F[:, j]
+        med, s = np.nanmedian(f), _robust_sigma(f)
+        keep = np.isfinite(f) & (np.abs(f - med) <= REJECT_SIGMA * s if s > 0 else True)
+        coef[j, 0] = float(np.mean(f[keep]))
+        kept[j] = int(keep.sum())
+        for blk in _blocks(n):
+            train = np.ones(n, bool)
+            train[blk] = False
+            res[blk, j] = f[blk] - np.mean(f[train & keep])
+    return coef, res, kept
 
 
 def _longest_miss(F: np.ndarray) -> tuple[int, ...]:

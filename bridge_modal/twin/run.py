@@ -271,7 +271,6 @@ def run_from_mapping(data: Any, base_dir: str | Path | None = None) -> TwinRun:
     """A validated :class:`TwinRun` from the parsed content of a run file; relative paths
     (``vehicle_classes``) are looked up beside ``base_dir`` when not found as given."""
     from bridge_modal.io.scenario import bridge_from_mapping
-    from bridge_modal.twin.traffic import random_traffic
     data = as_mapping(data, "run")
     check_keys(data, TOP_KEYS, ("bridge", "sensors", "duration_s", "sample_rate_hz"), "run")
     bridge = bridge_from_mapping(data["bridge"])
@@ -285,17 +284,7 @@ def run_from_mapping(data: Any, base_dir: str | Path | None = None) -> TwinRun:
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise BridgeModalError(f"seed: expected a non-negative integer, got {seed!r}")
-    raw = data.get("vehicles") or []
-    if not isinstance(raw, list):
-        raise BridgeModalError(f"vehicles: expected a list, got {raw!r}")
-    vehicles = [_vehicle(f"vehicles[{i}]", v, classes) for i, v in enumerate(raw)]
-    if data.get("traffic") is not None:
-        vehicles += random_traffic(data["traffic"], classes, deck, duration, seed)
-    ids = set()
-    for tv in vehicles:
-        if tv.id in ids:
-            raise BridgeModalError(f"vehicles: duplicate id {tv.id!r}")
-        ids.add(tv.id)
+    vehicles = _all_vehicles(data, classes, deck, duration, seed)
     sensors = _sensors(data["sensors"])
     samples = duration * fs * len(sensors)
     if samples > MAX_SAMPLES:
@@ -305,19 +294,8 @@ def run_from_mapping(data: Any, base_dir: str | Path | None = None) -> TwinRun:
         if not 0.0 < s.x_m < deck:
             raise BridgeModalError(f"sensors[{i}]: x: must lie on the deck, 0 < x < {deck:g} m, "
                                    f"got {s.x_m!r}")
-    rough = data.get("roughness", "none")
-    rough = "none" if rough is None else rough
-    if not (rough == "none" or (isinstance(rough, str) and len(rough) == 1
-                                and rough.upper() in ISO_CLASSES)):
-        raise BridgeModalError(f"roughness: expected none or an ISO 8608 class A…H, got {rough!r}")
-    gravity = data.get("gravity", True)
-    anti_alias = data.get("anti_alias", True)
-    for k, v in (("gravity", gravity), ("anti_alias", anti_alias)):
-        if not isinstance(v, bool):
-            raise BridgeModalError(f"{k}: expected true or false, got {v!r}")
-    initial = data.get("initial_state", "static")
-    if initial not in ("static", "rest"):
-        raise BridgeModalError(f"initial_state: expected static or rest, got {initial!r}")
+    rough = _roughness(data.get("roughness", "none"))
+    gravity, anti_alias, initial = _switches(data)
     noise_d = as_mapping(data.get("noise") or {}, "noise")
     check_keys(noise_d, NOISE_KEYS, (), "noise")
     noise = Noise(*(number(f"noise: {k}", noise_d.get(k, 0.0), low=0.0) for k in NOISE_KEYS))
@@ -341,7 +319,7 @@ def run_from_mapping(data: Any, base_dir: str | Path | None = None) -> TwinRun:
     return TwinRun(
         bridge=bridge, vehicles=tuple(vehicles), sensors=sensors, duration_s=duration,
         sample_rate_hz=fs, damping_ratio=_damping(data.get("damping_ratio", 0.01)),
-        roughness=rough if rough == "none" else rough.upper(),
+        roughness=rough,
         ambient=_ambient(data.get("ambient", "none"), deck, fs, bridge), gravity=gravity,
         initial_state=initial,
         temperature=TemperatureModel.from_value(data.get("temperature")), damage=damage,
@@ -351,6 +329,46 @@ def run_from_mapping(data: Any, base_dir: str | Path | None = None) -> TwinRun:
         bridge_modes_up_to_hz=optional("bridge_modes_up_to_hz", low=0.0, low_open=True),
         approach_m=30.0 if approach is None else approach,
         description=str(desc), classes=classes)
+
+
+def _all_vehicles(data: Mapping, classes: Mapping, deck_m: float, duration_s: float,
+                  seed: int) -> list[TwinVehicle]:
+    """The run's listed vehicles and its random traffic (ids distinct)."""
+    from bridge_modal.twin.traffic import random_traffic
+    raw = data.get("vehicles") or []
+    if not isinstance(raw, list):
+        raise BridgeModalError(f"vehicles: expected a list, got {raw!r}")
+    vehicles = [_vehicle(f"vehicles[{i}]", v, classes) for i, v in enumerate(raw)]
+    if data.get("traffic") is not None:
+        vehicles += random_traffic(data["traffic"], classes, deck_m, duration_s, seed)
+    ids = set()
+    for tv in vehicles:
+        if tv.id in ids:
+            raise BridgeModalError(f"vehicles: duplicate id {tv.id!r}")
+        ids.add(tv.id)
+    return vehicles
+
+
+def _roughness(value: Any) -> str:
+    """The road's ISO 8608 class, A…H, or "none"."""
+    rough = "none" if value is None else value
+    if not (rough == "none" or (isinstance(rough, str) and len(rough) == 1
+                                and rough.upper() in ISO_CLASSES)):
+        raise BridgeModalError(f"roughness: expected none or an ISO 8608 class A…H, got {rough!r}")
+    return rough if rough == "none" else rough.upper()
+
+
+def _switches(data: Mapping) -> tuple[bool, bool, str]:
+    """gravity, anti_alias (true or false) and initial_state (static or rest)."""
+    gravity = data.get("gravity", True)
+    anti_alias = data.get("anti_alias", True)
+    for k, v in (("gravity", gravity), ("anti_alias", anti_alias)):
+        if not isinstance(v, bool):
+            raise BridgeModalError(f"{k}: expected true or false, got {v!r}")
+    initial = data.get("initial_state", "static")
+    if initial not in ("static", "rest"):
+        raise BridgeModalError(f"initial_state: expected static or rest, got {initial!r}")
+    return gravity, anti_alias, initial
 
 
 def load_run(path_or_dict: str | Path | Mapping) -> TwinRun:

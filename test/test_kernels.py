@@ -235,3 +235,22 @@ def test_map_scenarios_reach_rigid_link_runs():
     cs = [CountingSystem(build_layout(sc)) for sc in map_scenarios(40, seed=21)]
     assert sum(c.short_sections > 0 for c in cs) >= 20
     assert max(c._w_terms[0].shape[1] for c in cs) > 50
+
+
+def test_running_without_the_compiled_kernel_is_said_once_at_import():
+    # A user whose build failed must hear that the slower reference path runs; one who asked
+    # for it (BRIDGE_MODAL_KERNEL=numpy) is not told what they chose.
+    import os
+    import subprocess
+    import sys
+    # (The package imports the kernel at once: the module is loaded again, library gone.)
+    code = ("import importlib, bridge_modal.core.native as n, bridge_modal.core.counting as c; "
+            "n.load = lambda *a, **k: None; c = importlib.reload(c); print(c.KERNEL)")
+    env = {k: v for k, v in os.environ.items() if k != "BRIDGE_MODAL_KERNEL"}
+    r = subprocess.run([sys.executable, "-W", "always", "-c", code], capture_output=True,
+                       text=True, env=env)
+    assert r.returncode == 0 and r.stdout.strip() == "numpy", r.stderr
+    assert r.stderr.count("the numpy reference path runs instead") == 1
+    r = subprocess.run([sys.executable, "-W", "always", "-c", code], capture_output=True,
+                       text=True, env={**env, "BRIDGE_MODAL_KERNEL": "numpy"})
+    assert r.returncode == 0 and "reference path" not in r.stderr

@@ -30,6 +30,7 @@ polished on F; J proves that none is missed.
 from __future__ import annotations
 
 import ctypes
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -1026,6 +1027,13 @@ def _load_kernel(lib: Path | None = None) -> _Kernel | None:
 
 
 _KERNEL = _load_kernel()
+if _KERNEL is None and not native.forced_numpy():
+    # The numpy path is the kernel's test oracle: slower, and in a few degenerate layouts
+    # (ten equal spans, wheels a hair apart) short of the kernel's 1e-10 agreement.
+    warnings.warn("bridge_modal: the compiled counting kernel (_wwkernel) is not built or is "
+                  "stale; the numpy reference path runs instead, slower and less precise in "
+                  "degenerate layouts (build it: python setup.py build_ext --inplace)",
+                  RuntimeWarning, stacklevel=2)
 
 
 def _kernel() -> _Kernel:

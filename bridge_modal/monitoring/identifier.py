@@ -106,23 +106,7 @@ class IdentifierSettings:
                                    f"{v['traffic_aware']!r}")
         self.traffic_aware = v["traffic_aware"]
         self.vehicle_length = num("vehicle_length_m", 0.0, 100.0)
-        keys = ("bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length")
-        given = [k for k in keys if v[k] is not None and len(v[k])]
-        self.bridge: Bridge | None = None
-        if given and len(given) < 3:
-            missing = [k for k in keys if k not in given][0]
-            raise BridgeModalError(f"{missing}: not set (the model needs all three bridge "
-                                   f"parameters)")
-        if given:
-            self.bridge = check_bridge(Bridge(
-                spans=tuple(float(x) for x in v["bridge.spans"]),
-                flexural_rigidity=tuple(float(x) for x in v["bridge.flexural_rigidity"]),
-                mass_per_length=tuple(float(x) for x in v["bridge.mass_per_length"])))
-            deck = sum(self.bridge.spans)
-            for name, x in zip(self.sensors, self.positions):
-                if not 0.0 <= x <= deck:
-                    raise BridgeModalError(f"sensor_positions_m: {name} at {x:g} m is off the "
-                                           f"deck (0…{deck:g} m)")
+        self.bridge = _model_bridge(v, self.sensors, self.positions)
         self.modes = v["modes"]
         if isinstance(self.modes, bool) or not isinstance(self.modes, int) or \
                 not 1 <= self.modes <= 100:
@@ -132,6 +116,30 @@ class IdentifierSettings:
         """A window assembler with these settings (windows laid in stamp time)."""
         return WindowAssembler(self.sensors, self.fs, self.window_s,
                                self.window_s * (1 - self.overlap), silence_s=self.silence_s)
+
+
+def _model_bridge(v: Mapping[str, Any], sensors: Sequence[str], positions_m: Sequence[float]
+                  ) -> Bridge | None:
+    """The identifier's bridge model from its three bridge parameters (None when none is
+    given), with every sensor on its deck."""
+    keys = ("bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length")
+    given = [k for k in keys if v[k] is not None and len(v[k])]
+    if not given:
+        return None
+    if len(given) < 3:
+        missing = [k for k in keys if k not in given][0]
+        raise BridgeModalError(f"{missing}: not set (the model needs all three bridge "
+                               f"parameters)")
+    bridge = check_bridge(Bridge(
+        spans=tuple(float(x) for x in v["bridge.spans"]),
+        flexural_rigidity=tuple(float(x) for x in v["bridge.flexural_rigidity"]),
+        mass_per_length=tuple(float(x) for x in v["bridge.mass_per_length"])))
+    deck = sum(bridge.spans)
+    for name, x in zip(sensors, positions_m):
+        if not 0.0 <= x <= deck:
+            raise BridgeModalError(f"sensor_positions_m: {name} at {x:g} m is off the "
+                                   f"deck (0…{deck:g} m)")
+    return bridge
 
 
 @dataclass(frozen=True)

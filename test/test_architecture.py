@@ -167,3 +167,15 @@ def test_the_interface_page_is_generated_from_the_one_table():
     from bridge_modal import interface
     page = (ROOT / "docs" / "interfaces.md").read_text()
     assert page == interface.markdown(), "run: python -m bridge_modal.interface"
+
+
+def test_no_function_in_the_package_is_longer_than_eighty_lines():
+    # A function a reader cannot hold on one screen hides its steps: cut it by step.
+    long = []
+    for path in (ROOT / "bridge_modal").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                if n > 80:
+                    long.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({n})")
+    assert not long, long

@@ -283,43 +283,11 @@ class CountingSystem:
         """The layout's index maps (everything that does not depend on ω), by numpy."""
         nn = layout.n_nodes
         L = layout.section_length_m
-        ns = L.size
-
-        # Short sections (< SHORT_SECTION of their span) are carried in rigid-link unknowns
-        # (section.short_section_matrices). Each run of consecutive short sections forms a
-        # tree rooted at its support, if it has one, else at its leftmost node; every other
-        # node of the run is a child whose own unknowns are its deformation relative to its
-        # parent, the neighbour towards the root.
-        span_len = np.array(layout.bridge.spans)[layout.section_span]
-        short = L < SHORT_SECTION * span_len
-        _bound_short_runs(short, L)
-        parent = np.full(nn, -1, dtype=np.int64)
-        kind = np.zeros(ns, dtype=np.int64)               # 0 plain, 1 child right, 2 child left
-        merge_into_prev = np.zeros(nn, dtype=bool)
-        for i, j in _runs(short) if short.any() else ():
-            lo, hi = i, j + 1                              # nodes lo..hi
-            sup = [k for k in range(lo, hi + 1) if layout.node_is_support[k]]
-            root = sup[0] if sup else lo
-            stop_r = sup[1] if len(sup) > 1 else hi + 1    # a second support starts anew
-            for k in range(root + 1, stop_r):
-                parent[k], kind[k - 1] = k - 1, 1
-            for k in range(lo, root):
-                parent[k], kind[k] = k + 1, 2
-            merge_into_prev[lo + 1:hi + 1] = True
+        parent, kind, merge_into_prev = _short_trees(layout, L)
         self.short_sections = int(np.count_nonzero(kind))
-
         group = _node_groups(layout.wheel_node, merge_into_prev)
         n_groups = int(group[-1]) + 1
-        # Local numbering of the free unknowns inside each group: w (if free), θ for each node
-        # (for a child node: its deformation w and θ).
-        free_w = ~layout.node_is_support
-        per_node = 1 + free_w.astype(np.int64)
-        start = np.cumsum(per_node) - per_node                 # first unknown of each node
-        first_of_group = np.flatnonzero(np.concatenate(([True], np.diff(group) != 0)))
-        local = start - start[first_of_group][group]
-        w_local = np.where(free_w, local, -1).astype(np.int64)
-        t_local = (local + free_w).astype(np.int64)
-        fill = np.bincount(group, weights=per_node, minlength=n_groups).astype(np.int64)
+        w_local, t_local, fill = _local_numbering(layout, group, n_groups)
         s = int(fill.max())
         self.n_groups, self.block_size = n_groups, s
         self.max_group_size = s
@@ -327,62 +295,14 @@ class CountingSystem:
         self.n_unknowns = int(fill.sum())
         self._group, self._w_local, self._t_local = group, w_local, t_local
         goff = np.concatenate([[0], np.cumsum(fill)[:-1]])
-
-        # Slopes are scaled by the node's shorter neighbouring section (a congruence: inertia
-        # and roots unchanged) so that the pivots of one block are of one order of magnitude;
-        # powers of two, so that the scaling itself is exact.
-        ell = np.empty(nn)
-        ell[0], ell[-1] = L[0], L[-1]
-        if nn > 2:
-            ell[1:-1] = np.minimum(L[:-1], L[1:])
-        ell = np.exp2(np.round(np.log2(ell)))
-
-        # Every physical w and θ of a node as a sum of terms factor × stored unknown, each
-        # unknown named by (node, local index). A child's terms are its parent's carried
-        # rigidly plus its own deformation.
-        def own_w(k: int) -> list[tuple[int, int, float]]:
-            return [(k, int(w_local[k]), 1.0)] if w_local[k] >= 0 else []
-
-        def own_t(k: int) -> list[tuple[int, int, float]]:
-            return [(k, int(t_local[k]), 1.0 / float(ell[k]))]
-
-        w_terms: dict[int, list[tuple[int, int, float]]] = {}
-        t_terms: dict[int, list[tuple[int, int, float]]] = {}
-
-        def terms(k: int) -> tuple[list, list]:
-            """Term lists of node k (only children differ from their own unknowns)."""
-            p_ = parent[k]
-            if p_ < 0:
-                return own_w(k), own_t(k)
-            if k not in w_terms:
-                pw, pt = terms(int(p_))
-                e = layout.node_x_m[k] - layout.node_x_m[p_]
-                w_terms[k] = pw + [(n_, l_, f_ * e) for n_, l_, f_ in pt] + own_w(k)
-                t_terms[k] = pt + own_t(k)
-            return w_terms[k], t_terms[k]
-
-        for node in np.flatnonzero(parent >= 0):
-            terms(int(node))
+        ell = _slope_scales(L, nn)
+        w_terms, t_terms = _node_terms(layout, parent, w_local, t_local, ell)
         M = max([1] + [len(t) for t in w_terms.values()] + [len(t) for t in t_terms.values()])
-
-        def pack(own_loc: np.ndarray, own_fac: np.ndarray,
-                 special: dict[int, list[tuple[int, int, float]]]) -> tuple[np.ndarray, ...]:
-            node = np.zeros((nn, M), dtype=np.int64)
-            node[:, 0] = np.arange(nn)
-            loc = np.full((nn, M), -1, dtype=np.int64)
-            loc[:, 0] = own_loc
-            fac = np.zeros((nn, M))
-            fac[:, 0] = own_fac
-            for r, tl in special.items():
-                node[r], loc[r], fac[r] = 0, -1, 0.0
-                for m_, (n_, l_, f_) in enumerate(tl):
-                    node[r, m_], loc[r, m_], fac[r, m_] = n_, l_, f_
-            return node, loc, fac
-
-        own_w_pack = pack(w_local, np.where(w_local >= 0, 1.0, 0.0), {})
-        own_t_pack = pack(t_local, 1.0 / ell, {})
-        self._w_terms = pack(w_local, np.where(w_local >= 0, 1.0, 0.0), w_terms)
-        self._t_terms = pack(t_local, 1.0 / ell, t_terms)
+        w_fac = np.where(w_local >= 0, 1.0, 0.0)
+        own_w_pack = _pack(nn, M, w_local, w_fac, {})
+        own_t_pack = _pack(nn, M, t_local, 1.0 / ell, {})
+        self._w_terms = _pack(nn, M, w_local, w_fac, w_terms)
+        self._t_terms = _pack(nn, M, t_local, 1.0 / ell, t_terms)
 
         # Numpy storage: padded D blocks then E blocks (E[g] couples group g to g+1), per batch
         # element. The kernel lays out its own, unpadded, per trial frequency.
@@ -390,93 +310,20 @@ class CountingSystem:
         self._group_sizes = np.ascontiguousarray(fill, dtype=np.int64)
         self._stride = d_size + max(n_groups - 1, 0) * s * s
         self._cond_index = (goff, group)
-
-        def place(node_a, loc_a, node_b, loc_b):
-            """Flat storage index of entry (a, b) in the padded numpy layout, a mask of the
-            entries to keep (unused terms and the lower copy of inter-group couplings are
-            dropped), and (group, row, column, same-group) for the compiled kernel, which lays
-            out its blocks itself."""
-            ga, gb = group[node_a], group[node_b]
-            keep = (loc_a >= 0) & (loc_b >= 0) & (gb >= ga)
-            same = ga == gb
-            flat = np.where(same, (ga * s + loc_a) * s + loc_b,
-                            d_size + (ga * s + loc_a) * s + loc_b)
-            return flat, keep, (ga, loc_a, loc_b, same)
-
-        def expand(dof_node, dof_loc, dof_fac, rows, cols):
-            """Entries (rows × cols of a small matrix per element) spread over their terms;
-            returns, for the kept ones, the numpy flat index, the kernel's (group, row,
-            column, same-group), the factor, and which element and component each came from."""
-            # The valid terms of every (element, dof), compressed in order: most dofs have one
-            # term, so pairing only what exists avoids an (elements × pairs × M × M) mask.
-            n_el, n_dof, _ = dof_loc.shape
-            valid = dof_loc >= 0
-            t_node, t_loc, t_fac = dof_node[valid], dof_loc[valid], dof_fac[valid]
-            cnt = valid.sum(axis=-1)                                  # (elements, dofs)
-            first = np.concatenate([[0], np.cumsum(cnt.ravel())[:-1]]).reshape(n_el, n_dof)
-            n_comp = rows.size
-            cr, cc = cnt[:, rows].ravel(), cnt[:, cols].ravel()       # per (element, comp)
-            n_pair = cr * cc
-            pair = np.repeat(np.arange(n_el * n_comp), n_pair)
-            k = np.arange(pair.size) - np.repeat(np.cumsum(n_pair) - n_pair, n_pair)
-            elem, comp = pair // n_comp, pair % n_comp
-            ia = first[elem, rows[comp]] + k // cc[pair]
-            ib = first[elem, cols[comp]] + k % cc[pair]
-            na, nb_ = t_node[ia], t_node[ib]
-            keep = group[nb_] >= group[na]
-            ia, ib, elem, comp = ia[keep], ib[keep], elem[keep], comp[keep]
-            factor = t_fac[ia] * t_fac[ib]
-            flat, _, where = place(t_node[ia], t_loc[ia], t_node[ib], t_loc[ib])
-            return (flat, [np.ascontiguousarray(a, dtype=np.int64) for a in where], factor,
-                    elem.astype(np.int64), comp.astype(np.int64))
-
-        # Section unknowns (4 per section, each a term list).
-        left = np.arange(nn - 1)
-        right = left + 1
-        Wn, Wl, Wf = self._w_terms
-        Tn, Tl, Tf = self._t_terms
-        On, Ol, Of = own_w_pack
-        Qn, Ql, Qf = own_t_pack
-        sec_node = np.stack([Wn[left], Tn[left], Wn[right], Tn[right]], axis=1)  # (ns, 4, M)
-        sec_loc = np.stack([Wl[left], Tl[left], Wl[right], Tl[right]], axis=1)
-        sec_fac = np.stack([Wf[left], Tf[left], Wf[right], Tf[right]], axis=1)
-        # A short section's child end enters by its own deformation unknowns only.
-        for sel, end in ((kind == 1, right), (kind == 2, left)):
-            idx = np.flatnonzero(sel)
-            if idx.size:
-                slot = 2 if end is right else 0
-                e_ = end[idx]
-                sec_node[idx, slot], sec_loc[idx, slot], sec_fac[idx, slot] = On[e_], Ol[e_], Of[e_]
-                sec_node[idx, slot + 1], sec_loc[idx, slot + 1], sec_fac[idx, slot + 1] = \
-                    Qn[e_], Ql[e_], Qf[e_]
+        sec_node, sec_loc, sec_fac = _section_dofs(kind, nn, self._w_terms, self._t_terms,
+                                                   own_w_pack, own_t_pack)
         ra, ca = _PAIRS_4
         (self._sec_flat, self._sec_where, self._sec_scale, self._sec_id,
-         self._sec_comp) = expand(sec_node, sec_loc, sec_fac, ra, ca)
+         self._sec_comp) = _expand(group, s, sec_node, sec_loc, sec_fac, ra, ca)
         self._sec_kind = kind
-
-        # Padding of the numpy layout: unit diagonal on unused block positions.
-        short_by = s - fill
-        g_pad = np.repeat(np.arange(n_groups), short_by)
-        p_pad = fill[g_pad] + np.arange(g_pad.size) - np.repeat(np.cumsum(short_by) - short_by,
-                                                                short_by)
-        self._pad_flat = ((g_pad * s + p_pad) * s + p_pad).astype(np.int64)
-
-        wn = layout.wheel_node
+        self._pad_flat = _padding(s, fill, n_groups)
         nv = self._nv
         if nv:
-            # Each tyre acts on w + e·θ of its node (rigid arm, e = wheel offset), each of
-            # which is a term list: the 2×2 condensed stiffness in wheel space spreads over
-            # those terms.
-            nodes = np.clip(wn, 0, None)
-            on = (wn >= 0)[..., None]
-            e = layout.wheel_offset_m[..., None]
-            wheel_node = np.concatenate([Wn[nodes], Tn[nodes]], axis=-1)        # (nv, 2, 2M)
-            wheel_loc = np.where(on, np.concatenate([Wl[nodes], np.where(e != 0, Tl[nodes], -1)],
-                                                    axis=-1), -1)
-            wheel_fac = np.concatenate([Wf[nodes], e * Tf[nodes]], axis=-1)
+            wheel_node, wheel_loc, wheel_fac = _wheel_dofs(layout, self._w_terms,
+                                                           self._t_terms)
             ia, ib = _PAIRS_2
             (self._veh_flat, self._veh_where, self._veh_scale, self._veh_id,
-             combo) = expand(wheel_node, wheel_loc, wheel_fac, ia, ib)
+             combo) = _expand(group, s, wheel_node, wheel_loc, wheel_fac, ia, ib)
             self._veh_comp = (2 * ia[combo] + ib[combo]).astype(np.int64)   # keff component
             # For the kernel's explicit treatment of a vehicle mode near its pole: each
             # wheel's terms (group, local index, factor) and the host group of the vehicle's
@@ -884,6 +731,201 @@ def sample_shapes(beta: np.ndarray, L: np.ndarray, ends: np.ndarray, at: np.ndar
                         _addr(at), _addr(xs), _addr(out))
     native.check(rc, "shape sampling")
     return out
+
+
+# ---- the numpy index maps, piece by piece (CountingSystem._index_numpy) ------------------
+Terms = dict[int, list[tuple[int, int, float]]]
+
+
+def _short_trees(layout: Layout, L: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Short sections (< SHORT_SECTION of their span) are carried in rigid-link unknowns
+    (section.short_section_matrices). Each run of consecutive short sections forms a tree
+    rooted at its support, if it has one, else at its leftmost node; every other node of the
+    run is a child whose own unknowns are its deformation relative to its parent, the
+    neighbour towards the root. (Parent per node, −1 for none; kind per section: 0 plain, 1
+    child right, 2 child left; the nodes merged into the previous one's group.)"""
+    nn, ns = layout.n_nodes, L.size
+    span_len = np.array(layout.bridge.spans)[layout.section_span]
+    short = L < SHORT_SECTION * span_len
+    _bound_short_runs(short, L)
+    parent = np.full(nn, -1, dtype=np.int64)
+    kind = np.zeros(ns, dtype=np.int64)
+    merge_into_prev = np.zeros(nn, dtype=bool)
+    for i, j in _runs(short) if short.any() else ():
+        lo, hi = i, j + 1                              # nodes lo..hi
+        sup = [k for k in range(lo, hi + 1) if layout.node_is_support[k]]
+        root = sup[0] if sup else lo
+        stop_r = sup[1] if len(sup) > 1 else hi + 1    # a second support starts anew
+        for k in range(root + 1, stop_r):
+            parent[k], kind[k - 1] = k - 1, 1
+        for k in range(lo, root):
+            parent[k], kind[k] = k + 1, 2
+        merge_into_prev[lo + 1:hi + 1] = True
+    return parent, kind, merge_into_prev
+
+
+def _local_numbering(layout: Layout, group: np.ndarray, n_groups: int
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Local numbering of the free unknowns inside each group: w (if free), θ for each node
+    (for a child node: its deformation w and θ). (w's local index, −1 at a support; θ's; the
+    unknowns per group.)"""
+    free_w = ~layout.node_is_support
+    per_node = 1 + free_w.astype(np.int64)
+    start = np.cumsum(per_node) - per_node                 # first unknown of each node
+    first_of_group = np.flatnonzero(np.concatenate(([True], np.diff(group) != 0)))
+    local = start - start[first_of_group][group]
+    w_local = np.where(free_w, local, -1).astype(np.int64)
+    t_local = (local + free_w).astype(np.int64)
+    fill = np.bincount(group, weights=per_node, minlength=n_groups).astype(np.int64)
+    return w_local, t_local, fill
+
+
+def _slope_scales(L: np.ndarray, nn: int) -> np.ndarray:
+    """Slopes are scaled by the node's shorter neighbouring section (a congruence: inertia and
+    roots unchanged) so that the pivots of one block are of one order of magnitude; powers of
+    two, so that the scaling itself is exact. (m, per node.)"""
+    ell = np.empty(nn)
+    ell[0], ell[-1] = L[0], L[-1]
+    if nn > 2:
+        ell[1:-1] = np.minimum(L[:-1], L[1:])
+    return np.exp2(np.round(np.log2(ell)))
+
+
+def _node_terms(layout: Layout, parent: np.ndarray, w_local: np.ndarray, t_local: np.ndarray,
+                ell: np.ndarray) -> tuple[Terms, Terms]:
+    """Every physical w and θ of a child node as a sum of terms factor × stored unknown, each
+    unknown named by (node, local index): its parent's carried rigidly plus its own
+    deformation. (w terms, θ terms, per child node.)"""
+    def own_w(k: int) -> list[tuple[int, int, float]]:
+        return [(k, int(w_local[k]), 1.0)] if w_local[k] >= 0 else []
+
+    def own_t(k: int) -> list[tuple[int, int, float]]:
+        return [(k, int(t_local[k]), 1.0 / float(ell[k]))]
+
+    w_terms: Terms = {}
+    t_terms: Terms = {}
+
+    def terms(k: int) -> tuple[list, list]:
+        """Term lists of node k (only children differ from their own unknowns)."""
+        p_ = parent[k]
+        if p_ < 0:
+            return own_w(k), own_t(k)
+        if k not in w_terms:
+            pw, pt = terms(int(p_))
+            e = layout.node_x_m[k] - layout.node_x_m[p_]
+            w_terms[k] = pw + [(n_, l_, f_ * e) for n_, l_, f_ in pt] + own_w(k)
+            t_terms[k] = pt + own_t(k)
+        return w_terms[k], t_terms[k]
+
+    for node in np.flatnonzero(parent >= 0):
+        terms(int(node))
+    return w_terms, t_terms
+
+
+def _pack(nn: int, M: int, own_loc: np.ndarray, own_fac: np.ndarray | float,
+          special: Terms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Term lists as (node, local index, factor) arrays (nodes, M): each node's own unknown,
+    or its ``special`` list."""
+    node = np.zeros((nn, M), dtype=np.int64)
+    node[:, 0] = np.arange(nn)
+    loc = np.full((nn, M), -1, dtype=np.int64)
+    loc[:, 0] = own_loc
+    fac = np.zeros((nn, M))
+    fac[:, 0] = own_fac
+    for r, tl in special.items():
+        node[r], loc[r], fac[r] = 0, -1, 0.0
+        for m_, (n_, l_, f_) in enumerate(tl):
+            node[r, m_], loc[r, m_], fac[r, m_] = n_, l_, f_
+    return node, loc, fac
+
+
+def _expand(group: np.ndarray, s: int, dof_node: np.ndarray, dof_loc: np.ndarray,
+            dof_fac: np.ndarray, rows: np.ndarray, cols: np.ndarray):
+    """Entries (rows × cols of a small matrix per element) spread over their terms; returns,
+    for the kept ones (unused terms and the lower copy of inter-group couplings are dropped),
+    the flat storage index in the padded numpy layout, the kernel's (group, row, column,
+    same-group) — it lays out its blocks itself —, the factor, and which element and
+    component each came from."""
+    d_size = (int(group[-1]) + 1) * s * s
+    # The valid terms of every (element, dof), compressed in order: most dofs have one term,
+    # so pairing only what exists avoids an (elements × pairs × M × M) mask.
+    n_el, n_dof, _ = dof_loc.shape
+    valid = dof_loc >= 0
+    t_node, t_loc, t_fac = dof_node[valid], dof_loc[valid], dof_fac[valid]
+    cnt = valid.sum(axis=-1)                                  # (elements, dofs)
+    first = np.concatenate([[0], np.cumsum(cnt.ravel())[:-1]]).reshape(n_el, n_dof)
+    n_comp = rows.size
+    cr, cc = cnt[:, rows].ravel(), cnt[:, cols].ravel()       # per (element, comp)
+    n_pair = cr * cc
+    pair = np.repeat(np.arange(n_el * n_comp), n_pair)
+    k = np.arange(pair.size) - np.repeat(np.cumsum(n_pair) - n_pair, n_pair)
+    elem, comp = pair // n_comp, pair % n_comp
+    ia = first[elem, rows[comp]] + k // cc[pair]
+    ib = first[elem, cols[comp]] + k % cc[pair]
+    na, nb_ = t_node[ia], t_node[ib]
+    keep = group[nb_] >= group[na]
+    ia, ib, elem, comp = ia[keep], ib[keep], elem[keep], comp[keep]
+    factor = t_fac[ia] * t_fac[ib]
+    loc_a, loc_b = t_loc[ia], t_loc[ib]
+    ga, gb = group[t_node[ia]], group[t_node[ib]]
+    same = ga == gb
+    flat = np.where(same, (ga * s + loc_a) * s + loc_b, d_size + (ga * s + loc_a) * s + loc_b)
+    where = (ga, loc_a, loc_b, same)
+    return (flat, [np.ascontiguousarray(a, dtype=np.int64) for a in where], factor,
+            elem.astype(np.int64), comp.astype(np.int64))
+
+
+def _section_dofs(kind: np.ndarray, nn: int, w_pack, t_pack, own_w_pack, own_t_pack
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The 4 unknowns of each section (w, θ at its left and right node), each a term list:
+    (node, local index, factor), (sections, 4, M). A short section's child end enters by its
+    own deformation unknowns only."""
+    left = np.arange(nn - 1)
+    right = left + 1
+    Wn, Wl, Wf = w_pack
+    Tn, Tl, Tf = t_pack
+    On, Ol, Of = own_w_pack
+    Qn, Ql, Qf = own_t_pack
+    sec_node = np.stack([Wn[left], Tn[left], Wn[right], Tn[right]], axis=1)  # (ns, 4, M)
+    sec_loc = np.stack([Wl[left], Tl[left], Wl[right], Tl[right]], axis=1)
+    sec_fac = np.stack([Wf[left], Tf[left], Wf[right], Tf[right]], axis=1)
+    for sel, end in ((kind == 1, right), (kind == 2, left)):
+        idx = np.flatnonzero(sel)
+        if idx.size:
+            slot = 2 if end is right else 0
+            e_ = end[idx]
+            sec_node[idx, slot], sec_loc[idx, slot], sec_fac[idx, slot] = On[e_], Ol[e_], Of[e_]
+            sec_node[idx, slot + 1], sec_loc[idx, slot + 1], sec_fac[idx, slot + 1] = \
+                Qn[e_], Ql[e_], Qf[e_]
+    return sec_node, sec_loc, sec_fac
+
+
+def _padding(s: int, fill: np.ndarray, n_groups: int) -> np.ndarray:
+    """Padding of the numpy layout: the flat indices of a unit diagonal on unused block
+    positions."""
+    short_by = s - fill
+    g_pad = np.repeat(np.arange(n_groups), short_by)
+    p_pad = fill[g_pad] + np.arange(g_pad.size) - np.repeat(np.cumsum(short_by) - short_by,
+                                                            short_by)
+    return ((g_pad * s + p_pad) * s + p_pad).astype(np.int64)
+
+
+def _wheel_dofs(layout: Layout, w_pack, t_pack) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each tyre acts on w + e·θ of its node (rigid arm, e = wheel offset), each of which is a
+    term list: the 2×2 condensed stiffness in wheel space spreads over those terms. (node,
+    local index, factor), (vehicles, 2, 2M)."""
+    Wn, Wl, Wf = w_pack
+    Tn, Tl, Tf = t_pack
+    wn = layout.wheel_node
+    nodes = np.clip(wn, 0, None)
+    on = (wn >= 0)[..., None]
+    e = layout.wheel_offset_m[..., None]
+    wheel_node = np.concatenate([Wn[nodes], Tn[nodes]], axis=-1)        # (nv, 2, 2M)
+    wheel_loc = np.where(on, np.concatenate([Wl[nodes], np.where(e != 0, Tl[nodes], -1)],
+                                            axis=-1), -1)
+    wheel_fac = np.concatenate([Wf[nodes], e * Tf[nodes]], axis=-1)
+    return wheel_node, wheel_loc, wheel_fac
 
 
 def _index_fields(ns: int, nn: int, ng: int, M: int, n_se: int, n_ve: int, nv: int,

@@ -29,7 +29,7 @@ def test_core_sources_import_only_numpy_scipy_and_the_project():
             top = name.split(".")[0]
             assert top in {"numpy", "scipy", "bridge_modal", "__future__", "dataclasses",
                            "typing", "math", "fractions", "ctypes", "os", "pathlib",
-                           "numbers", "functools", "operator", "sysconfig", "warnings"}, \
+                           "numbers", "functools", "operator", "sysconfig"}, \
                 f"{path.name} imports {name}"
             if top == "bridge_modal":
                 assert name.startswith(("bridge_modal.core", "bridge_modal.errors")), \

@@ -237,20 +237,26 @@ def test_map_scenarios_reach_rigid_link_runs():
     assert max(c._w_terms[0].shape[1] for c in cs) > 50
 
 
-def test_running_without_the_compiled_kernel_is_said_once_at_import():
-    # A user whose build failed must hear that the slower reference path runs; one who asked
-    # for it (BRIDGE_MODAL_KERNEL=numpy) is not told what they chose.
+def test_a_solve_without_the_compiled_kernel_refuses_with_the_fix_unless_numpy_is_asked_for():
+    # The numpy path is the kernel's oracle, not its equal: it is not taken unasked. A build
+    # that failed says so, with the fix, at the first solve (not at import: reading bags and
+    # files needs no solver); BRIDGE_MODAL_KERNEL=numpy runs the reference on request.
     import os
     import subprocess
     import sys
     # (The package imports the kernel at once: the module is loaded again, library gone.)
     code = ("import importlib, bridge_modal.core.native as n, bridge_modal.core.counting as c; "
-            "n.load = lambda *a, **k: None; c = importlib.reload(c); print(c.KERNEL)")
+            "n.load = lambda *a, **k: None; c = importlib.reload(c); print(c.KERNEL); "
+            "from bridge_modal.core.model import Bridge, Scenario; "
+            "from bridge_modal.core.layout import build_layout; "
+            "cs = c.CountingSystem(build_layout(Scenario(Bridge((20.0,), 1e9, 1e3)))); "
+            "print(cs.evaluate(__import__('numpy').array([10.0])).count)")
     env = {k: v for k, v in os.environ.items() if k != "BRIDGE_MODAL_KERNEL"}
-    r = subprocess.run([sys.executable, "-W", "always", "-c", code], capture_output=True,
-                       text=True, env=env)
-    assert r.returncode == 0 and r.stdout.strip() == "numpy", r.stderr
-    assert r.stderr.count("the numpy reference path runs instead") == 1
-    r = subprocess.run([sys.executable, "-W", "always", "-c", code], capture_output=True,
-                       text=True, env={**env, "BRIDGE_MODAL_KERNEL": "numpy"})
-    assert r.returncode == 0 and "reference path" not in r.stderr
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert r.returncode == 1 and r.stdout.split() == ["missing"], r.stdout + r.stderr
+    assert "BridgeModalError: solver: the compiled counting kernel" in r.stderr
+    assert "make install" in r.stderr
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       env={**env, "BRIDGE_MODAL_KERNEL": "numpy"})
+    # 20 m, EI 1e9, m 1e3: f1 = π/(2 L²)·sqrt(EI/m) = 3.93 Hz, ω1 = 24.7 rad/s > 10.
+    assert r.returncode == 0 and r.stdout.split() == ["numpy", "[0]"], r.stdout + r.stderr

@@ -30,7 +30,6 @@ polished on F; J proves that none is missed.
 from __future__ import annotations
 
 import ctypes
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -43,6 +42,7 @@ from bridge_modal.core.section import (_SERIES, _SHORT_SERIES, clamped_count,
                                        frequency_parameter, short_section_matrices,
                                        stiffness_derivatives, stiffness_functions)
 from bridge_modal.core.vehicle import rigid_ground_modes
+from bridge_modal.errors import BridgeModalError
 
 
 @dataclass(frozen=True)
@@ -264,9 +264,11 @@ class CountingSystem:
     """
 
     def __init__(self, layout: Layout):
+        if KERNEL == "missing":
+            raise BridgeModalError(MISSING)
         self.layout = layout
         self._c_args: _Layout | None = None
-        self._c_shapes = None
+        self._c_shapes: _Shapes | None = None
         self.vehicle_poles_rad_s = np.zeros(0)
         self._nv = len(layout.vehicles)
         self._L = layout.section_length_m
@@ -1069,18 +1071,19 @@ def _load_kernel(lib: Path | None = None) -> _Kernel | None:
 
 
 _KERNEL = _load_kernel()
-if _KERNEL is None and not native.forced_numpy():
-    # The numpy path is the kernel's test oracle: slower, and in a few degenerate layouts
-    # (ten equal spans, wheels a hair apart) short of the kernel's 1e-10 agreement.
-    warnings.warn("bridge_modal: the compiled counting kernel (_wwkernel) is not built or is "
-                  "stale; the numpy reference path runs instead, slower and less precise in "
-                  "degenerate layouts (build it: python setup.py build_ext --inplace)",
-                  RuntimeWarning, stacklevel=2)
 
 
 def _kernel() -> _Kernel:
     """The compiled kernel, where a caller has chosen it (KERNEL == "compiled")."""
     assert _KERNEL is not None, "the compiled counting kernel is not loaded"
     return _KERNEL
-#: "compiled" or "numpy": which implementation ``CountingSystem.evaluate`` uses.
-KERNEL = "compiled" if _KERNEL is not None else "numpy"
+#: Which implementation ``CountingSystem`` uses: "compiled"; "numpy", the reference the tests
+#: hold the kernel to, only when asked for (BRIDGE_MODAL_KERNEL=numpy); or "missing": the
+#: kernel is not built, and a solve refuses to start (:data:`MISSING`) rather than run the
+#: reference unasked — it is several times slower and, in a few degenerate layouts (ten equal
+#: spans, wheels a hair apart), short of the kernel's 1e-10 agreement.
+KERNEL = "compiled" if _KERNEL is not None else "numpy" if native.forced_numpy() else "missing"
+#: What a solve says when the kernel is missing.
+MISSING = ("solver: the compiled counting kernel (bridge_modal/core/_wwkernel) is not built or "
+           "is stale; build it with `make install` (or `python setup.py build_ext --inplace`), "
+           "or set BRIDGE_MODAL_KERNEL=numpy for the slower numpy reference")

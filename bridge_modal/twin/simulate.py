@@ -115,6 +115,11 @@ def simulate(run: TwinRun, *, kernel: str = "auto",
     """
     if kernel not in ("auto", "compiled", "numpy"):
         raise BridgeModalError(f"kernel: expected auto, compiled or numpy, got {kernel!r}")
+    if kernel != "numpy" and vbi.KERNEL == "missing":
+        raise BridgeModalError("twin: the compiled step loop (bridge_modal/twin/_vbikernel) is "
+                               "not built or is stale; build it with `make install`, or ask "
+                               "for the slower numpy reference (kernel numpy, or "
+                               "BRIDGE_MODAL_KERNEL=numpy)")
     if kernel == "compiled" and vbi.KERNEL != "compiled":
         raise BridgeModalError("kernel: the compiled step loop is not built (setup.py build_ext)")
     use_c = kernel != "numpy" and vbi.KERNEL == "compiled"

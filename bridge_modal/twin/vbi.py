@@ -320,8 +320,10 @@ def _load_kernel() -> Callable[..., int] | None:
 
 
 _KERNEL = _load_kernel()
-#: "compiled" or "numpy": which step loop :func:`steps` uses.
-KERNEL = "compiled" if _KERNEL is not None else "numpy"
+#: The step loop the twin runs by default: "compiled"; "numpy", the reference, only when
+#: asked for (BRIDGE_MODAL_KERNEL=numpy, or ``simulate(kernel="numpy")``); or "missing": not
+#: built, and a run refuses to start rather than take the slower reference unasked.
+KERNEL = "compiled" if _KERNEL is not None else "numpy" if native.forced_numpy() else "missing"
 
 
 class CompiledSteps:

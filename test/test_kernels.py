@@ -38,7 +38,7 @@ def dense_count(lay, ds, omegas):
 
 
 def test_kernel_is_built():
-    # `make install` compiles it; the numpy path is the fallback, not the norm.
+    # `make install` compiles it; the numpy path is its reference, run only when asked for.
     assert counting.KERNEL == "compiled"
 
 

@@ -11,7 +11,7 @@ The bridge energy fraction is the bridge's share of the mode's kinetic energy,
 ``∫ m φ² dx / (∫ m φ² dx + Σ_vehicles (m_t1 Y_t1² + m_t2 Y_t2² + m_b Y_b² + I_b θ²))``, the
 deck integral from each section's end values in closed form, ``−dᵀ (∂K/∂ω²) d``
 (``deck_kinetic_energy``); the deflection on the sample grid is evaluated by the kernel
-(``counting.sample_shapes``), with the numpy functions here as the fallback.
+(``counting.sample_shapes``), with the numpy functions here as its reference.
 """
 
 from __future__ import annotations

@@ -776,8 +776,8 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
 
 def _monitor_summary(run, ident, settings, elapsed: float) -> None:
     print(f"{run.messages} messages; {run.windows} window(s) of {ident.window_s:g} s "
-          f"({ident.overlap:.0%} overlap) from {len(ident.sensors)} sensor(s) at "
-          f"{ident.fs:g} Hz, model-guided by {settings.modes} bare mode(s); {elapsed:.1f} s")
+          f"({ident.window_overlap:.0%} overlap) from {len(ident.sensors)} sensor(s) at "
+          f"{ident.sample_rate_hz:g} Hz, model-guided by {settings.modes} bare mode(s); {elapsed:.1f} s")
     print(f"{'mode':>4}  {'bare (Hz)':>9}  {'found':>9}  {'OK':>4}  {'WARN':>4}  {'ERROR':>5}  "
           f"{'STALE':>5}  {'median error (%)':>16}")
     for k in sorted({r.mode for r in run.rows}):

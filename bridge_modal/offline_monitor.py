@@ -361,7 +361,7 @@ def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w:
             run.rows.append(WindowMode(ws, we, k + 1, bare[k], *(math.nan,) * 9, "STALE",
                                        reason))
 
-    occupied = monitor.occupancy.mask(w.start_ns, ident.settings.fs, w.acc.shape[0]) \
+    occupied = monitor.occupancy.mask(w.start_ns, ident.settings.sample_rate_hz, w.acc.shape[0]) \
         if traffic_aware and ident.settings.traffic_aware else None
     try:
         result = ident.identify(w, IDENTIFIER_PREFIX, occupied)

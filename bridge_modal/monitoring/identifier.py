@@ -44,7 +44,10 @@ READ_ONLY = tuple(p.name for p in IDENTIFIER_PARAMETERS if p.read_only)
 
 
 class IdentifierSettings:
-    """Validated identifier parameters (BridgeModalError naming the parameter and value)."""
+    """Validated identifier parameters (BridgeModalError naming the parameter and value).
+    Frozen: new values make new settings. Each attribute named like a parameter holds it, as
+    resolved (``f_max_hz`` 0 becomes 0.4 × the sample rate); ``bridge`` is built from the
+    three bridge parameters (None without them); ``values`` are the parameters as given."""
 
     def __init__(self, values: Mapping[str, object]):
         unknown = sorted(set(values) - set(PARAMETERS))
@@ -67,13 +70,13 @@ class IdentifierSettings:
             raise BridgeModalError(f"sensors: expected distinct names of letters, digits and _, "
                                    f"got {self.sensors!r}")
         try:
-            self.positions = [float(x) for x in v["sensor_positions_m"]]
+            self.sensor_positions_m = [float(x) for x in v["sensor_positions_m"]]
         except (TypeError, ValueError):
             raise BridgeModalError(f"sensor_positions_m: expected numbers, got "
                                    f"{v['sensor_positions_m']!r}") from None
-        if len(self.positions) != len(self.sensors):
+        if len(self.sensor_positions_m) != len(self.sensors):
             raise BridgeModalError(f"sensor_positions_m: expected {len(self.sensors)} values "
-                                   f"(one per sensor), got {len(self.positions)}")
+                                   f"(one per sensor), got {len(self.sensor_positions_m)}")
 
         def num(name: str, lo: float, hi: float, lo_open: bool = True) -> float:
             x = v[name]
@@ -83,39 +86,46 @@ class IdentifierSettings:
                                        f"{hi:g}], got {x!r}")
             return float(x)
 
-        self.fs = num("sample_rate_hz", 0.0, 1e5)
+        self.sample_rate_hz = num("sample_rate_hz", 0.0, 1e5)
         self.window_s = num("window_s", 0.0, 86400.0)
-        self.overlap = num("window_overlap", 0.0, 0.95, lo_open=False)
-        self.f_min = num("f_min_hz", 0.0, 0.5 * self.fs)
-        f_max = num("f_max_hz", 0.0, 0.5 * self.fs, lo_open=False)
-        self.f_max = f_max if f_max > 0 else 0.4 * self.fs
-        if self.f_min >= self.f_max:
-            raise BridgeModalError(f"f_min_hz: must be below f_max_hz {self.f_max:g}, got "
-                                   f"{self.f_min:g}")
-        if self.window_s * self.fs < 200:
+        self.window_overlap = num("window_overlap", 0.0, 0.95, lo_open=False)
+        self.f_min_hz = num("f_min_hz", 0.0, 0.5 * self.sample_rate_hz)
+        f_max = num("f_max_hz", 0.0, 0.5 * self.sample_rate_hz, lo_open=False)
+        self.f_max_hz = f_max if f_max > 0 else 0.4 * self.sample_rate_hz
+        if self.f_min_hz >= self.f_max_hz:
+            raise BridgeModalError(f"f_min_hz: must be below f_max_hz {self.f_max_hz:g}, got "
+                                   f"{self.f_min_hz:g}")
+        if self.window_s * self.sample_rate_hz < 200:
             raise BridgeModalError(f"window_s: {self.window_s:g} s holds fewer than 200 samples "
-                                   f"at {self.fs:g} Hz")
+                                   f"at {self.sample_rate_hz:g} Hz")
         self.max_order = v["max_order"]
         if isinstance(self.max_order, bool) or not isinstance(self.max_order, int) or \
                 not 2 <= self.max_order <= 400:
             raise BridgeModalError(f"max_order: must be an integer in 2…400, got "
                                    f"{v['max_order']!r}")
-        self.silence_s = num("silence_timeout_s", 0.0, 86400.0)
+        self.silence_timeout_s = num("silence_timeout_s", 0.0, 86400.0)
         if not isinstance(v["traffic_aware"], bool):
             raise BridgeModalError(f"traffic_aware: expected true or false, got "
                                    f"{v['traffic_aware']!r}")
         self.traffic_aware = v["traffic_aware"]
-        self.vehicle_length = num("vehicle_length_m", 0.0, 100.0)
-        self.bridge = _model_bridge(v, self.sensors, self.positions)
+        self.vehicle_length_m = num("vehicle_length_m", 0.0, 100.0)
+        self.bridge = _model_bridge(v, self.sensors, self.sensor_positions_m)
         self.modes = v["modes"]
         if isinstance(self.modes, bool) or not isinstance(self.modes, int) or \
                 not 1 <= self.modes <= 100:
             raise BridgeModalError(f"modes: must be an integer in 1…100, got {v['modes']!r}")
+        self._frozen = True
+
+    def __setattr__(self, name: str, value: object) -> None:
+        if self.__dict__.get("_frozen"):
+            raise AttributeError(f"IdentifierSettings is frozen: {name} cannot be set (make new "
+                                 "settings from new values)")
+        object.__setattr__(self, name, value)
 
     def assembler(self) -> WindowAssembler:
         """A window assembler with these settings (windows laid in stamp time)."""
-        return WindowAssembler(self.sensors, self.fs, self.window_s,
-                               self.window_s * (1 - self.overlap), silence_s=self.silence_s)
+        return WindowAssembler(self.sensors, self.sample_rate_hz, self.window_s,
+                               self.window_s * (1 - self.window_overlap), silence_s=self.silence_timeout_s)
 
 
 def _model_bridge(v: Mapping[str, Any], sensors: Sequence[str], positions_m: Sequence[float]
@@ -201,12 +211,12 @@ class WindowIdentifier:
         that the monitor's window prediction is the bare bridge's too. Raises
         BridgeModalError (or numpy/scipy's errors on a degenerate window)."""
         s = self.settings
-        pos = dict(zip(s.sensors, s.positions))
+        pos = dict(zip(s.sensors, s.sensor_positions_m))
         positions = [pos[n] for n in w.sensors]
         segments, keep = "", None
         if occupied is not None:
-            keep = quiet_samples(occupied, s.fs)
-            quiet_s, window_s = keep.sum() / s.fs, w.acc.shape[0] / s.fs
+            keep = quiet_samples(occupied, s.sample_rate_hz)
+            quiet_s, window_s = keep.sum() / s.sample_rate_hz, w.acc.shape[0] / s.sample_rate_hz
             if quiet_s >= quiet_enough_s(window_s):
                 segments = (f"empty deck: {quiet_s:.0f} s of {window_s:.0f} s in "
                             f"{runs(keep)} segment(s)")
@@ -214,16 +224,16 @@ class WindowIdentifier:
                 segments = (f"whole window (the deck was empty {quiet_s:.0f} s of "
                             f"{window_s:.0f} s: too little alone)")
                 keep = None
-        modes = identify(w.acc, s.fs, use=keep, f_min_hz=s.f_min, f_max_hz=s.f_max,
+        modes = identify(w.acc, s.sample_rate_hz, use=keep, f_min_hz=s.f_min_hz, f_max_hz=s.f_max_hz,
                          max_order=s.max_order,
                          guide=self.model.guide(positions) if self.model else None)
         # How hard the deck rang, second by second: the monitor weights its prediction by it
         # (see oma/excitation.py). Identified from the empty deck alone, only the seconds
         # wholly empty weigh.
-        profile = excitation_profile(w.acc, s.fs, f_min_hz=s.f_min, f_max_hz=s.f_max)
+        profile = excitation_profile(w.acc, s.sample_rate_hz, f_min_hz=s.f_min_hz, f_max_hz=s.f_max_hz)
         if keep is not None:
-            profile = empty_deck_profile(profile, keep, s.fs)
-        statuses = identified_statuses(prefix, w.start_ns, w.end_ns, modes, w.sensors, s.fs,
+            profile = empty_deck_profile(profile, keep, s.sample_rate_hz)
+        statuses = identified_statuses(prefix, w.start_ns, w.end_ns, modes, w.sensors, s.sample_rate_hz,
                                        w.problems, positions, profile, EXCITATION_BLOCK_S,
                                        segments)
         return WindowResult(w, tuple(modes), statuses, segments)

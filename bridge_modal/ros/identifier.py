@@ -83,7 +83,7 @@ class ModalIdentifier(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         qos = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                          history=HistoryPolicy.KEEP_LAST,
-                         depth=max(50, int(2 * self._settings.fs)))
+                         depth=max(50, int(2 * self._settings.sample_rate_hz)))
         # Raw: at 1000 messages a second, decoding whole Imu messages (three covariance arrays
         # each) is most of the node's CPU; the stamp and z are read from the CDR bytes.
         for name in self._settings.sensors:
@@ -148,7 +148,7 @@ class ModalIdentifier(Node):
         stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
         deck = sum(self._settings.bridge.spans)
         with self._lock:
-            wb, default = self._wheelbase, self._settings.vehicle_length
+            wb, default = self._wheelbase, self._settings.vehicle_length_m
             try:
                 on = any(x + wb.get(n, default) >= 0.0 and x <= deck
                          for n, x in zip(msg.name, msg.position))
@@ -200,7 +200,7 @@ class ModalIdentifier(Node):
                     return
                 w = self._queue.pop(0)
                 ident = self._identifier
-                occupied = (self._occupancy.mask(w.start_ns, self._settings.fs,
+                occupied = (self._occupancy.mask(w.start_ns, self._settings.sample_rate_hz,
                                                  w.acc.shape[0])
                             if self._settings.traffic_aware and self._settings.bridge is not None
                             else None)

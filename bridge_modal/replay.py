@@ -176,7 +176,7 @@ class OfflineMonitor:
         elif kind == "positions":
             stamp = stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
             self._apply(mon.positions(list(msg.name), list(msg.position), stamp), now)
-            self.occupancy.add(stamp, self._occupied(list(msg.name), list(msg.position)))
+            self.occupancy.add(stamp, self._occupied(stamp))
             if self._schedule is None:
                 self._apply(mon.solve_pending(), now)
                 return
@@ -199,15 +199,14 @@ class OfflineMonitor:
             # prediction is the one of this moment (before the first, the measurement waits).
             self._apply(mon.measured(list(msg.data), now, solve_pending=False), now)
 
-    def _occupied(self, names: list, positions: list) -> bool:
-        """Whether a layout puts any vehicle on the deck (a vehicle the monitor cannot model
-        yet counts as on it: the deck is empty only when that is known)."""
-        if not names:
-            return False
-        try:
-            return bool(build_layout(self.monitor.traffic.scenario(names, positions)).vehicles)
-        except BridgeModalError:
+    def _occupied(self, stamp_ns: int) -> bool:
+        """Whether the layout stamped ``stamp_ns``, just given to the monitor, puts any vehicle
+        on the deck: from the scenario the monitor built of it. A layout it refused (a vehicle
+        it cannot model yet) counts as occupied: the deck is empty only when that is known."""
+        pending = self.monitor.pending
+        if pending is None or pending[0] != stamp_ns:
             return True
+        return bool(build_layout(pending[1]).vehicles)
 
     def _emit(self, event: str, t_ns: int) -> None:
         mon = self.monitor

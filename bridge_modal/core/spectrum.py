@@ -195,14 +195,13 @@ def find_roots(evaluate: Evaluator, *, n_modes: int | None = None,
         between = _between_guesses(win, guess_arr)
         if isolate is not None:
             return _windows_compiled(evaluate, isolate, win, between, guess_arr, avoid_arr)
-        pts = _Points(evaluate, avoid_arr)
+    pts = _Points(evaluate, avoid_arr)
+    if win is not None:
         top_w = _bracket_windows(pts, win, between)
     elif omega_max is not None:
-        pts = _Points(evaluate, avoid_arr)
         top_w = _bracket_below(pts, omega_max, guess_arr, grid=isolate is None)
     else:
         assert n_modes is not None
-        pts = _Points(evaluate, avoid_arr)
         top_w = _bracket_lowest(pts, n_modes, omega_scale, guess_arr, grid=isolate is None)
 
     def wanted(jlo: np.ndarray) -> np.ndarray:

@@ -29,6 +29,7 @@ from bridge_modal.errors import BridgeModalError
 from bridge_modal.interface import IDENTIFIER_PARAMETERS
 from bridge_modal.io.identified import identified_statuses
 from bridge_modal.io.plausible import check_bridge
+from bridge_modal.monitoring.settings import FrozenAfterInit
 from bridge_modal.oma import Guide, IdentifiedMode, excitation_profile, identify
 from bridge_modal.oma.excitation import BLOCK_S as EXCITATION_BLOCK_S
 from bridge_modal.oma.quiet import quiet_samples, runs
@@ -43,7 +44,7 @@ PARAMETERS: dict[str, tuple[object, str]] = {p.name: (p.default, p.text)
 READ_ONLY = tuple(p.name for p in IDENTIFIER_PARAMETERS if p.read_only)
 
 
-class IdentifierSettings:
+class IdentifierSettings(FrozenAfterInit):
     """Validated identifier parameters (BridgeModalError naming the parameter and value).
     Frozen: new values make new settings. Each attribute named like a parameter holds it, as
     resolved (``f_max_hz`` 0 becomes 0.4 × the sample rate); ``bridge`` is built from the
@@ -114,13 +115,7 @@ class IdentifierSettings:
         if isinstance(self.modes, bool) or not isinstance(self.modes, int) or \
                 not 1 <= self.modes <= 100:
             raise BridgeModalError(f"modes: must be an integer in 1…100, got {v['modes']!r}")
-        self._frozen = True
-
-    def __setattr__(self, name: str, value: object) -> None:
-        if self.__dict__.get("_frozen"):
-            raise AttributeError(f"IdentifierSettings is frozen: {name} cannot be set (make new "
-                                 "settings from new values)")
-        object.__setattr__(self, name, value)
+        self._freeze()
 
     def assembler(self) -> WindowAssembler:
         """A window assembler with these settings (windows laid in stamp time)."""

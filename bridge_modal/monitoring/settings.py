@@ -80,7 +80,22 @@ def _floats(values: Mapping[str, object], name: str) -> tuple[float, ...]:
     return tuple(float(x) for x in items)
 
 
-class MonitorSettings:
+class FrozenAfterInit:
+    """Settings whose attributes are set in ``__init__`` only: it ends with
+    :meth:`_freeze`, and any later assignment raises AttributeError (new values make new
+    settings)."""
+
+    def _freeze(self) -> None:
+        object.__setattr__(self, "_frozen", True)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        if self.__dict__.get("_frozen"):
+            raise AttributeError(f"{type(self).__name__} is frozen: {name} cannot be set "
+                                 "(make new settings from new values)")
+        object.__setattr__(self, name, value)
+
+
+class MonitorSettings(FrozenAfterInit):
     """Validated monitor parameters (the node's ROS parameters, or a node config file read
     for an offline replay) and what is built from them; raises BridgeModalError naming the
     parameter and the value. Frozen: new values make new settings. Each attribute named like
@@ -108,66 +123,59 @@ class MonitorSettings:
         # relative file parameter is also looked for (``io.paths.resolve_file``).
         values = {**DEFAULTS, **values}
         num, text = partial(_number, values), partial(_text, values)
-        put = self._put
         spans, ei, mass = (_floats(values, k) for k in (
             "bridge.spans", "bridge.flexural_rigidity", "bridge.mass_per_length"))
-        put("bridge", check_bridge(Bridge(spans=spans, flexural_rigidity=ei,
-                                          mass_per_length=mass)))
+        self.bridge = check_bridge(Bridge(spans=spans, flexural_rigidity=ei,
+                                          mass_per_length=mass))
         modes = values["modes"]
         if not isinstance(modes, int) or isinstance(modes, bool) or \
                 not RANGES["modes"][0] <= modes <= RANGES["modes"][1]:
             raise BridgeModalError(f"modes: must be an integer in 1…100, got {modes!r}")
-        put("modes", modes)
+        self.modes = modes
         path = text("vehicle_classes_file")
         if path:
             path = str(resolve_file(path, "vehicle_classes_file", bases))
-        put("classes", load_vehicle_classes(path) if path else {})
+        self.classes = load_vehicle_classes(path) if path else {}
         default = text("default_vehicle_class")
         if default and default not in self.classes:
             raise BridgeModalError(f"default_vehicle_class: {default!r} is not in "
                                    f"vehicle_classes_file {path!r}")
-        put("default_vehicle_class", default)
+        self.default_vehicle_class = default
         for name in ("max_solve_rate_hz", "position_tolerance_m", "warn_deviation_percent",
                      "error_deviation_percent", "measurement_timeout_s", "measurement_window_s",
                      "temperature_timeout_s"):
-            put(name, num(name))
+            setattr(self, name, num(name))
         if self.error_deviation_percent < self.warn_deviation_percent:
             raise BridgeModalError(
                 f"error_deviation_percent: must be ≥ warn_deviation_percent "
                 f"({self.warn_deviation_percent:g}), got {self.error_deviation_percent:g}")
-        put("record_path", text("record_path"))
+        self.record_path = text("record_path")
         bid = values["bridge_id"]
         if not isinstance(bid, str) or len(bid) > 200 or not bid.isprintable():
             raise BridgeModalError(f"bridge_id: expected printable text of at most 200 "
                                    f"characters, got {bid!r}")
-        put("bridge_id", bid)
+        self.bridge_id = bid
         hist = values["history_file"]
         if not isinstance(hist, str):
             raise BridgeModalError(f"history_file: expected a path, got {hist!r}")
-        put("history_file", hist)
+        self.history_file = hist
         persistence = values["alarm_persistence"]
         if not (isinstance(persistence, (list, tuple)) and len(persistence) == 2 and
                 all(isinstance(v, int) and not isinstance(v, bool) for v in persistence)):
             raise BridgeModalError(f"alarm_persistence: expected [k, n] (alarm when k of the "
                                    f"last n windows exceed), got {persistence!r}")
-        put("health", HealthSettings(
+        self.health = HealthSettings(
             baseline_file=text("baseline_file"), model=text("baseline_model"),
             factors=_whole(values, "baseline_factors"),
             false_alarm_days=num("false_alarm_days"),
             k=int(persistence[0]), n=int(persistence[1]),
             ewma_lambda=num("ewma_lambda"),
             training_windows=_whole(values, "baseline_training_windows"),
-            bridge=bridge_fingerprint(self.bridge), modes=self.modes).check())
+            bridge=bridge_fingerprint(self.bridge), modes=self.modes).check()
+        self._freeze()
 
     def with_baseline_file(self, path: str) -> "MonitorSettings":
         """The same settings with the baseline kept at ``path`` (a command's ``--baseline``)."""
         new = copy.copy(self)
-        new._put("health", replace(self.health, baseline_file=str(path)))
+        object.__setattr__(new, "health", replace(self.health, baseline_file=str(path)))
         return new
-
-    def _put(self, name: str, value: object) -> None:
-        object.__setattr__(self, name, value)
-
-    def __setattr__(self, name: str, value: object) -> None:
-        raise AttributeError(f"MonitorSettings is frozen: {name} cannot be set (make new "
-                             "settings from new values)")

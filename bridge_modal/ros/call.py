@@ -32,7 +32,6 @@ class _Session:
     def __init__(self):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
-        self._rclpy = rclpy
         self.ctx = rclpy.Context()
         rclpy.init(args=None, context=self.ctx)
         self.node = rclpy.create_node("bridge_modal_call", context=self.ctx)

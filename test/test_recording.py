@@ -131,6 +131,14 @@ def _record_then_kill(proc, pub, pub_par, ex, got, sig=signal.SIGKILL) -> list[f
         probe += 1
         ex.spin_once(timeout_sec=0.1)
     assert got, "the node never answered"
+    # The recorder listens on raw subscriptions of its own, which can match later than the
+    # solver's (seen beside two CPU burners: the first layouts after the answer went
+    # unrecorded). Go on probing for a second: probes are ≥ 70 m and allowed in the file.
+    settle = time.monotonic() + 1.0
+    while time.monotonic() < settle:
+        pub.publish(JointState(name=["t"], position=[70.0 + 0.5 * (probe % 10)]))
+        probe += 1
+        ex.spin_once(timeout_sec=0.1)
     sent = []
     for i in range(40):
         x = 1.0 + 1.5 * i

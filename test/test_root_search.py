@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from bridge_modal import solve
@@ -192,8 +192,20 @@ def traffic_layouts(draw):
     return Scenario(bridge, tuple(vehicles))
 
 
+#: Two identical half-cars side by side (two lanes), a wheel on the abutment: their difference
+#: mode sits on their rigid-ground pitch frequency, where F is exactly zero though the count
+#: does not step. Hypothesis found it: the kernel took that end of the lowest root's bracket for
+#: the root and returned one frequency twice (and a mode short of the roots).
+SIDE_BY_SIDE = dict(wheel_mass_1=1e3, wheel_mass_2=1e3, body_mass=1e3, body_pitch_inertia=1e5,
+                    suspension_stiffness_1=1e6, suspension_stiffness_2=1e6,
+                    tyre_stiffness_1=3.5e6, tyre_stiffness_2=3.5e6, wheelbase=2.0,
+                    cg_fraction=0.5)
+
+
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(traffic_layouts(), st.floats(-1.0, 1.0))
+@example(Scenario(Bridge((10.0,), 1e11, 1.2e4), (half_car("v0", 0.0, **SIDE_BY_SIDE),
+                                                 half_car("v1", 0.0, **SIDE_BY_SIDE))), 0.0)
 def test_compiled_roots_step_the_reference_count_cold_and_warm(scenario, dx):
     # Every root, cold and warm-started from the layout moved by dx, sits where an
     # independent count steps by its multiplicity: the numpy cyclic reduction (another

@@ -736,8 +736,24 @@ int ww_roots(const ww_layout *y, int64_t nbr, const double *lo, const double *hi
                 c.zero++;
             }
             if (m == 1 && br.a.x > 0.0 && (br.a.s == 0.0 || br.b.s == 0.0)) {
-                /* An end where F is exactly zero (a pivot vanished) is the root. */
-                split = 0; fixed = 1; value = br.a.s == 0.0 ? br.a.x : br.b.x;
+                /* An end where F is exactly zero is the root when the count steps within tol
+                 * of it (a pivot vanished at the root). F is zero at a vehicle's rigid-ground
+                 * frequency too, where the count need not step (two identical vehicles side
+                 * by side: their difference mode sits on the pole, and the bracket's own root
+                 * can be far below it): then the bracket is split on the count instead. */
+                int at_a = br.a.s == 0.0;
+                double x = at_a ? br.a.x * (1.0 + tol) : br.b.x * (1.0 - tol);
+                ww_point p;
+                int here = 1;
+                if (x > br.a.x && x < br.b.x) {
+                    if ((rc = eval_point(&c, x, &p))) break;
+                    here = at_a ? p.j > br.a.j : p.j == br.a.j;
+                }
+                if (here) {
+                    split = 0; fixed = 1; value = at_a ? br.a.x : br.b.x;
+                } else {
+                    split = 1; fixed = 0;
+                }
             }
             if (split && !(value > br.a.x && value < br.b.x)) {
                 /* Round-off floor: no point fits between the ends any more. */

@@ -39,7 +39,8 @@ from bridge_modal.workflows.baseline_file import write_baseline              # n
 from bridge_modal.workflows.node_config import load_node_parameters          # noqa: E402
 from bridge_modal.workflows.twin_bag import write_twin_bag                   # noqa: E402
 from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline  # noqa: E402
-from bridge_modal.monitoring.calibration import lag1_correlation      # noqa: E402
+from bridge_modal.monitoring.calibration import (between_sessions_variance,  # noqa: E402
+                                                 lag1_correlation)
 from bridge_modal.monitoring.identifier import IdentifierSettings     # noqa: E402
 from bridge_modal.monitoring.settings import MonitorSettings             # noqa: E402
 from bridge_modal.offline_monitor import identifier_from_recording, monitor_recording  # noqa
@@ -118,7 +119,10 @@ def case(job) -> dict:
                one_sd=e.one_span_std_percent, per_span=e.change_percent,
                per_span_sd=e.std_percent, first_s=first, windows=e.windows,
                wrong=sum(y.attribution == "span" and (span is None or span not in y.spans)
-                         for y in est), n=len(est))
+                         for y in est), n=len(est),
+               wrong_calls=sorted({f"{','.join(map(str, y.spans))} at {y.end_s / 60:.0f} min"
+                                   for y in est if y.attribution == "span" and
+                                   (span is None or span not in y.spans)}))
     return out
 
 
@@ -153,11 +157,15 @@ def main(argv=None) -> int:
         sd = np.sqrt(np.diag(base.residual_cov)) / base.coefficients[:, 0] * 100
         rho = lag1_correlation(base.cv_t_s, base.cv_residuals_hz,
                                np.sqrt(np.diag(base.residual_cov)), base.window_period_s)
+        var_b, sessions = between_sessions_variance(base.cv_t_s, base.cv_residuals_hz,
+                                                    base.window_period_s)
         print(f"baseline: mean model from {len(train['t'])} windows of {WINDOW_S:g} s in "
               f"{a.train_recordings} recording(s) "
               f"(modes {list(base.modes)}, found {list(base.found)}); residual σ per mode "
               + ", ".join(f"{x:.2f} %" for x in sd)
-              + f"; lag-1 correlation of its residuals {rho:.2f}")
+              + f"; lag-1 correlation of its residuals {rho:.2f}; between recordings σ "
+              + ", ".join(f"{x:.2f} %" for x in np.sqrt(var_b) / base.coefficients[:, 0] * 100)
+              + f" ({sessions} sessions)")
         jobs = [("healthy", a.minutes, 12, None, a.loss, folder, bfile, aware, a.bridge)] + [
             (f"span {s} −{100 * a.loss:g} %", a.minutes, 12, s, a.loss, folder, bfile, aware,
              a.bridge) for s in range(3)]
@@ -174,7 +182,8 @@ def main(argv=None) -> int:
         first = "—" if math.isnan(r["first_s"]) else f"{r['first_s'] / 60:.0f} min"
         print(f"{r['name']:<14} {r['attribution']:<11} {','.join(map(str, r['named'])):<8} "
               f"{r['one']:>+7.2f} ± {r['one_sd']:.2f} {per:<40} {first:>15} "
-              f"{r['wrong']:>5} of {r['n']}")
+              f"{r['wrong']:>5} of {r['n']}"
+              + (f" (named {' / '.join(r['wrong_calls'])})" if r["wrong_calls"] else ""))
     return 0
 
 

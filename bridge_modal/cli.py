@@ -765,11 +765,13 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
         plot_spans(spans, run.events, files[4], title=f"{names}: EI change per span "
                                                      f"(bridge-modal monitor)")
         e = spans[-1]
-        print(f"where and how much (after {e.windows} window(s), against {run.spans_against}): "
-              f"{e.text}")
+        print(f"where and how much (after {e.windows} window(s), against {run.spans_against}; "
+              f"shapes: {run.spans_shapes}): {e.text}")
         if e.identifiability is not None and e.identifiability.indistinct:
             pairs = ", ".join(f"{i} and {j}" for i, j in e.identifiability.indistinct)
-            print(f"these modes cannot tell apart spans {pairs}")
+            what = "modes and shapes" if run.spans_shapes.startswith("at sensors") and \
+                "not weighed" not in run.spans_shapes else "modes"
+            print(f"these {what} cannot tell apart spans {pairs}")
     print("wrote " + ", ".join(str(f) for f in files if f.exists()))
     return 0
 

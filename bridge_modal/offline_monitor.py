@@ -122,6 +122,8 @@ class MonitorRun:
         spans: the monitor's per-span estimate after each judged window
             (``monitoring.locator.SpanEstimate``, its ``end_s`` in s since the first message).
         spans_against: what the shifts were measured against (the baseline or the bare model).
+        spans_shapes: whether identified shapes joined the frequencies ("at sensors … m"; why
+            not; "none yet": no window identified from the empty deck).
         resumed: windows of an existing ``history`` the span locator took up before the
             recording's (0: none).
     """
@@ -140,6 +142,7 @@ class MonitorRun:
     assessments: list = field(default_factory=list)
     spans: list = field(default_factory=list)
     spans_against: str = "the bare model"
+    spans_shapes: str = "none yet"
     resumed: int = 0
 
     def level_counts(self) -> dict[str, int]:
@@ -394,6 +397,7 @@ def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w:
     if est is not None and (not run.spans or run.spans[-1] is not est):
         run.spans.append(replace(est, end_s=est.end_s - t0 * 1e-9))
         run.spans_against = meas.spans.against
+        run.spans_shapes = meas.spans.shapes_text
     for k, st in enumerate(rows[-1].modes[:modes]):
         j = -1
         mac = math.nan

@@ -247,3 +247,23 @@ def test_a_training_resumed_after_a_restart_calibrates_as_before(tmp_path):
     assert again.limits.calibration.windows == h.limits.calibration.windows == 900
     assert again.limits.q_t2 == pytest.approx(h.limits.q_t2)
     assert again.limits.q_mode == pytest.approx(h.limits.q_mode)
+
+
+def test_the_between_session_variance_is_what_the_sessions_were_given():
+    # 40 recordings of 20 windows, an hour apart: each sits off by its own offset
+    # (σ_b = 2 mHz), its windows scatter by 3 mHz about it. The between-session variance is
+    # σ_b² (the generating process is the oracle), not σ_b² + σ_w²/20; one session, or none
+    # offset, gives zero.
+    from bridge_modal.monitoring.calibration import between_sessions_variance
+    rng = np.random.default_rng(21)
+    period = 600.0
+    t = np.concatenate([r * 86400.0 + period * np.arange(20) for r in range(40)])
+    offsets = np.repeat(rng.normal(0, 2e-3, (40, 2)), 20, axis=0)
+    R = offsets + rng.normal(0, 3e-3, (t.size, 2))
+    var, sessions = between_sessions_variance(t, R, period)
+    assert sessions == 40
+    assert np.sqrt(var) == pytest.approx([2e-3, 2e-3], rel=0.3)
+    var, sessions = between_sessions_variance(t[:20], R[:20], period)
+    assert sessions == 1 and np.all(var == 0)
+    var, _ = between_sessions_variance(t, R - offsets, period)
+    assert np.all(np.sqrt(var) < 0.8e-3)

@@ -211,3 +211,115 @@ def test_a_baseline_from_correlated_windows_is_trusted_less():
     # (1 + ρ)/(1 − ρ) = 19 at ρ = 0.9: the reference's variance grows ~19-fold, and it is most
     # of the total once ~100 effective windows have averaged the per-window part down.
     assert np.all(sds[1] > 2.0 * sds[0]), sds
+
+
+# --- shapes at the sensors ------------------------------------------------------------------
+
+SYMMETRIC_SENSORS = (12.5, 33.0, 47.0, 67.5)
+
+
+def test_shape_coordinates_are_free_of_scale_and_sign_and_measure_the_tilt():
+    # Closed form: one pinned span's modes are sin(nπx/L). At the reference the coordinates
+    # are zero, whatever the scale and sign of the shape; a shape tilted by ε·v (v ⟂ u, unit)
+    # sits at distance ε from it — the basis across u is orthonormal.
+    from bridge_modal.core.sensitivity import ShapeBasis
+    L, x = 30.0, np.array([4.0, 11.0, 19.0, 26.0])
+    ref = np.sin(np.outer(x, np.arange(1, 4)) * math.pi / L)
+    basis = ShapeBasis.of(ref, x)
+    assert basis.rows == 3 * 3
+    assert basis.coordinates(-2.5 * ref) == pytest.approx(np.zeros(9), abs=1e-12)
+    u = ref[:, 0] / np.linalg.norm(ref[:, 0])
+    v = np.array([1.0, -1.0, 0.5, 0.25])
+    v -= (v @ u) * u
+    v /= np.linalg.norm(v)
+    tilted = ref.copy()
+    tilted[:, 0] = 7.0 * (u + 0.01 * v)
+    r = basis.coordinates(tilted)
+    assert np.linalg.norm(r[:3]) == pytest.approx(0.01, rel=1e-12)
+    assert r[3:] == pytest.approx(np.zeros(6), abs=1e-12)
+    tilted[:, 1] = np.nan                                 # mode 2 not found in this window
+    assert np.all(np.isnan(basis.coordinates(tilted)[3:6]))
+    with pytest.raises(BridgeModalError, match="sensors"):
+        ShapeBasis.of(ref[:1], x[:1])
+
+
+def test_shape_sensitivities_agree_with_the_independent_fe():
+    # The exact solver's ∂(shape coordinates)/∂ln EI against central differences of the FE
+    # solver's shapes (another discretisation, another eigensolver), same basis.
+    from bridge_modal.core.results import deflections_at
+    from bridge_modal.core.sensitivity import ShapeBasis, observation_jacobian
+    x = (10.0, 30.0, 45.0, 66.0)
+    fe0 = solve_fe(Scenario(UNEQUAL), modes=4, max_element_length_m=0.5, n_samples=801)
+    basis = ShapeBasis.of(deflections_at(fe0.modes[:4], x), x)
+    J = observation_jacobian(Scenario(UNEQUAL), 4, basis)[4:]
+    h = 1e-3
+    fe = np.zeros_like(J)
+    ei = np.array(UNEQUAL.flexural_rigidity)
+    for s in range(3):
+        r = []
+        for sign in (1, -1):
+            e = ei.copy()
+            e[s] *= 1 + sign * h
+            b = Bridge(UNEQUAL.spans, tuple(e), UNEQUAL.mass_per_length)
+            res = solve_fe(Scenario(b), modes=4, max_element_length_m=0.5, n_samples=801)
+            r.append(basis.coordinates(deflections_at(res.modes[:4], x)))
+        fe[:, s] = (r[0] - r[1]) / (math.log1p(h) - math.log1p(-h))
+    assert np.max(np.abs(J)) > 0.1                       # the shapes do move
+    assert J == pytest.approx(fe, abs=5e-3)
+
+
+def _exact_window(bridge, sensors, rng, sd_f, sd_shape):
+    """The exact frequencies (Hz) and shapes at ``sensors`` of ``bridge``, with noise."""
+    from bridge_modal import solve
+    from bridge_modal.core.results import deflections_at
+    r = solve(Scenario(bridge), modes=4, n_samples=801)
+    f = np.array(r.frequencies_hz[:4]) * (1 + rng.normal(0, sd_f, 4))
+    sh = deflections_at(r.modes[:4], sensors)
+    sh = sh / np.max(np.abs(sh), axis=0) + rng.normal(0, sd_shape, sh.shape)
+    return f, sh
+
+
+def test_shapes_tell_the_symmetric_outer_spans_apart():
+    # The symmetric bridge, its first outer span 2 % softer (the truth: the exact solver's
+    # modes of that bridge, with per-window scatter as identified under traffic: 0.1 % in
+    # frequency, 0.5 % of the peak in shape). Frequencies alone name "span 0 or span 2";
+    # the shapes at four symmetric sensors name span 0 and size it.
+    from bridge_modal import solve
+    from bridge_modal.monitoring.locator import SpanTracker
+    ei = [THREE.flexural_rigidity[0]] * 3
+    ei[0] *= 0.98
+    hurt = Bridge(THREE.spans, tuple(ei), THREE.mass_per_length)
+    bare = np.array(solve(Scenario(THREE), modes=4).frequencies_hz)
+    rng = np.random.default_rng(11)
+    with_shapes, without = SpanTracker(THREE, 4), SpanTracker(THREE, 4)
+    for i in range(24):
+        f, sh = _exact_window(hurt, SYMMETRIC_SENSORS, rng, 1e-3, 5e-3)
+        a = with_shapes.window(600.0 * i, 600.0 * (i + 1), f, bare, shapes=sh,
+                               positions_m=SYMMETRIC_SENSORS)
+        b = without.window(600.0 * i, 600.0 * (i + 1), f, bare)
+    assert b.attribution == "span" and b.spans == (0, 2), b.text
+    assert a.attribution == "span" and a.spans == (0,), a.text
+    assert abs(a.one_span_percent + 2.0) <= 2 * a.one_span_std_percent + 0.1
+    assert abs(a.one_span_percent / a.one_span_std_percent) > 3
+    st = {kv["key"]: kv["value"] for kv in with_shapes.status("m")["values"]}
+    assert st["shapes"] == "at sensors 12.5,33,47,67.5 m"
+    assert st["indistinct_spans"] == ""
+
+
+def test_a_healthy_bridge_with_shapes_names_no_span_and_moved_sensors_bring_none():
+    from bridge_modal import solve
+    from bridge_modal.monitoring.locator import SpanTracker
+    bare = np.array(solve(Scenario(THREE), modes=4).frequencies_hz)
+    rng = np.random.default_rng(12)
+    t = SpanTracker(THREE, 4)
+    calls = []
+    for i in range(24):
+        f, sh = _exact_window(THREE, SYMMETRIC_SENSORS, rng, 1e-3, 5e-3)
+        calls.append(t.window(600.0 * i, 600.0 * (i + 1), f, bare, shapes=sh,
+                              positions_m=SYMMETRIC_SENSORS).attribution)
+    assert calls.count("none") == 24
+    n = int(np.sum(t.locator._w > 0))
+    f, sh = _exact_window(THREE, SYMMETRIC_SENSORS, rng, 1e-3, 5e-3)
+    t.window(600.0 * 24, 600.0 * 25, f, bare, shapes=sh, positions_m=(1.0, 2.0, 3.0, 4.0))
+    assert "its shapes left out" in t.shape_note
+    assert int(np.sum(t.locator._w > 0)) == n            # the same rows: no new kind

@@ -122,9 +122,15 @@ def test_monitor_says_which_segments_it_used(tmp_path, whole):
     assert r.returncode == 0, r.stderr
     rows = list(csv.DictReader((out / "windows.csv").open()))
     segments = {row["segments"] for row in rows}
+    line = [x for x in r.stdout.splitlines() if x.startswith("where and how much")]
+    assert len(line) == 1, r.stdout
     if whole:
         assert segments == {""}
+        # Shapes identified with vehicles on the deck are not the bare bridge's: not used.
+        assert "shapes: none yet" in line[0]
     else:
+        # The empty deck's shapes join the frequencies at the recording's own sensors.
+        assert "shapes: at sensors 12.5,33,47,67.5 m" in line[0], line[0]
         assert all(s.startswith("empty deck: ") for s in segments), segments
         # Every mode found in every window: the empty deck is the bare bridge, which the
         # model guides to (found counts from the same rows).

@@ -22,6 +22,10 @@ from bridge_modal.errors import BridgeModalError
 from bridge_modal.levels import Level
 
 
+#: How the window status's ``segments`` begins when only empty-deck samples were identified.
+EMPTY_DECK = "empty deck"
+
+
 @dataclass(frozen=True)
 class IdentifiedWindow:
     """What one identified window said: its span (ns since the epoch) and mode frequencies."""
@@ -36,6 +40,13 @@ class IdentifiedWindow:
     excitation: tuple[float, ...] = ()
     bare_modes: tuple[int | None, ...] = ()
     macs: tuple[float, ...] = ()
+    segments: str = ""
+
+    @property
+    def empty_deck(self) -> bool:
+        """Whether the window was identified from empty-deck samples alone (its shapes are
+        the bare bridge's)."""
+        return self.segments.startswith(EMPTY_DECK)
 
     @property
     def weights(self) -> tuple[float, tuple[float, ...]] | None:
@@ -162,7 +173,7 @@ def parse_identified(statuses: Sequence[Any]) -> IdentifiedWindow:
             (len(profile) - 1) * block <= (end - start) * 1e-9 + 1e-9):
         block, profile = 0.0, ()
     return IdentifiedWindow(start, end, tuple(f), tuple(sd), tuple(shapes), positions, block,
-                            profile, tuple(bare), tuple(macs))
+                            profile, tuple(bare), tuple(macs), w.get("segments", ""))
 
 
 def _floats(text: str) -> tuple[float, ...]:

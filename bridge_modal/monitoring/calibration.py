@@ -191,6 +191,41 @@ def lag1_correlation(t_s: np.ndarray, residual_hz: np.ndarray, sd_hz: np.ndarray
     return float(np.clip(np.sum(a * b) / den if den > 0 else 0.0, 0.0, 0.95))
 
 
+#: Training windows further apart than this many window periods belong to separate sessions
+#: (recordings): their conditions — the traffic mix, the sensors' mounting — need not match.
+SESSION_GAP_PERIODS = 3.0
+#: Windows a session needs for its mean to count.
+SESSION_MIN_WINDOWS = 3
+
+
+def between_sessions_variance(t_s: np.ndarray, residual_hz: np.ndarray, period_s: float
+                              ) -> tuple[np.ndarray, int]:
+    """Per mode, the variance of a session's mean residual beyond what its windows' own
+    scatter explains (Hz², (modes,)), and the sessions it is taken from: sessions are runs of
+    training windows split where consecutive ones are more than ``SESSION_GAP_PERIODS``
+    periods apart; each mode's between-session variance is the spread of the session means
+    (n − 1 dof) less the mean of (within-session variance / windows), floored at 0. Zeros
+    with fewer than two sessions of ``SESSION_MIN_WINDOWS`` windows. A new recording sits off
+    the baseline by such an offset in every one of its windows, which no averaging removes."""
+    t = np.asarray(t_s, float)
+    R = np.asarray(residual_hz, float)
+    m = R.shape[1] if R.ndim == 2 else 0
+    if R.ndim != 2 or R.shape[0] != t.size or t.size < 2 * SESSION_MIN_WINDOWS:
+        return np.zeros(m), 0
+    cut = np.flatnonzero(np.diff(t) > SESSION_GAP_PERIODS * period_s) + 1
+    means, within = [], []
+    for block in np.split(R, cut):
+        n = np.sum(np.isfinite(block), axis=0)
+        if np.min(n) < SESSION_MIN_WINDOWS:
+            continue
+        means.append(np.nanmean(block, axis=0))
+        within.append(np.nanvar(block, axis=0, ddof=1) / n)
+    if len(means) < 2:
+        return np.zeros(m), len(means)
+    spread = np.var(np.array(means), axis=0, ddof=1)
+    return np.maximum(spread - np.mean(np.array(within), axis=0), 0.0), len(means)
+
+
 def t2_surprise(t2: np.ndarray, p: np.ndarray, N: int) -> np.ndarray:
     """−ln of the Gaussian p-value of Hotelling's T² of a new window against N training
     windows (NaN where not defined: p < 1 or N ≤ p)."""

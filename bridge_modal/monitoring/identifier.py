@@ -27,7 +27,7 @@ from bridge_modal.core.model import Bridge, Scenario
 from bridge_modal.core.results import deflections_at
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.interface import IDENTIFIER_PARAMETERS
-from bridge_modal.io.identified import identified_statuses
+from bridge_modal.io.identified import EMPTY_DECK, identified_statuses
 from bridge_modal.io.plausible import check_bridge
 from bridge_modal.monitoring.settings import FrozenAfterInit
 from bridge_modal.oma import Guide, IdentifiedMode, excitation_profile, identify
@@ -213,7 +213,7 @@ class WindowIdentifier:
             keep = quiet_samples(occupied, s.sample_rate_hz)
             quiet_s, window_s = keep.sum() / s.sample_rate_hz, w.acc.shape[0] / s.sample_rate_hz
             if quiet_s >= quiet_enough_s(window_s):
-                segments = (f"empty deck: {quiet_s:.0f} s of {window_s:.0f} s in "
+                segments = (f"{EMPTY_DECK}: {quiet_s:.0f} s of {window_s:.0f} s in "
                             f"{runs(keep)} segment(s)")
             else:
                 segments = (f"whole window (the deck was empty {quiet_s:.0f} s of "

@@ -51,13 +51,16 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, replace
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from bridge_modal.errors import BridgeModalError
 from bridge_modal.levels import Level
+
+if TYPE_CHECKING:
+    from bridge_modal.core.sensitivity import ShapeBasis
 
 #: Spans whose posterior correlation is beyond this in magnitude are reported as hard to tell
 #: apart.
@@ -218,6 +221,24 @@ class SpanLocator:
             self._cov[both] += R[both] * np.outer(sd[ok], sd[ok])
         return self.estimate(end_s)
 
+    def extend(self, sensitivity: np.ndarray, response=None) -> None:
+        """Add observation rows with no evidence yet: their sensitivities (rows, spans) and
+        the exact model over every row now (``response``; None: the linear model). Shapes
+        join the frequencies this way once a window says where the sensors stand."""
+        extra = np.asarray(sensitivity, float)
+        spans = self.S.shape[1]
+        if extra.ndim != 2 or extra.shape[1] != spans or not np.all(np.isfinite(extra)):
+            raise BridgeModalError(f"locator: extra sensitivity must be a finite (rows, "
+                                   f"{spans}) array, got shape {extra.shape}")
+        n = extra.shape[0]
+        self.S = np.vstack([self.S, extra])
+        self._w = np.concatenate([self._w, np.zeros(n)])
+        self._wd = np.concatenate([self._wd, np.zeros(n)])
+        for name in ("_ww", "_cov", "_ref"):
+            a = getattr(self, name)
+            setattr(self, name, np.pad(a, ((0, n), (0, n))))
+        self.response = response
+
     def _model(self, k: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The modelled log shift of modes ``k`` at ``theta`` and its Jacobian: exact with a
         response, else S θ and S."""
@@ -348,6 +369,11 @@ class SpanLocator:
 
 #: Windows of a mode before its scatter (and so its weight) is known, without a baseline.
 SCATTER_WINDOWS = 3
+#: The same for a shape coordinate. Shapes bring three rows per mode at four sensors, and a
+#: scatter learnt from two or three differences is as often half the truth as not: on the
+#: shipped healthy twin bag 3 windows gave χ² 136 for 19 dof — a "pattern" on a healthy
+#: bridge. From seven differences it is within about ±40 %.
+SHAPE_SCATTER_WINDOWS = 8
 #: The most recent shifts per mode that the learnt scatter is taken from.
 SCATTER_HISTORY = 500
 #: A window starting less than this before the last one's end does not overlap it (s): stamps
@@ -357,12 +383,12 @@ OVERLAP_SLACK_S = 1e-6
 CALL_PERSISTENCE, CALL_WINDOWS = 2, 3
 
 
-def robust_scatter(history: Sequence[float]) -> float:
+def robust_scatter(history: Sequence[float], min_windows: int = SCATTER_WINDOWS) -> float:
     """A mode's per-window scatter from its shifts so far: the robust spread (1.4826 × median
     absolute value) of successive differences, ÷ √2 — a step (a change) is one outlier among
     the differences, so it does not inflate the spread as a plain standard deviation would.
-    NaN before :data:`SCATTER_WINDOWS` windows."""
-    if len(history) < SCATTER_WINDOWS:
+    NaN before ``min_windows`` windows."""
+    if len(history) < min_windows:
         return math.nan
     diffs = np.abs(np.diff(np.asarray(history, float)))
     return float(1.4826 * np.median(diffs) / math.sqrt(2.0))
@@ -399,7 +425,8 @@ class SpanTracker:
             self.problem = f"spans not located: {exc}"
         self.locator = SpanLocator(S, half_life_windows=half_life_windows,
                                    response=response) if S is not None else None
-        # Bounded: a node runs for years, and the spread is re-taken each window.
+        # Per observation row (modes, then shape coordinates). Bounded: a node runs for
+        # years, and the spread is re-taken each window.
         self._history: list[deque[float]] = [deque(maxlen=SCATTER_HISTORY)
                                              for _ in range(modes)]
         self.against = "the bare model"
@@ -408,14 +435,25 @@ class SpanTracker:
         self.skipped = 0
         self._calls: deque = deque(maxlen=CALL_WINDOWS)
         self._rho: tuple[object, float] | None = None
+        self._between: tuple[object, tuple[np.ndarray, int]] | None = None
+        #: Per mode, the between-recording σ the last window's reference carried (%).
+        self.between_percent = np.zeros(modes)
+        #: The shape coordinates at the sensors, once a window brought shapes (None before).
+        self.basis: ShapeBasis | None = None
+        self.shape_problem = ""
+        self.shape_note = ""
 
     def window(self, start_s: float, end_s: float, compensated_hz: ArrayLike,
                bare_hz: ArrayLike, baseline=None,
-               expected_hz: ArrayLike | None = None) -> SpanEstimate | None:
+               expected_hz: ArrayLike | None = None, shapes: np.ndarray | None = None,
+               positions_m: Sequence[float] = ()) -> SpanEstimate | None:
         """One judged window [start_s, end_s] (stamps s; per bare mode 1…modes the compensated
         and bare frequency, Hz, NaN where not found); ``baseline`` and its ``expected_hz`` for
-        the window when the monitor judges against one. The estimate (the last one when this
-        window overlaps the last used), or None (no locator)."""
+        the window when the monitor judges against one; ``shapes``, the identified bare
+        modes' shapes at sensors standing at ``positions_m`` (m), (sensors, modes), a column
+        of NaN where a mode was not found (None: no shapes, e.g. a window identified with
+        vehicles on the deck, whose shapes are not the bare bridge's). The estimate (the last
+        one when this window overlaps the last used), or None (no locator)."""
         if self.locator is None:
             return None
         if start_s < self._last_end - OVERLAP_SLACK_S:
@@ -426,39 +464,22 @@ class SpanTracker:
         comp = np.asarray(compensated_hz, float)[:m]
         if baseline is not None and expected_hz is not None:
             self.against = "the baseline"
-            ref = np.asarray(expected_hz, float)[:m]
-            cov = np.zeros((m, m))
-            sel = [j for j, k in enumerate(baseline.modes) if k <= m]
-            idx = [baseline.modes[j] - 1 for j in sel]
-            cov[np.ix_(idx, idx)] = np.asarray(baseline.residual_cov)[np.ix_(sel, sel)]
-            sd = np.sqrt(np.diag(cov))
-            corr = np.eye(m)
-            ok = sd > 0
-            corr[np.ix_(ok, ok)] = cov[np.ix_(ok, ok)] / np.outer(sd[ok], sd[ok])
-            # The baseline's own error: Σ/N for independent training windows; correlated ones
-            # (consecutive windows of one recording share its conditions) are worth fewer,
-            # N·(1 − ρ)/(1 + ρ) for AR(1) residuals with lag-1 correlation ρ.
-            rho = self._training_correlation(baseline)
-            n = np.ones(m)
-            n[idx] = [max(1.0, baseline.windows[j] * (1 - rho) / (1 + rho)) for j in sel]
-            # The windows judged share conditions as the training's did: their errors run on
-            # from one to the next alike, so the mean of many is worth fewer — the per-window σ
-            # is scaled by √((1 + ρ)/(1 − ρ)), the AR(1) factor of a long mean's variance.
-            stretch = math.sqrt((1 + rho) / (1 - rho))
-            with np.errstate(invalid="ignore", divide="ignore"):
-                d = np.log(comp / ref)
-                std = np.where(ok, sd / ref, np.nan) * stretch
-                rel = np.where(np.isfinite(ref), ref, 1.0)
-                ref_cov = np.nan_to_num(cov / np.outer(rel, rel) / np.sqrt(np.outer(n, n)))
+            d, std, corr, ref_cov = self._against_baseline(comp, baseline, expected_hz)
         else:
             ref = np.asarray(bare_hz, float)[:m]
-            corr, ref_cov = None, None
+            corr, ref_cov = np.eye(m), np.zeros((m, m))
             with np.errstate(invalid="ignore", divide="ignore"):
                 d = np.log(comp / ref)
-            std = np.full(m, np.nan)
-            for k in np.flatnonzero(np.isfinite(d)):
-                self._history[k].append(float(d[k]))
-                std[k] = robust_scatter(self._history[k])
+            std = self._learnt(d, 0)
+        rows = self._shape_rows(shapes, positions_m)
+        if rows is not None:
+            n = rows.size
+            # Shapes against the healthy model at r = 0 (a uniform EI change, as temperature
+            # makes, leaves them unchanged); their scatter is learnt, rows independent.
+            d, std = np.concatenate([d, rows]), np.concatenate([std, self._learnt(rows, m,
+                                                                        SHAPE_SCATTER_WINDOWS)])
+            corr = np.block([[corr, np.zeros((m, n))], [np.zeros((n, m)), np.eye(n)]])
+            ref_cov = np.pad(ref_cov, ((0, n), (0, n)))
         raw = self.locator.update(end_s, d, std, corr, ref_cov)
         call = (raw.attribution, raw.spans)
         self._calls.append(call)
@@ -469,6 +490,114 @@ class SpanTracker:
                                f"{len(self._calls)} windows; {CALL_PERSISTENCE} needed)")
         self.last = raw
         return self.last
+
+    def _learnt(self, d: np.ndarray, first: int, min_windows: int = SCATTER_WINDOWS
+                ) -> np.ndarray:
+        """Per row of ``d`` (rows ``first``…), the scatter learnt from its shifts so far
+        (:func:`robust_scatter` after ``min_windows``), this window's added; NaN where not
+        yet known."""
+        while len(self._history) < first + d.size:
+            self._history.append(deque(maxlen=SCATTER_HISTORY))
+        std = np.full(d.size, np.nan)
+        for k in np.flatnonzero(np.isfinite(d)):
+            self._history[first + k].append(float(d[k]))
+            std[k] = robust_scatter(self._history[first + k], min_windows)
+        return std
+
+    def _against_baseline(self, comp: np.ndarray, baseline, expected_hz: ArrayLike
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Log shifts against the baseline's expectation, their per-window σ, the modes'
+        correlation and the baseline's own covariance (all relative)."""
+        m = self.modes
+        ref = np.asarray(expected_hz, float)[:m]
+        cov = np.zeros((m, m))
+        sel = [j for j, k in enumerate(baseline.modes) if k <= m]
+        idx = [baseline.modes[j] - 1 for j in sel]
+        cov[np.ix_(idx, idx)] = np.asarray(baseline.residual_cov)[np.ix_(sel, sel)]
+        sd = np.sqrt(np.diag(cov))
+        corr = np.eye(m)
+        ok = sd > 0
+        corr[np.ix_(ok, ok)] = cov[np.ix_(ok, ok)] / np.outer(sd[ok], sd[ok])
+        # The baseline's own error: Σ/N for independent training windows; correlated ones
+        # (consecutive windows of one recording share its conditions) are worth fewer,
+        # N·(1 − ρ)/(1 + ρ) for AR(1) residuals with lag-1 correlation ρ.
+        rho = self._training_correlation(baseline)
+        n = np.ones(m)
+        n[idx] = [max(1.0, baseline.windows[j] * (1 - rho) / (1 + rho)) for j in sel]
+        # The windows judged share conditions as the training's did: their errors run on
+        # from one to the next alike, so the mean of many is worth fewer — the per-window σ
+        # is scaled by √((1 + ρ)/(1 − ρ)), the AR(1) factor of a long mean's variance.
+        stretch = math.sqrt((1 + rho) / (1 - rho))
+        # Recordings sit off one another by more than their windows' scatter says (the
+        # training's sessions show by how much): a new one's offset is shared by all its
+        # windows, and the baseline's mean carries 1/sessions of it too.
+        between = np.zeros(m)
+        var_b, sessions = self._between_sessions(baseline)
+        if sessions >= 2:
+            between[idx] = var_b[sel] * (1.0 + 1.0 / sessions)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            self.between_percent = np.sqrt(between) / ref * 100
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d = np.log(comp / ref)
+            std = np.where(ok, sd / ref, np.nan) * stretch
+            rel = np.where(np.isfinite(ref), ref, 1.0)
+            ref_cov = np.nan_to_num((cov / np.sqrt(np.outer(n, n)) + np.diag(between))
+                                    / np.outer(rel, rel))
+        return d, std, corr, ref_cov
+
+    def _between_sessions(self, baseline) -> tuple[np.ndarray, int]:
+        """The baseline's between-session variance per baseline mode (Hz²) and its sessions
+        (``calibration.between_sessions_variance`` of its kept training residuals), once per
+        baseline."""
+        if self._between is None or self._between[0] is not baseline:
+            from bridge_modal.monitoring.calibration import between_sessions_variance
+            t = np.asarray(getattr(baseline, "cv_t_s", ()), float)
+            R = np.asarray(getattr(baseline, "cv_residuals_hz", ()), float)
+            got = (between_sessions_variance(t, R, float(baseline.window_period_s))
+                   if R.ndim == 2 and R.shape[1] == len(baseline.modes) else
+                   (np.zeros(len(baseline.modes)), 0))
+            self._between = (baseline, got)
+        return self._between[1]
+
+    def _shape_rows(self, shapes: np.ndarray | None, positions_m: Sequence[float]
+                    ) -> np.ndarray | None:
+        """This window's shape coordinates (NaN rows where none), or None while the locator
+        has no shape rows and this window brings none. The first window with shapes at two
+        sensors or more adds the rows (``ShapeBasis`` at its sensors); a window whose
+        sensors stand elsewhere contributes no shapes (said in the status)."""
+        assert self.locator is not None
+        have = shapes is not None and len(positions_m) >= 2
+        if self.basis is None:
+            if not have or self.shape_problem:
+                return None
+            try:
+                self._add_shapes(tuple(float(x) for x in positions_m))
+            except BridgeModalError as exc:
+                self.shape_problem = f"shapes not used: {exc}"
+                return None
+        assert self.basis is not None
+        if not have or tuple(float(x) for x in positions_m) != self.basis.positions_m:
+            if have:
+                self.shape_note = (f"a window's sensors at {list(positions_m)} m, not "
+                                   f"{list(self.basis.positions_m)} m: its shapes left out")
+            return np.full(self.basis.rows, np.nan)
+        return self.basis.coordinates(np.asarray(shapes, float))
+
+    def _add_shapes(self, positions_m: tuple[float, ...]) -> None:
+        """The shape rows at sensors ``positions_m``: the basis of the healthy model's shapes
+        there, their exact sensitivities and the exact model over every row."""
+        from bridge_modal.core.model import Scenario
+        from bridge_modal.core.results import deflections_at
+        from bridge_modal.core.sensitivity import (SHAPE_SAMPLES, ShapeBasis, SpanResponse,
+                                                   observation_jacobian)
+        from bridge_modal.solver import solve
+        assert self.locator is not None
+        bare = solve(Scenario(self.bridge), modes=self.modes, n_samples=SHAPE_SAMPLES).modes
+        basis = ShapeBasis.of(deflections_at(bare[:self.modes], positions_m), positions_m)
+        J = observation_jacobian(Scenario(self.bridge), self.modes, basis)
+        self.locator.extend(J[self.modes:],
+                            SpanResponse(Scenario(self.bridge), self.modes, shapes=basis))
+        self.basis = basis
 
     def _training_correlation(self, baseline) -> float:
         """ρ of the baseline's cross-validated training residuals from one window to the next
@@ -482,6 +611,19 @@ class SpanTracker:
                    if R.ndim == 2 and R.shape[0] >= 3 and R.shape[1] == sd.size else 0.0)
             self._rho = (baseline, rho)
         return self._rho[1]
+
+    @property
+    def shapes_text(self) -> str:
+        """Whether shapes are used, in words: "at sensors x,y,… m", why not, or "none yet"."""
+        if self.shape_problem or self.shape_note:
+            return self.shape_problem or self.shape_note
+        if self.basis is None or self.locator is None:
+            return "none yet"
+        text = f"at sensors {','.join(f'{x:g}' for x in self.basis.positions_m)} m"
+        if not np.any(self.locator._w[self.modes:] > 0):
+            text += f" (not weighed yet: their scatter is learnt from {SHAPE_SCATTER_WINDOWS} " \
+                    "windows)"
+        return text
 
     def status(self, prefix: str, hardware_id: str = "") -> dict:
         """The ``<prefix>: spans`` diagnostics status: OK while no change is located, WARN
@@ -501,7 +643,10 @@ class SpanTracker:
                   ("windows_skipped_overlapping", str(self.skipped)),
                   ("one_span_change_percent", _fmt(e.one_span_percent)),
                   ("one_span_std_percent", _fmt(e.one_span_std_percent)),
-                  ("half_life_windows", f"{self.locator.half_life:g}")]
+                  ("half_life_windows", f"{self.locator.half_life:g}"),
+                  ("between_recordings_std_percent",
+                   ",".join(_fmt(float(x)) for x in self.between_percent)),
+                  ("shapes", self.shapes_text)]
         for s, (c, sd, z) in enumerate(zip(e.change_percent, e.std_percent, e.z)):
             values += [(f"ei_change_percent_{s}", _fmt(c)), (f"std_percent_{s}", _fmt(sd)),
                        (f"z_{s}", _fmt(z))]

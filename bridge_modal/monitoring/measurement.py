@@ -75,7 +75,8 @@ class MeasurementState:
         """Whether a measurement waits for the solve of the layout stamped ``layout_s``."""
         return self.waiting is not None and self.waiting[2] == layout_s
 
-    def _pair(self, f, now_s: float, compared, window, matched=None) -> None:
+    def _pair(self, f, now_s: float, compared, window, matched=None, shapes=None,
+              positions_m: Sequence[float] = ()) -> None:
         self.measured_hz, self.measured_at_s = f, now_s
         self.compared_hz, self.window = tuple(compared), window
         self.matched = matched
@@ -94,7 +95,8 @@ class MeasurementState:
             a.end_s == window.end_s and a.state == "MONITORING"
         self.spans.window(window.start_s, window.end_s, comp, self.bare_hz,
                           h.baseline if judged and h is not None else None,
-                          a.expected_hz if judged and a is not None else None)
+                          a.expected_hz if judged and a is not None else None,
+                          shapes, positions_m)
         if self.history is not None:
             # The evidence kept (io.history): a store that fails is reported, and keeps what
             # it could not write for the next window; the monitoring goes on.
@@ -203,17 +205,21 @@ class MeasurementState:
 
     def stamped(self, f: np.ndarray, start_s: float, end_s: float, now_s: float,
                 modes: Sequence = (), positions_m: Sequence[float] = (),
-                shapes_at=None, weights=None) -> bool:
+                shapes_at=None, weights=None, empty_deck: bool = False) -> bool:
         """An identified window [start_s, end_s] arrived; whether a prediction covers it.
         With the modes' shapes at ``positions_m`` and ``shapes_at`` (positions → predicted deck
         shapes, (sensors, modes)), each mode's counterpart is chosen by the model
-        (``oma.tracking.match_modes``), else by the nearest frequency."""
+        (``oma.tracking.match_modes``), else by the nearest frequency; identified from the
+        empty deck alone (``empty_deck``), the counterparts' shapes go to the span locator."""
         stats = self.windows.stamped(start_s, end_s, now_s, weights)
         if stats is not None:
-            matched = None
+            matched, shapes = None, None
             if modes and len(positions_m) >= 2 and shapes_at is not None:
                 matched = match_modes(modes, stats.mean_hz, shapes_at(positions_m))
-            self._pair(f, now_s, stats.mean_hz, stats, matched)
+                if empty_deck:
+                    shapes = matched_shapes(modes, matched, len(positions_m),
+                                            self.settings.modes)
+            self._pair(f, now_s, stats.mean_hz, stats, matched, shapes, positions_m)
         return stats is not None
 
     def identified(self, statuses: Sequence, now_s: float, shapes_at=None) -> bool | None:
@@ -228,7 +234,7 @@ class MeasurementState:
             return None                # the same window again (heard on two subscriptions)
         self._judged.append(key)
         return self.stamped(f, win.start_ns * 1e-9, win.end_ns * 1e-9, now_s, win.modes,
-                            win.positions_m, shapes_at, win.weights)
+                            win.positions_m, shapes_at, win.weights, win.empty_deck)
 
     def report(self, level: str, text: str, source: str = "") -> None:
         """An input problem (WARN or ERROR) from ``source`` ("positions", "parameters",
@@ -262,3 +268,14 @@ class MeasurementState:
                 self.spans.modes == settings.modes:
             new.spans = self.spans          # the same bridge: the evidence stands
         return new
+
+
+def matched_shapes(modes: Sequence, matched: Sequence, sensors: int, count: int
+                   ) -> np.ndarray:
+    """The shapes of the counterparts ``matched`` (``oma.tracking.Match`` per bare mode) among
+    the identified ``modes``, (sensors, count): a column of NaN where a bare mode has none."""
+    out = np.full((sensors, count), np.nan)
+    for k, mt in enumerate(matched[:count]):
+        if mt.index >= 0:
+            out[:, k] = np.asarray(modes[mt.index].shape, float)
+    return out

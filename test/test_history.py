@@ -222,3 +222,73 @@ def test_a_restart_takes_up_the_span_evidence_the_history_kept(tmp_path):
     # The same windows heard again (a recording replayed over the same time) add nothing.
     fresh.resume(read_history(path))
     assert fresh.spans.locator.windows == 28
+
+
+def test_a_restart_takes_up_the_shapes_the_history_kept_too(tmp_path):
+    # The symmetric bridge, span 0 2 % softer: only the shapes tell it from span 2. Thirty
+    # windows with shapes at four sensors, kept; a monitor started afresh on the file holds
+    # the live one's estimate — span 0 alone — and its shape rows.
+    from bridge_modal import solve
+    from bridge_modal.core.model import Scenario
+    from bridge_modal.core.results import deflections_at
+    from bridge_modal.monitoring import MeasurementState, MonitorSettings
+    from bridge_modal.monitoring.locator import SpanTracker
+    bridge = Bridge((25.0, 30.0, 25.0), 7.9586e10, 2.0e4)
+    x = (12.5, 33.0, 47.0, 67.5)
+    bare = np.array(solve(Scenario(bridge), modes=4).frequencies_hz)
+    ei = list(bridge.flexural_rigidity)
+    ei[0] *= 0.98
+    r = solve(Scenario(Bridge(bridge.spans, tuple(ei), bridge.mass_per_length)), modes=4,
+              n_samples=801)
+    hurt, sh0 = np.array(r.frequencies_hz[:4]), deflections_at(r.modes[:4], x)
+    rng = np.random.default_rng(8)
+    live = SpanTracker(bridge, 4)
+    path = tmp_path / "h.sqlite"
+    w = HistoryWriter(WindowHistory(path, bridge))
+    for i in range(30):
+        f = hurt * (1 + rng.normal(0, 5e-4, 4))
+        sh = sh0 + rng.normal(0, 3e-3, sh0.shape)
+        sh[:, 3] = np.nan if i % 5 == 0 else sh[:, 3]       # mode 4 missed now and then
+        est = live.window(600.0 * i, 600.0 * (i + 1), f, bare, shapes=sh, positions_m=x)
+        assert w.write(600.0 * i, 600.0 * (i + 1), math.nan, f, f, bare, f, None, est,
+                       sh, x) == ""
+    w.history.close()
+    table = read_history(path)
+    assert table.shape_positions_m[0] == x and table.shapes[0].shape == (4, 4)
+    assert np.all(np.isnan(table.shapes[0][:, 3])) and np.all(np.isfinite(table.shapes[1]))
+    settings = MonitorSettings({"bridge.spans": list(bridge.spans), "modes": 4,
+                                "bridge.flexural_rigidity": list(bridge.flexural_rigidity),
+                                "bridge.mass_per_length": list(bridge.mass_per_length)})
+    fresh = MeasurementState(settings)
+    fresh.resume(table)
+    got, want = fresh.span_estimate, live.last
+    assert want.attribution == "span" and want.spans == (0,), want.text
+    assert got.spans == want.spans
+    assert got.change_percent == pytest.approx(want.change_percent, abs=1e-9)
+    assert got.std_percent == pytest.approx(want.std_percent, abs=1e-9)
+    assert fresh.spans.basis is not None and fresh.spans.basis.positions_m == x
+
+
+def test_a_history_written_before_shapes_were_kept_reads_and_takes_them_on(tmp_path):
+    # A file without the shapes table (as every history before them): read as one without
+    # shapes, appended to unchanged in its rows, and the table made with the first shape.
+    path = tmp_path / "old.sqlite"
+    bridge = Bridge((20.0,), 1e10, 1e4)
+    h = WindowHistory(path, bridge)
+    rec = WindowRecord(0, 600_000_000_000, 10.0, "STALE", "", (4.0,), (4.0,), (4.0,), (4.0,),
+                       (math.nan,), (math.nan,), ("STALE",))
+    assert h.append(rec)
+    h.close()
+    con = sqlite3.connect(path)
+    assert con.execute("SELECT name FROM sqlite_master WHERE name = 'shapes'").fetchone() is None
+    con.close()
+    t = read_history(path)
+    assert t.shapes == (None,) and t.shape_positions_m == ((),)
+    h = WindowHistory(path, bridge)
+    assert h.append(WindowRecord(600_000_000_000, 1_200_000_000_000, 10.0, "STALE", "",
+                                 (4.0,), (4.0,), (4.0,), (4.0,), (math.nan,), (math.nan,),
+                                 ("STALE",), shapes=((1.0, 0.5),), positions_m=(5.0, 10.0)))
+    h.close()
+    t = read_history(path)
+    assert t.shapes[0] is None and t.shapes[1].tolist() == [[1.0], [0.5]]
+    assert t.shape_positions_m[1] == (5.0, 10.0) and t.frequency_hz[:, 0].tolist() == [4.0, 4.0]

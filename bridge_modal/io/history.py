@@ -48,6 +48,15 @@ CREATE TABLE spans (
     ei_change_percent REAL, std_percent REAL, z REAL, attribution TEXT NOT NULL,
     PRIMARY KEY (window_id, span));
 """
+#: The identified shapes of the bare modes' counterparts at the sensors (empty-deck windows
+#: only). Created with the first shape stored: a history written before shapes were kept
+#: gains the table then, its rows untouched, and reads as one without shapes until then.
+_SHAPES = """
+CREATE TABLE IF NOT EXISTS shapes (
+    window_id INTEGER NOT NULL REFERENCES windows(id), mode INTEGER NOT NULL,
+    sensor INTEGER NOT NULL, position_m REAL NOT NULL, value REAL NOT NULL,
+    PRIMARY KEY (window_id, mode, sensor));
+"""
 
 
 @dataclass(frozen=True)
@@ -64,6 +73,9 @@ class WindowRecord:
         mode_levels: per bare mode.
         span_change_percent, span_std_percent, span_z: per span, the locator's estimate.
         attribution: the locator's ("none", "span", "pattern"; "" before any).
+        shapes: per bare mode its identified counterpart's shape at the sensors (NaN where
+            none), or () when the window brought no shapes.
+        positions_m: the sensors' positions (m), with ``shapes``.
     """
 
     start_ns: int
@@ -82,6 +94,8 @@ class WindowRecord:
     span_std_percent: tuple[float, ...] = ()
     span_z: tuple[float, ...] = ()
     attribution: str = ""
+    shapes: tuple[tuple[float, ...], ...] = ()
+    positions_m: tuple[float, ...] = ()
 
 
 def _num(v: float) -> float | None:
@@ -185,6 +199,11 @@ class WindowHistory:
                 [(wid, s, _num(r.span_change_percent[s]), _num(r.span_std_percent[s]),
                   _num(r.span_z[s]), r.attribution)
                  for s in range(len(r.span_change_percent))])
+            rows = [(wid, k + 1, j, float(x), float(v)) for k, sh in enumerate(r.shapes)
+                    for j, (x, v) in enumerate(zip(r.positions_m, sh)) if math.isfinite(v)]
+            if rows:
+                con.execute(_SHAPES)
+                con.executemany("INSERT INTO shapes VALUES (?, ?, ?, ?, ?)", rows)
             con.execute("COMMIT")
         except BaseException:
             con.execute("ROLLBACK")
@@ -210,6 +229,9 @@ class HistoryTable:
         state: per window, the health state it was judged in ("MONITORING", …; "" without
             a baseline).
         bare_hz: per window and mode, the bare model's frequency (Hz; NaN), (n, m).
+        shapes: per window, its shapes at the sensors, (sensors, m) with NaN where a mode had
+            none, or None (no shapes kept).
+        shape_positions_m: per window, the sensors' positions (m; () without shapes).
     """
 
     start_s: np.ndarray
@@ -224,6 +246,8 @@ class HistoryTable:
     bridge: dict
     state: tuple[str, ...] = ()
     bare_hz: np.ndarray | None = None
+    shapes: tuple[np.ndarray | None, ...] = ()
+    shape_positions_m: tuple[tuple[float, ...], ...] = ()
 
 
 def is_history(path: str | os.PathLike) -> bool:
@@ -251,6 +275,10 @@ def read_history(path: str | os.PathLike) -> HistoryTable:
                             "FROM modes").fetchall()
         spans = con.execute("SELECT window_id, span, ei_change_percent, std_percent "
                             "FROM spans").fetchall()
+        kept = con.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND "
+                           "name = 'shapes'").fetchone()
+        shape_rows = con.execute("SELECT window_id, mode, sensor, position_m, value "
+                                 "FROM shapes").fetchall() if kept else []
     except (sqlite3.Error, KeyError, ValueError) as exc:
         raise BridgeModalError(f"history {str(p)!r}: unreadable ({exc}); left as it is") \
             from None
@@ -268,19 +296,44 @@ def read_history(path: str | os.PathLike) -> HistoryTable:
         F[i, k - 1], R[i, k - 1], Z[i, k - 1], B[i, k - 1] = nan(f), nan(r), nan(z), nan(b)
     for wid, j, c, sd in spans:
         S[row[wid], j], SD[row[wid], j] = nan(c), nan(sd)
+    shapes, positions = _shapes_of(shape_rows, row, n, m)
     return HistoryTable(np.array([w[1] * 1e-9 for w in wins]),
                         np.array([w[2] * 1e-9 for w in wins]),
                         np.array([nan(w[3]) for w in wins], float),
                         tuple(w[4] for w in wins), F, R, Z, S, SD, bridge,
-                        tuple(w[5] for w in wins), B)
+                        tuple(w[5] for w in wins), B, shapes, positions)
+
+
+def _shapes_of(rows, row: dict, n: int, m: int
+               ) -> tuple[tuple[np.ndarray | None, ...], tuple[tuple[float, ...], ...]]:
+    """Per window, its shapes (sensors, m) and the sensors' positions from the ``shapes``
+    rows (window_id, mode, sensor, position_m, value)."""
+    by: dict[int, dict[int, float]] = {}
+    vals: dict[int, list] = {}
+    for wid, k, j, x, v in rows:
+        by.setdefault(row[wid], {})[j] = x
+        vals.setdefault(row[wid], []).append((k, j, v))
+    shapes: list[np.ndarray | None] = [None] * n
+    positions: list[tuple[float, ...]] = [()] * n
+    for i, pos in by.items():
+        c = max(pos) + 1
+        positions[i] = tuple(pos.get(j, math.nan) for j in range(c))
+        a = np.full((c, m), np.nan)
+        for k, j, v in vals[i]:
+            if 1 <= k <= m:
+                a[j, k - 1] = v
+        shapes[i] = a
+    return tuple(shapes), tuple(positions)
 
 
 def record_of(start_s: float, end_s: float, temperature_c: float, identified: Sequence[float],
               predicted: Sequence[float], bare: Sequence[float], compensated: Sequence[float],
-              assessment=None, estimate=None) -> WindowRecord:
+              assessment=None, estimate=None, shapes=None,
+              positions_m: Sequence[float] = ()) -> WindowRecord:
     """A :class:`WindowRecord` from the monitor's window (s, °C, Hz per bare mode), its
-    health assessment (``monitoring.health.Assessment`` or None) and span estimate
-    (``monitoring.locator.SpanEstimate`` or None)."""
+    health assessment (``monitoring.health.Assessment`` or None), span estimate
+    (``monitoring.locator.SpanEstimate`` or None) and the bare modes' shapes at sensors at
+    ``positions_m`` (m), (sensors, modes), or None."""
     m = len(bare)
     nan = (math.nan,) * m
     a = assessment
@@ -295,7 +348,10 @@ def record_of(start_s: float, end_s: float, temperature_c: float, identified: Se
         tuple(a.mode_levels[:m]) if a is not None else ("STALE",) * m,
         tuple(e.change_percent) if e is not None else (),
         tuple(e.std_percent) if e is not None else (),
-        tuple(e.z) if e is not None else (), e.attribution if e is not None else "")
+        tuple(e.z) if e is not None else (), e.attribution if e is not None else "",
+        tuple(tuple(float(v) for v in col) for col in np.asarray(shapes, float).T)
+        if shapes is not None else (),
+        tuple(float(x) for x in positions_m) if shapes is not None else ())
 
 
 class HistoryWriter:
@@ -312,11 +368,13 @@ class HistoryWriter:
 
     def write(self, start_s: float, end_s: float, temperature_c: float,
               identified: Sequence[float], predicted: Sequence[float], bare: Sequence[float],
-              compensated: Sequence[float], assessment=None, estimate=None) -> str:
+              compensated: Sequence[float], assessment=None, estimate=None, shapes=None,
+              positions_m: Sequence[float] = ()) -> str:
         """Queue and write one window (arguments as :func:`record_of`): "" when everything
         queued is on disk, else the problem (one line)."""
         self.pending.append(record_of(start_s, end_s, temperature_c, identified, predicted,
-                                      bare, compensated, assessment, estimate))
+                                      bare, compensated, assessment, estimate, shapes,
+                                      positions_m))
         while self.pending:
             try:
                 self.history.append(self.pending[0])

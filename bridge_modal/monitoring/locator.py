@@ -374,6 +374,12 @@ SCATTER_WINDOWS = 3
 #: shipped healthy twin bag 3 windows gave χ² 136 for 19 dof — a "pattern" on a healthy
 #: bridge. From seven differences it is within about ±40 %.
 SHAPE_SCATTER_WINDOWS = 8
+#: How well the healthy model's shapes at the sensors stand for the identified ones (shape
+#: coordinates, 1): a healthy hour of empty-deck shapes under flowing traffic sat up to 0.2 %
+#: off the model in its mean (SSI's own bias), an error every window shares and no averaging
+#: removes. Without it a 2 % loss of an outer span, well fitted by one span, drifted into
+#: "pattern" after an hour (χ² 32 for 15 dof, the shapes' rows 23.5 of it).
+SHAPE_REFERENCE_STD = 2e-3
 #: The most recent shifts per mode that the learnt scatter is taken from.
 SCATTER_HISTORY = 500
 #: A window starting less than this before the last one's end does not overlap it (s): stamps
@@ -475,11 +481,13 @@ class SpanTracker:
         if rows is not None:
             n = rows.size
             # Shapes against the healthy model at r = 0 (a uniform EI change, as temperature
-            # makes, leaves them unchanged); their scatter is learnt, rows independent.
+            # makes, leaves them unchanged), known to SHAPE_REFERENCE_STD; their scatter is
+            # learnt, rows independent.
             d, std = np.concatenate([d, rows]), np.concatenate([std, self._learnt(rows, m,
                                                                         SHAPE_SCATTER_WINDOWS)])
             corr = np.block([[corr, np.zeros((m, n))], [np.zeros((n, m)), np.eye(n)]])
-            ref_cov = np.pad(ref_cov, ((0, n), (0, n)))
+            ref_cov = np.block([[ref_cov, np.zeros((m, n))],
+                                [np.zeros((n, m)), np.eye(n) * SHAPE_REFERENCE_STD ** 2]])
         raw = self.locator.update(end_s, d, std, corr, ref_cov)
         call = (raw.attribution, raw.spans)
         self._calls.append(call)

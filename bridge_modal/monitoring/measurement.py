@@ -106,7 +106,7 @@ class MeasurementState:
                 [m.measured_hz for m in statuses], list(self.compared_hz), list(self.bare_hz),
                 list(comp), a if a is not None and a.end_s == window.end_s else None,
                 self.spans.last if self.spans.last is not None and
-                self.spans.last.end_s == window.end_s else None)
+                self.spans.last.end_s == window.end_s else None, shapes, positions_m)
             if problem:
                 self.report("WARN", problem, "history")
             else:
@@ -117,8 +117,8 @@ class MeasurementState:
         back at start): its windows, in time order, feed the span locator as they did when
         judged — against the baseline where the window was judged in MONITORING (its
         expectation then: compensated − residual; the current baseline's covariance), else
-        against the bare model — so a restart continues the per-span estimate instead of
-        starting it again. A window judged again later (a recording replayed over the same
+        against the bare model, with the shapes it kept — so a restart continues the per-span
+        estimate instead of starting it again. A window judged again later (a recording replayed over the same
         time) is not counted twice: the locator skips windows before its last. Returns the
         windows the locator holds."""
         n = len(table.end_s)
@@ -139,9 +139,11 @@ class MeasurementState:
             comp = row(table.frequency_hz, i)
             judged = baseline is not None and i < len(table.state) and \
                 table.state[i] == "MONITORING"
+            sh = table.shapes[i] if i < len(table.shapes) else None
             self.spans.window(float(table.start_s[i]), float(table.end_s[i]), comp,
                               row(table.bare_hz, i), baseline if judged else None,
-                              comp - row(table.residual_hz, i) if judged else None)
+                              comp - row(table.residual_hz, i) if judged else None,
+                              sh, table.shape_positions_m[i] if sh is not None else ())
         return self.spans.locator.windows if self.spans.locator is not None else 0
 
     @property

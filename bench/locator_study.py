@@ -17,7 +17,8 @@ without overlap. The baseline (mean model: a constant temperature) is fitted on 
 training recordings' compensated frequencies; without it, flowing traffic's own bias of the
 compensated frequencies (docs/oma.md) would read as a change. Prints one row per case: the
 attribution after the last window, the span(s) named, the one-span size ± σ, the per-span
-fit, and when the right span was first named for good.
+fit, and when the right span was first named for good; then whether the identified shapes
+joined the frequencies (at which sensors).
 """
 
 from __future__ import annotations
@@ -115,7 +116,7 @@ def case(job) -> dict:
             if all(y.attribution == "span" and span in y.spans for y in est[i:]):
                 first = x.end_s
                 break
-    out.update(attribution=e.attribution, named=e.spans, one=e.one_span_percent,
+    out.update(shapes=run.spans_shapes, attribution=e.attribution, named=e.spans, one=e.one_span_percent,
                one_sd=e.one_span_std_percent, per_span=e.change_percent,
                per_span_sd=e.std_percent, first_s=first, windows=e.windows,
                wrong=sum(y.attribution == "span" and (span is None or span not in y.spans)
@@ -184,6 +185,7 @@ def main(argv=None) -> int:
               f"{r['one']:>+7.2f} ± {r['one_sd']:.2f} {per:<40} {first:>15} "
               f"{r['wrong']:>5} of {r['n']}"
               + (f" (named {' / '.join(r['wrong_calls'])})" if r["wrong_calls"] else ""))
+    print("shapes: " + "; ".join(sorted({r["shapes"] for r in rows})))
     return 0
 
 

@@ -769,8 +769,7 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
               f"shapes: {run.spans_shapes}): {e.text}")
         if e.identifiability is not None and e.identifiability.indistinct:
             pairs = ", ".join(f"{i} and {j}" for i, j in e.identifiability.indistinct)
-            what = "modes and shapes" if run.spans_shapes.startswith("at sensors") and \
-                "not weighed" not in run.spans_shapes else "modes"
+            what = "modes and shapes" if run.spans_shapes_weighed else "modes"
             print(f"these {what} cannot tell apart spans {pairs}")
     print("wrote " + ", ".join(str(f) for f in files if f.exists()))
     return 0

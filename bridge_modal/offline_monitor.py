@@ -123,7 +123,8 @@ class MonitorRun:
             (``monitoring.locator.SpanEstimate``, its ``end_s`` in s since the first message).
         spans_against: what the shifts were measured against (the baseline or the bare model).
         spans_shapes: whether identified shapes joined the frequencies ("at sensors … m"; why
-            not; "none yet": no window identified from the empty deck).
+            not; "none yet": no window identified from the empty deck);
+            ``spans_shapes_weighed`` whether they hold evidence yet.
         resumed: windows of an existing ``history`` the span locator took up before the
             recording's (0: none).
     """
@@ -143,6 +144,7 @@ class MonitorRun:
     spans: list = field(default_factory=list)
     spans_against: str = "the bare model"
     spans_shapes: str = "none yet"
+    spans_shapes_weighed: bool = False
     resumed: int = 0
 
     def level_counts(self) -> dict[str, int]:
@@ -398,6 +400,7 @@ def _judge(run: MonitorRun, monitor: OfflineMonitor, ident: WindowIdentifier, w:
         run.spans.append(replace(est, end_s=est.end_s - t0 * 1e-9))
         run.spans_against = meas.spans.against
         run.spans_shapes = meas.spans.shapes_text
+        run.spans_shapes_weighed = meas.spans.shapes_weighed
     for k, st in enumerate(rows[-1].modes[:modes]):
         j = -1
         mac = math.nan

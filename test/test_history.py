@@ -182,6 +182,14 @@ def test_the_node_keeps_every_judged_window_and_refuses_a_foreign_file(tmp_path)
     assert foreign.read_bytes() == before
 
 
+def _settings(bridge, modes: int):
+    """The monitor's settings for ``bridge`` and ``modes`` bare modes."""
+    from bridge_modal.monitoring import MonitorSettings
+    return MonitorSettings({"bridge.spans": list(bridge.spans), "modes": modes,
+                            "bridge.flexural_rigidity": list(bridge.flexural_rigidity),
+                            "bridge.mass_per_length": list(bridge.mass_per_length)})
+
+
 def test_a_restart_takes_up_the_span_evidence_the_history_kept(tmp_path):
     # Thirty windows of the middle span 3 % softer (the exact solver's frequencies of that
     # bridge, 0.05 % scatter), judged against the bare model and kept. A monitor started
@@ -190,7 +198,7 @@ def test_a_restart_takes_up_the_span_evidence_the_history_kept(tmp_path):
     from bridge_modal import solve
     from bridge_modal.core.model import Scenario
     from bridge_modal.monitoring.locator import SpanTracker
-    from bridge_modal.monitoring import MeasurementState, MonitorSettings
+    from bridge_modal.monitoring import MeasurementState
     bridge = Bridge((20.0, 34.0, 27.0), (6e10, 9e10, 7e10), (1.8e4, 2.2e4, 2.0e4))
     bare = np.array(solve(Scenario(bridge), modes=4).frequencies_hz)
     ei = list(bridge.flexural_rigidity)
@@ -206,10 +214,7 @@ def test_a_restart_takes_up_the_span_evidence_the_history_kept(tmp_path):
         est = live.window(600.0 * i, 600.0 * (i + 1), f, bare)
         assert w.write(600.0 * i, 600.0 * (i + 1), math.nan, f, f, bare, f, None, est) == ""
     w.history.close()
-    settings = MonitorSettings({"bridge.spans": list(bridge.spans), "modes": 4,
-                                "bridge.flexural_rigidity": list(bridge.flexural_rigidity),
-                                "bridge.mass_per_length": list(bridge.mass_per_length)})
-    fresh = MeasurementState(settings)
+    fresh = MeasurementState(_settings(bridge, 4))
     assert fresh.span_estimate is None
     # (Against the bare model each mode's scatter is learnt: the first two windows weigh
     # nothing.)
@@ -231,7 +236,7 @@ def test_a_restart_takes_up_the_shapes_the_history_kept_too(tmp_path):
     from bridge_modal import solve
     from bridge_modal.core.model import Scenario
     from bridge_modal.core.results import deflections_at
-    from bridge_modal.monitoring import MeasurementState, MonitorSettings
+    from bridge_modal.monitoring import MeasurementState
     from bridge_modal.monitoring.locator import SpanTracker
     bridge = Bridge((25.0, 30.0, 25.0), 7.9586e10, 2.0e4)
     x = (12.5, 33.0, 47.0, 67.5)
@@ -256,10 +261,7 @@ def test_a_restart_takes_up_the_shapes_the_history_kept_too(tmp_path):
     table = read_history(path)
     assert table.shape_positions_m[0] == x and table.shapes[0].shape == (4, 4)
     assert np.all(np.isnan(table.shapes[0][:, 3])) and np.all(np.isfinite(table.shapes[1]))
-    settings = MonitorSettings({"bridge.spans": list(bridge.spans), "modes": 4,
-                                "bridge.flexural_rigidity": list(bridge.flexural_rigidity),
-                                "bridge.mass_per_length": list(bridge.mass_per_length)})
-    fresh = MeasurementState(settings)
+    fresh = MeasurementState(_settings(bridge, 4))
     fresh.resume(table)
     got, want = fresh.span_estimate, live.last
     assert want.attribution == "span" and want.spans == (0,), want.text

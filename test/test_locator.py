@@ -31,20 +31,26 @@ def test_one_span_is_one_half_and_every_row_sums_to_one_half():
     assert S3[:, 0] == pytest.approx(S3[:, 2], abs=1e-7)
 
 
-def test_sensitivities_agree_with_the_independent_fe():
-    S = ei_sensitivities(Scenario(UNEQUAL), 5)
-    h = 1e-3
-    fe = np.zeros_like(S)
+def _fe_differences(observe, h: float = 1e-3) -> np.ndarray:
+    """∂ observe(bridge) / ∂ ln EI_s of the UNEQUAL bridge by central differences (step h),
+    ``observe`` reading the independent FE solver: (rows, spans)."""
     ei = np.array(UNEQUAL.flexural_rigidity)
+    cols = []
     for s in range(3):
-        f = []
+        o = []
         for sign in (1, -1):
             e = ei.copy()
             e[s] *= 1 + sign * h
-            b = Bridge(UNEQUAL.spans, tuple(e), UNEQUAL.mass_per_length)
-            f.append(np.array(solve_fe(Scenario(b), modes=5, max_element_length_m=0.25)
-                              .frequencies_hz[:5]))
-        fe[:, s] = (np.log(f[0]) - np.log(f[1])) / (math.log1p(h) - math.log1p(-h))
+            o.append(observe(Bridge(UNEQUAL.spans, tuple(e), UNEQUAL.mass_per_length)))
+        cols.append((o[0] - o[1]) / (math.log1p(h) - math.log1p(-h)))
+    return np.stack(cols, axis=1)
+
+
+def test_sensitivities_agree_with_the_independent_fe():
+    S = ei_sensitivities(Scenario(UNEQUAL), 5)
+    fe = _fe_differences(lambda b: np.log(solve_fe(Scenario(b), modes=5,
+                                                   max_element_length_m=0.25)
+                                          .frequencies_hz[:5]))
     assert S == pytest.approx(fe, abs=2e-3)
 
 
@@ -252,18 +258,8 @@ def test_shape_sensitivities_agree_with_the_independent_fe():
     fe0 = solve_fe(Scenario(UNEQUAL), modes=4, max_element_length_m=0.5, n_samples=801)
     basis = ShapeBasis.of(deflections_at(fe0.modes[:4], x), x)
     J = observation_jacobian(Scenario(UNEQUAL), 4, basis)[4:]
-    h = 1e-3
-    fe = np.zeros_like(J)
-    ei = np.array(UNEQUAL.flexural_rigidity)
-    for s in range(3):
-        r = []
-        for sign in (1, -1):
-            e = ei.copy()
-            e[s] *= 1 + sign * h
-            b = Bridge(UNEQUAL.spans, tuple(e), UNEQUAL.mass_per_length)
-            res = solve_fe(Scenario(b), modes=4, max_element_length_m=0.5, n_samples=801)
-            r.append(basis.coordinates(deflections_at(res.modes[:4], x)))
-        fe[:, s] = (r[0] - r[1]) / (math.log1p(h) - math.log1p(-h))
+    fe = _fe_differences(lambda b: basis.coordinates(deflections_at(
+        solve_fe(Scenario(b), modes=4, max_element_length_m=0.5, n_samples=801).modes[:4], x)))
     assert np.max(np.abs(J)) > 0.1                       # the shapes do move
     assert J == pytest.approx(fe, abs=5e-3)
 

@@ -214,6 +214,11 @@ class SpanResponse:
         self._cache[key] = hit            # most recent last
         return hit
 
+    def at_rest(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(g, J)`` at no change (θ = 0): zeros and the exact sensitivities of every row,
+        (rows, spans) — :func:`observation_jacobian`, solved once and kept."""
+        return self(np.zeros(self.spans))
+
     def __call__(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(g, J)`` at ``theta`` (ln EI change per span): the shift per observation row,
         (rows,), and its Jacobian, (rows, spans). Raises BridgeModalError where the modes

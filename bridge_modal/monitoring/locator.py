@@ -239,6 +239,10 @@ class SpanLocator:
             setattr(self, name, np.pad(a, ((0, n), (0, n))))
         self.response = response
 
+    def evidence(self) -> np.ndarray:
+        """Per observation row, whether any window brought it (bool)."""
+        return self._w > 0
+
     def _model(self, k: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The modelled log shift of modes ``k`` at ``theta`` and its Jacobian: exact with a
         response, else S θ and S."""
@@ -420,17 +424,18 @@ class SpanTracker:
 
     def __init__(self, bridge, modes: int, *, half_life_windows: float = 36.0):
         from bridge_modal.core.model import Scenario
-        from bridge_modal.core.sensitivity import SpanResponse, ei_sensitivities
+        from bridge_modal.core.sensitivity import SpanResponse
         self.bridge, self.modes = bridge, modes
         self.problem = ""
+        self.locator: SpanLocator | None = None
         try:
-            S = ei_sensitivities(Scenario(bridge), modes)
             response = SpanResponse(Scenario(bridge), modes)
+            # The sensitivities are the exact model's Jacobian at no change (solved once,
+            # and kept by the response for the first fit).
+            self.locator = SpanLocator(response.at_rest()[1], half_life_windows=half_life_windows,
+                                       response=response)
         except BridgeModalError as exc:
-            S = None
             self.problem = f"spans not located: {exc}"
-        self.locator = SpanLocator(S, half_life_windows=half_life_windows,
-                                   response=response) if S is not None else None
         # Per observation row (modes, then shape coordinates). Bounded: a node runs for
         # years, and the spread is re-taken each window.
         self._history: list[deque[float]] = [deque(maxlen=SCATTER_HISTORY)
@@ -440,8 +445,7 @@ class SpanTracker:
         self._last_end = -math.inf
         self.skipped = 0
         self._calls: deque = deque(maxlen=CALL_WINDOWS)
-        self._rho: tuple[object, float] | None = None
-        self._between: tuple[object, tuple[np.ndarray, int]] | None = None
+        self._cal: tuple[object, tuple[float, np.ndarray, int]] | None = None
         #: Per mode, the between-recording σ the last window's reference carried (%).
         self.between_percent = np.zeros(modes)
         #: The shape coordinates at the sensors, once a window brought shapes (None before).
@@ -529,7 +533,7 @@ class SpanTracker:
         # The baseline's own error: Σ/N for independent training windows; correlated ones
         # (consecutive windows of one recording share its conditions) are worth fewer,
         # N·(1 − ρ)/(1 + ρ) for AR(1) residuals with lag-1 correlation ρ.
-        rho = self._training_correlation(baseline)
+        rho, var_b, sessions = self._calibration(baseline)
         n = np.ones(m)
         n[idx] = [max(1.0, baseline.windows[j] * (1 - rho) / (1 + rho)) for j in sel]
         # The windows judged share conditions as the training's did: their errors run on
@@ -540,32 +544,16 @@ class SpanTracker:
         # training's sessions show by how much): a new one's offset is shared by all its
         # windows, and the baseline's mean carries 1/sessions of it too.
         between = np.zeros(m)
-        var_b, sessions = self._between_sessions(baseline)
         if sessions >= 2:
             between[idx] = var_b[sel] * (1.0 + 1.0 / sessions)
         with np.errstate(invalid="ignore", divide="ignore"):
             self.between_percent = np.sqrt(between) / ref * 100
-        with np.errstate(invalid="ignore", divide="ignore"):
             d = np.log(comp / ref)
             std = np.where(ok, sd / ref, np.nan) * stretch
             rel = np.where(np.isfinite(ref), ref, 1.0)
             ref_cov = np.nan_to_num((cov / np.sqrt(np.outer(n, n)) + np.diag(between))
                                     / np.outer(rel, rel))
         return d, std, corr, ref_cov
-
-    def _between_sessions(self, baseline) -> tuple[np.ndarray, int]:
-        """The baseline's between-session variance per baseline mode (Hz²) and its sessions
-        (``calibration.between_sessions_variance`` of its kept training residuals), once per
-        baseline."""
-        if self._between is None or self._between[0] is not baseline:
-            from bridge_modal.monitoring.calibration import between_sessions_variance
-            t = np.asarray(getattr(baseline, "cv_t_s", ()), float)
-            R = np.asarray(getattr(baseline, "cv_residuals_hz", ()), float)
-            got = (between_sessions_variance(t, R, float(baseline.window_period_s))
-                   if R.ndim == 2 and R.shape[1] == len(baseline.modes) else
-                   (np.zeros(len(baseline.modes)), 0))
-            self._between = (baseline, got)
-        return self._between[1]
 
     def _shape_rows(self, shapes: np.ndarray | None, positions_m: Sequence[float]
                     ) -> np.ndarray | None:
@@ -596,39 +584,49 @@ class SpanTracker:
         there, their exact sensitivities and the exact model over every row."""
         from bridge_modal.core.model import Scenario
         from bridge_modal.core.results import deflections_at
-        from bridge_modal.core.sensitivity import (SHAPE_SAMPLES, ShapeBasis, SpanResponse,
-                                                   observation_jacobian)
+        from bridge_modal.core.sensitivity import SHAPE_SAMPLES, ShapeBasis, SpanResponse
         from bridge_modal.solver import solve
         assert self.locator is not None
         bare = solve(Scenario(self.bridge), modes=self.modes, n_samples=SHAPE_SAMPLES).modes
         basis = ShapeBasis.of(deflections_at(bare[:self.modes], positions_m), positions_m)
-        J = observation_jacobian(Scenario(self.bridge), self.modes, basis)
-        self.locator.extend(J[self.modes:],
-                            SpanResponse(Scenario(self.bridge), self.modes, shapes=basis))
+        response = SpanResponse(Scenario(self.bridge), self.modes, shapes=basis)
+        self.locator.extend(response.at_rest()[1][self.modes:], response)
         self.basis = basis
 
-    def _training_correlation(self, baseline) -> float:
-        """ρ of the baseline's cross-validated training residuals from one window to the next
-        (``calibration.lag1_correlation``; 0 when the baseline keeps none), once per baseline."""
-        if self._rho is None or self._rho[0] is not baseline:
-            from bridge_modal.monitoring.calibration import lag1_correlation
+    def _calibration(self, baseline) -> tuple[float, np.ndarray, int]:
+        """What the baseline's kept cross-validated training residuals say, once per
+        baseline: ρ from one window to the next (``calibration.lag1_correlation``), and the
+        between-session variance per baseline mode (Hz²) with its sessions
+        (``calibration.between_sessions_variance``); 0, zeros and 0 when it keeps none."""
+        if self._cal is None or self._cal[0] is not baseline:
+            from bridge_modal.monitoring.calibration import (between_sessions_variance,
+                                                             lag1_correlation)
             t = np.asarray(getattr(baseline, "cv_t_s", ()), float)
             R = np.asarray(getattr(baseline, "cv_residuals_hz", ()), float)
             sd = np.sqrt(np.diag(np.asarray(baseline.residual_cov, float)))
-            rho = (lag1_correlation(t, R, sd, float(baseline.window_period_s))
-                   if R.ndim == 2 and R.shape[0] >= 3 and R.shape[1] == sd.size else 0.0)
-            self._rho = (baseline, rho)
-        return self._rho[1]
+            kept = R.ndim == 2 and R.shape[1] == sd.size
+            period = float(baseline.window_period_s)
+            rho = lag1_correlation(t, R, sd, period) if kept and R.shape[0] >= 3 else 0.0
+            var_b, sessions = (between_sessions_variance(t, R, period) if kept
+                               else (np.zeros(sd.size), 0))
+            self._cal = (baseline, (rho, var_b, sessions))
+        return self._cal[1]
+
+    @property
+    def shapes_weighed(self) -> bool:
+        """Whether any shape row holds evidence yet."""
+        return self.locator is not None and self.basis is not None and \
+            bool(np.any(self.locator.evidence()[self.modes:]))
 
     @property
     def shapes_text(self) -> str:
         """Whether shapes are used, in words: "at sensors x,y,… m", why not, or "none yet"."""
         if self.shape_problem or self.shape_note:
             return self.shape_problem or self.shape_note
-        if self.basis is None or self.locator is None:
+        if self.basis is None:
             return "none yet"
         text = f"at sensors {','.join(f'{x:g}' for x in self.basis.positions_m)} m"
-        if not np.any(self.locator._w[self.modes:] > 0):
+        if not self.shapes_weighed:
             text += f" (not weighed yet: their scatter is learnt from {SHAPE_SCATTER_WINDOWS} " \
                     "windows)"
         return text

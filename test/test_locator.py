@@ -85,6 +85,40 @@ def test_healthy_shifts_name_no_span():
     assert calls <= 2
 
 
+def test_a_healthy_bridge_looked_at_every_window_is_named_at_most_as_often_as_stated():
+    # Ville's inequality: with the evidence accumulating (no forgetting), the mixture Bayes
+    # factor is a martingale under no change, so P(it ever reaches 1/α) ≤ α however many
+    # windows are looked at. 100 healthy runs of 60 windows at α = 0.1: at most 10 expected;
+    # 17 is 2.3σ of Binomial(100, 0.1) above that. A fixed 3σ rule looked at every window
+    # (χ²_null − χ²_best > 9, the locator's earlier call) crosses far more often.
+    S = ei_sensitivities(Scenario(UNEQUAL), 4)
+    rng = np.random.default_rng(12)
+    ever, ever_fixed = 0, 0
+    for _ in range(100):
+        # A prior of the noise's order (1 %) makes the bound nearly tight; the default 10 %
+        # is further inside it.
+        loc = SpanLocator(S, half_life_windows=1e12, false_call_probability=0.1,
+                          prior_percent=1.0)
+        named = fixed = False
+        for i in range(60):
+            e = loc.update(600.0 * i, rng.normal(0, 0.003, 4), np.full(4, 0.003))
+            named |= e.attribution != "none"
+            fixed |= _null_minus_best(loc) > 9.0
+        ever += named
+        ever_fixed += fixed
+    assert ever <= 17
+    assert ever_fixed > ever
+
+
+def _null_minus_best(loc) -> float:
+    """χ²_null − the best one-span χ² on the locator's evidence so far (linear model)."""
+    dbar = loc._wd / loc._w
+    C = loc._cov / np.outer(loc._w, loc._w)
+    Ci = np.linalg.inv(C)
+    return float(dbar @ Ci @ dbar) - min(loc._one_span(s, np.arange(dbar.size), dbar, Ci)[0]
+                                         for s in range(loc.S.shape[1]))
+
+
 def test_spans_the_modes_cannot_tell_apart_are_named_together():
     S = ei_sensitivities(Scenario(THREE), 4)
     e = _locate(S, [-0.03, 0.0, 0.0], 0.002, 48, 1)
@@ -124,8 +158,10 @@ def test_a_call_stands_only_when_made_in_two_of_the_last_three_windows():
     ei[1] *= 0.97
     hurt = np.array(solve(Scenario(Bridge(UNEQUAL.spans, tuple(ei), UNEQUAL.mass_per_length)),
                           modes=4).frequencies_hz)
-    rng = np.random.default_rng(5)
-    tr = SpanTracker(UNEQUAL, 4)
+    rng = np.random.default_rng(4)
+    # A permissive call rule (odds of 3:1 suffice) so that the healthy windows make
+    # single-window calls for the persistence to hold back.
+    tr = SpanTracker(UNEQUAL, 4, false_call_probability=0.3)
     calls, raw = [], []
     for i in range(12):
         f = (bare if i < 8 else hurt) * (1 + rng.normal(0, 5e-4, 4))

@@ -32,11 +32,25 @@ matters where the modes cannot tell spans apart (a symmetric bridge's outer span
 mode alike): there it splits the change between them and says so through their posterior
 correlation, rather than inventing a difference.
 
-**Attribution.** For each single span s the best one-span fit ``θ_s`` and its χ²; the null (no
-change) χ² is ``d̄ᵀC⁻¹d̄``. Then:
+**Attribution.** For each single span s the best one-span fit ``θ_s``, its χ² and its σ; the
+null (no change) χ² is ``d̄ᵀC⁻¹d̄``. Whether anything is located is a test of the hypothesis
+"one span changed, by θ_s ~ N(0, τ²), each span alike likely" against "nothing changed": its
+Bayes factor, each span's by Laplace's approximation,
 
-* *no change located* when no one-span fit improves on the null by more than ``z_call``² (a
-  ``z_call``-σ change);
+    ln B_s = ½ (χ²_null − χ²_s) − θ_s² / (2τ²) − ½ ln(1 + τ² / σ_s²),      B = mean_s B_s,
+
+and a change is located when ``B ≥ 1 / false_call_probability`` (α, 0.001). The last term is
+the price of precision: the better the evidence pins θ_s, the larger the shift it needs, which
+is what makes the rule safe to apply at every window. For the linear model with the evidence
+accumulating (no forgetting) and a known covariance, B is Robbins' mixture likelihood ratio, a
+martingale under no change, so by Ville's inequality a healthy bridge is ever named anything
+with probability at most α however many windows are looked at. A fixed z-threshold (``χ²_null −
+χ²_s > 9``, as before) is a one-look test: looked at every window of a healthy hour and over
+three spans, it named a span in 10–15 of 102 healthy twin hours (``docs/spans.md``). With
+forgetting, B is no longer a martingale: old evidence fades and the bound holds per stretch of
+about a half-life rather than for ever. Then:
+
+* *no change located* while ``B < 1/α``;
 * *span s* (or *span s or span t…* when spans fit within ``NAME_MARGIN_CHI2`` (4) of the best
   χ², a 2σ margin — indistinguishable by these modes) when the best one-span fit leaves a χ²
   within the 99 % quantile of χ²(m − 1);
@@ -106,6 +120,8 @@ class SpanEstimate:
         one_span_percent, one_span_std_percent: the best one-span fit's EI change and σ (%;
             the size to read when the attribution is "span": the per-span fit spreads a
             change over spans the modes tell apart only weakly).
+        log_bayes_factor: ln B, the evidence for "one span changed" against "nothing
+            changed" (module doc; a change is located from ln(1/α) on).
         z: change / std per span.
         attribution: "none", "span" or "pattern" (see the module doc).
         spans: the span(s) named (0-based; empty unless attribution is "span").
@@ -128,6 +144,7 @@ class SpanEstimate:
     group_text: str = ""
     one_span_percent: float = math.nan
     one_span_std_percent: float = math.nan
+    log_bayes_factor: float = math.nan
 
 
 def identifiability(sensitivity: np.ndarray, covariance: np.ndarray,
@@ -148,6 +165,24 @@ def identifiability(sensitivity: np.ndarray, covariance: np.ndarray,
     return Identifiability(tuple(float(x) for x in sv), cond, R, pairs)
 
 
+def log_bayes_factor(null_chi2: float, fits: Sequence[tuple[float, float, int, float]],
+                     prior: float) -> float:
+    """ln B of "one span changed, θ ~ N(0, ``prior``²) (ln EI), each span alike likely"
+    against "nothing changed", from the null χ² and each span's one-span fit (χ², θ, span,
+    σ of θ): per span by Laplace's approximation (exact for the linear model to first order
+    in 1/(τ²a)), then the mean of the spans' factors (module doc)."""
+    terms = []
+    for chi2, theta, _, sd in fits:
+        if not (math.isfinite(chi2) and math.isfinite(sd) and sd > 0):
+            continue
+        terms.append(0.5 * (null_chi2 - chi2) - theta ** 2 / (2 * prior ** 2)
+                     - 0.5 * math.log1p((prior / sd) ** 2))
+    if not terms:
+        return -math.inf
+    top = max(terms)
+    return top + math.log(sum(math.exp(t - top) for t in terms) / len(fits))
+
+
 def chi2_99(dof: int) -> float:
     """The 99 % quantile of χ²(dof), Wilson–Hilferty (within 1 % for dof ≥ 1; no scipy, so
     that a monitor without a change to locate does not load scipy.stats)."""
@@ -159,15 +194,20 @@ class SpanLocator:
     """Per-span EI change from windows of relative frequency shifts (see the module doc)."""
 
     def __init__(self, sensitivity: np.ndarray, *, half_life_windows: float = 36.0,
-                 prior_percent: float = 10.0, z_call: float = 3.0, response=None):
+                 prior_percent: float = 10.0, false_call_probability: float = 0.001,
+                 response=None):
         S = np.asarray(sensitivity, float)
         if S.ndim != 2 or S.shape[0] < 1 or S.shape[1] < 1 or not np.all(np.isfinite(S)):
             raise BridgeModalError(f"locator: sensitivity must be a finite (modes, spans) "
                                    f"array, got shape {S.shape}")
         for name, v in (("half_life_windows", half_life_windows),
-                        ("prior_percent", prior_percent), ("z_call", z_call)):
+                        ("prior_percent", prior_percent)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise BridgeModalError(f"locator: {name} must be > 0, got {v!r}")
+        a = false_call_probability
+        if not (isinstance(a, (int, float)) and 0 < a < 1):
+            raise BridgeModalError(f"locator: false_call_probability must be in (0, 1), "
+                                   f"got {a!r}")
         self.S = S
         #: The exact model beyond first order (``core.sensitivity.SpanResponse``: θ → (g, J)),
         #: or None (the linear model d = S θ).
@@ -176,7 +216,8 @@ class SpanLocator:
         self.response_problem = ""
         self.half_life = float(half_life_windows)
         self.prior = float(prior_percent) / 100.0
-        self.z_call = float(z_call)
+        #: ln(1/α): the log Bayes factor from which a change is located.
+        self.call_log_odds = math.log(1.0 / a)
         m = S.shape[0]
         self._decay = 2.0 ** (-1.0 / self.half_life)
         self._w = np.zeros(m)          # Σ w per mode
@@ -313,6 +354,13 @@ class SpanLocator:
         g, J = self._model(k, e)
         return th, dbar - g, float(J[:, s] @ Ci @ J[:, s])
 
+    def located(self, null_chi2: float, fits: list[tuple[float, float, int, float]]
+                ) -> tuple[bool, float]:
+        """Whether a change is located on this evidence, and ln B (module doc): the null χ²
+        and each span's one-span fit (χ², θ, span, σ of θ)."""
+        lbf = log_bayes_factor(null_chi2, fits, self.prior)
+        return lbf >= self.call_log_odds, lbf
+
     def estimate(self, end_s: float) -> SpanEstimate:
         """The estimate on the evidence so far (see the module doc)."""
         spans = self.S.shape[1]
@@ -345,11 +393,12 @@ class SpanLocator:
                           f"± {math.sqrt(max(v, 0.0)) * 100:.2f} %")
         group_text = "; ".join(groups)
         named: tuple[int, ...]
-        if null - best[0] <= self.z_call ** 2:
+        located, lbf = self.located(null, fits)
+        if not located:
             j = int(np.argmax(np.abs(z)))
             kind, named = "none", ()
             text = (f"no change located (largest: span {j}, {pct[j]:+.2f} ± "
-                    f"{pct_sd[j]:.2f} %)")
+                    f"{pct_sd[j]:.2f} %; ln B {lbf:.1f} of {self.call_log_odds:.1f} needed)")
         elif k.size < 2 or best[0] <= chi2_99(k.size - 1):
             named = tuple(f[2] for f in sorted(fits) if f[0] <= best[0] + NAME_MARGIN_CHI2)
             kind = "span"
@@ -368,7 +417,7 @@ class SpanLocator:
         return SpanEstimate(end_s, tuple(float(x) for x in pct), tuple(float(x) for x in pct_sd),
                             tuple(float(x) for x in z), kind, named, text, self.windows, eff,
                             ident, group_text, math.expm1(best[1]) * 100,
-                            math.exp(best[1]) * best[3] * 100)
+                            math.exp(best[1]) * best[3] * 100, lbf)
 
 
 #: Windows of a mode before its scatter (and so its weight) is known, without a baseline.
@@ -422,7 +471,8 @@ class SpanTracker:
     ``CALL_PERSISTENCE`` of the last ``CALL_WINDOWS`` windows used, as the alarms persist: one
     window's call on a healthy bridge stays a candidate ("no change located; candidate: …")."""
 
-    def __init__(self, bridge, modes: int, *, half_life_windows: float = 36.0):
+    def __init__(self, bridge, modes: int, *, half_life_windows: float = 36.0,
+                 false_call_probability: float = 0.001):
         from bridge_modal.core.model import Scenario
         from bridge_modal.core.sensitivity import SpanResponse
         self.bridge, self.modes = bridge, modes
@@ -433,6 +483,7 @@ class SpanTracker:
             # The sensitivities are the exact model's Jacobian at no change (solved once,
             # and kept by the response for the first fit).
             self.locator = SpanLocator(response.at_rest()[1], half_life_windows=half_life_windows,
+                                       false_call_probability=false_call_probability,
                                        response=response)
         except BridgeModalError as exc:
             self.problem = f"spans not located: {exc}"
@@ -649,6 +700,8 @@ class SpanTracker:
                   ("windows_skipped_overlapping", str(self.skipped)),
                   ("one_span_change_percent", _fmt(e.one_span_percent)),
                   ("one_span_std_percent", _fmt(e.one_span_std_percent)),
+                  ("log_bayes_factor", _fmt(e.log_bayes_factor)),
+                  ("call_log_bayes_factor", _fmt(self.locator.call_log_odds)),
                   ("half_life_windows", f"{self.locator.half_life:g}"),
                   ("between_recordings_std_percent",
                    ",".join(_fmt(float(x)) for x in self.between_percent)),

@@ -15,7 +15,9 @@ triples of training recordings; each triple's baseline judges every healthy reco
 it. Damaged: each span's loss on ``--damaged`` seeds (12…), judged against the baseline of
 seeds 11, 111, 211. Per rule: healthy hours with any call standing (after the 2-of-3
 persistence), calling at the end; per damaged case, the span named, when for good, and any
-wrong window.
+wrong window. ``--stretch FROM,TO``: the loss over that stretch of each span (m from its left
+support) instead of the whole span; ``--healthy 0`` leaves the healthy part out but for the
+training seeds.
 """
 
 from __future__ import annotations
@@ -59,9 +61,10 @@ def settings(layout: str) -> MonitorSettings:
 def windows(job) -> tuple:
     """One recording made, identified and judged without a baseline: its window history's
     (start, end, compensated, bare, shapes, positions) per window."""
-    layout, seed, span, loss, minutes, folder = job
+    layout, seed, span, loss, stretch, minutes, folder = job
     name = f"{layout}_{seed}_{span}_{loss}"
-    bag = study.recording(Path(folder) / f"{name}.mcap", minutes, seed, span, loss, layout)
+    bag = study.recording(Path(folder) / f"{name}.mcap", minutes, seed, span, loss, layout,
+                          stretch)
     s = settings(layout)
     ident = identifier_from_recording([bag], s, window_s=study.WINDOW_S)
     ident = IdentifierSettings({**ident.values, "window_overlap": 0.0, "traffic_aware": True})
@@ -124,10 +127,18 @@ def main(argv=None) -> int:
     ap.add_argument("--loss", type=float, default=0.02)
     ap.add_argument("--minutes", type=float, default=60.0)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--stretch", default=None, metavar="FROM,TO",
+                    help="the loss over this stretch of each span (m from its left support) "
+                         "instead of the whole span")
     a = ap.parse_args(argv)
-    healthy = HEALTHY_SEEDS[:a.healthy]
-    jobs = [(a.bridge, s, None, 0.0) for s in healthy] + [
-        (a.bridge, s, span, a.loss) for span in range(3) for s in DAMAGED_SEEDS[:a.damaged]]
+    stretch = None
+    if a.stretch:
+        lo, hi = (float(x) for x in a.stretch.split(","))
+        stretch = (lo, hi)
+    healthy = HEALTHY_SEEDS[:max(3, a.healthy)]   # the first three train the damaged cases'
+    jobs = [(a.bridge, s, None, 0.0, None) for s in healthy] + [
+        (a.bridge, s, span, a.loss, stretch) for span in range(3)
+        for s in DAMAGED_SEEDS[:a.damaged]]
     with tempfile.TemporaryDirectory() as folder:
         with ProcessPoolExecutor(a.jobs) as ex:
             made = list(ex.map(windows, [j + (a.minutes, folder) for j in jobs]))
@@ -136,11 +147,14 @@ def main(argv=None) -> int:
     rules = ("Bayes factor", "fixed 3σ")
     print(f"{a.bridge} bridge, {a.minutes:g} min per recording, windows of "
           f"{study.WINDOW_S:g} s, traffic-aware identification, shapes where identified")
-    print(f"\nhealthy: {len(healthy)} recordings, {len(triples)} baselines of 3, each judging "
-          "the recordings it was not fitted on")
-    print(f"{'rule':<13} {'recordings':>10} {'any call':>9} {'at the end':>11}   "
-          "recordings with a call (baseline's first seed:seed:windows)")
-    for rule in rules:
+    # The healthy part needs two baselines at least (each judges the others' recordings).
+    rules_h = rules if len(triples) >= 2 else ()
+    if rules_h:
+        print(f"\nhealthy: {len(healthy)} recordings, {len(triples)} baselines of 3, each "
+              "judging the recordings it was not fitted on")
+        print(f"{'rule':<13} {'recordings':>10} {'any call':>9} {'at the end':>11}   "
+              "recordings with a call (baseline's first seed:seed:windows)")
+    for rule in rules_h:
         n = ever = end = 0
         which = []
         for tri in triples:
@@ -157,7 +171,8 @@ def main(argv=None) -> int:
                     which.append(f"{tri[0]}:{s}:{wrong}")
         print(f"{rule:<13} {n:>10} {ever:>9} {end:>11}   {' '.join(which)}")
     base = baseline_of([rec[(s, None)] for s in TRAINING], a.minutes)
-    print(f"\n−{100 * a.loss:g} % EI of each span, seeds {DAMAGED_SEEDS[:a.damaged]}, against "
+    where = "" if stretch is None else f" over {stretch[0]:g}…{stretch[1]:g} m"
+    print(f"\n−{100 * a.loss:g} % EI of each span{where}, seeds {DAMAGED_SEEDS[:a.damaged]}, against "
           f"the baseline of seeds {list(TRAINING)}: named (one-span size ± σ), named for good "
           "after, wrong windows")
     for rule in rules:

@@ -58,9 +58,10 @@ BRIDGES = {
 
 
 def recording(path: Path, minutes: float, seed: int, span: int | None, loss: float,
-              layout: str = "three") -> Path:
+              layout: str = "three", stretch: tuple[float, float] | None = None) -> Path:
     """A twin bag of flowing traffic on the bridge ``layout`` (damage of ``span`` by
-    ``loss`` from the start, or none)."""
+    ``loss`` from the start, or none; over ``stretch`` = (from, to) m from the span's left
+    support, or the whole span)."""
     bridge, sensors = BRIDGES[layout]
     run = dict(
         bridge=dict(bridge),
@@ -73,6 +74,8 @@ def recording(path: Path, minutes: float, seed: int, span: int | None, loss: flo
         noise={"acceleration_m_s2_per_sqrt_hz": 2e-5})
     if span is not None:
         run["damage"] = [dict(span=span, loss=loss, start_s=0.0, end_s=0.0)]
+        if stretch is not None:
+            run["damage"][0].update(from_m=stretch[0], to_m=stretch[1])
     r = twin.load_run(run)
     write_twin_bag(path, r, twin.simulate(r))
     return path

@@ -887,6 +887,7 @@ def _baseline_fit(args: argparse.Namespace, table, settings, tracking) -> int:
                                     table.modes), args.model, factors=args.factors,
                      bridge=hs.bridge if settings is not None else None,
                      tracking=tracking)
+    b, shapes_line = _with_shape_reference(b, table, settings)
     lim = limits_for(b, hs)
     cal = lim.calibration
     assert cal is not None                # limits_for always says how it calibrated
@@ -900,7 +901,9 @@ def _baseline_fit(args: argparse.Namespace, table, settings, tracking) -> int:
                           "knot_c": b.knot_c if math.isfinite(b.knot_c) else None,
                           "modes": list(b.modes),
                           "t2_limit": lim.t2_limit(b.dof), "z_limit": lim.z_limit,
-                          "promise": promise, **cal.to_dict()}))
+                          "promise": promise, **cal.to_dict(),
+                          "shape_reference": None if b.shape_reference is None else
+                          b.shape_reference.to_dict()}))
         return 0
     knot = f", freezing knot at {b.knot_c:g} °C" if math.isfinite(b.knot_c) else ""
     print(f"{table.source}: {table.t_s.size} windows, one every "
@@ -925,8 +928,41 @@ def _baseline_fit(args: argparse.Namespace, table, settings, tracking) -> int:
           f"cross-validated residuals (lag-1 correlation {cal.lag1_correlation:.2f}): "
           + ", ".join(f"{c.alarm} {c.method} (×{c.kappa:.2f})" for c in cal.alarms))
     print(promise)
+    if shapes_line:
+        print(shapes_line)
     print(f"wrote {out}")
     return 0
+
+
+def _with_shape_reference(b, table, settings):
+    """The baseline with the healthy shape reference of the table's windows (window
+    histories keep the identified shapes; ``monitoring.locator.fit_shape_reference``) and a
+    line saying what it holds ("" when no input kept shapes)."""
+    from dataclasses import replace
+    import numpy as np
+    from bridge_modal.core.model import Bridge
+    from bridge_modal.monitoring.locator import SHAPE_REFERENCE_MIN_WINDOWS, fit_shape_reference
+    if not any(x is not None for x in table.shapes):
+        return b, ""
+    if table.bridge is not None:
+        bridge = Bridge(tuple(table.bridge["spans"]), tuple(table.bridge["flexural_rigidity"]),
+                        tuple(table.bridge["mass_per_length"]))
+    elif settings is not None:
+        bridge = settings.bridge
+    else:
+        return b, "no shape reference: the bridge is not known (give --config)"
+    modes = max(x.shape[1] for x in table.shapes if x is not None)
+    ref = fit_shape_reference(bridge, modes, table.t_s, table.shapes, table.shape_positions_m,
+                              b.window_period_s)
+    if ref is None:
+        return b, (f"no shape reference: fewer than {SHAPE_REFERENCE_MIN_WINDOWS} windows "
+                   "kept shapes at the same sensors")
+    ok = np.isfinite(ref.mean)
+    return replace(b, shape_reference=ref), (
+        f"shape reference: {max(ref.windows)} windows at sensors "
+        f"{','.join(f'{x:g}' for x in ref.positions_m)} m, {int(ok.sum())} coordinates, "
+        f"their median σ {float(np.median(ref.std[ok])) * 100:.3f} % (the span locator judges "
+        "shapes against it)")
 
 
 def _baseline_check(args: argparse.Namespace, b, table, settings) -> int:

@@ -294,3 +294,92 @@ def test_a_history_written_before_shapes_were_kept_reads_and_takes_them_on(tmp_p
     t = read_history(path)
     assert t.shapes[0] is None and t.shapes[1].tolist() == [[1.0], [0.5]]
     assert t.shape_positions_m[1] == (5.0, 10.0) and t.frequency_hz[:, 0].tolist() == [4.0, 4.0]
+
+
+def test_a_baseline_fitted_from_a_history_keeps_the_healthy_shapes_the_locator_judges(
+        tmp_path):
+    # The model's span 0 is 4 % stiffer than the bridge's (a model error, not damage): the
+    # bridge's healthy shapes at the sensors sit off the model's as a loss of span 0 would
+    # tilt them, by up to 2.5 %. A baseline fitted from a history of healthy windows keeps
+    # their shapes; the locator judging shapes against them names nothing, while against the
+    # model it sees a shift no one span explains (the frequencies, the baseline's, say no
+    # span changed).
+    from dataclasses import replace
+    from bridge_modal import solve
+    from bridge_modal.core.model import Scenario
+    from bridge_modal.core.results import deflections_at
+    from bridge_modal.monitoring.locator import SpanTracker, bare_shape_basis
+    from bridge_modal.workflows.baseline_file import load_baseline
+    x = (12.5, 33.0, 47.0, 67.5)
+    ei = list(BRIDGE.flexural_rigidity)
+    ei[0] *= 0.96
+    r = solve(Scenario(Bridge(BRIDGE.spans, tuple(ei), BRIDGE.mass_per_length)), modes=4,
+              n_samples=801)
+    real, sh0 = np.array(r.frequencies_hz[:4]), deflections_at(r.modes[:4], x)
+    bare = np.array(solve(Scenario(BRIDGE), modes=4).frequencies_hz)
+    rng = np.random.default_rng(21)
+
+    def window():
+        return real * (1 + rng.normal(0, 5e-4, 4)), sh0 + rng.normal(0, 3e-3, sh0.shape)
+
+    path = tmp_path / "h.sqlite"
+    w = HistoryWriter(WindowHistory(path, BRIDGE))
+    for i in range(40):
+        f, sh = window()
+        assert w.write(600.0 * i, 600.0 * (i + 1), math.nan, f, f, bare, f, None, None,
+                       sh, x) == ""
+    w.history.close()
+    out = subprocess.run([str(CLI), "baseline", "fit", str(path), "--model", "mean", "--out",
+                          str(tmp_path / "b.json")], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "shape reference: 40 windows at sensors 12.5,33,47,67.5 m, 12 coordinates" \
+        in out.stdout, out.stdout
+    b = load_baseline(tmp_path / "b.json")
+    ref = b.shape_reference
+    assert ref is not None and ref.positions_m == x and ref.windows == (40,) * 12
+    # Its coordinates are the bridge's exact shapes read in the model's basis.
+    truth = bare_shape_basis(BRIDGE, 4, x).coordinates(sh0)
+    assert np.max(np.abs(truth)) > 5e-3                   # the model error shows
+    assert ref.mean == pytest.approx(truth, abs=3e-3)
+    assert np.all(np.abs(ref.mean - truth) <= 4 * ref.std)
+    expected = b.expected()
+    calls = {}
+    for name, base in (("reference", b), ("model", replace(b, shape_reference=None))):
+        tr = SpanTracker(BRIDGE, 4)
+        rng = np.random.default_rng(22)
+        for i in range(30):
+            f, sh = window()
+            est = tr.window(1e6 + 600.0 * i, 1e6 + 600.0 * (i + 1), f, bare, base, expected,
+                            sh, x)
+        st = {kv["key"]: kv["value"] for kv in tr.status("m")["values"]}
+        calls[name] = (est.attribution, est.spans, st["shapes"])
+    assert calls["model"][0] == "pattern", calls
+    assert calls["reference"][0] == "none", calls
+    assert "against the baseline's healthy shapes (40 windows)" in calls["reference"][2]
+    assert calls["model"][2].endswith("against the model")
+
+
+def test_a_shape_reference_round_trips_and_a_malformed_one_names_its_field(tmp_path):
+    from dataclasses import replace
+    from bridge_modal.monitoring.baseline import (ShapeReference, TrainingSet,
+                                                  baseline_from_dict, fit_baseline)
+    from bridge_modal.workflows.baseline_file import load_baseline, write_baseline
+    rng = np.random.default_rng(3)
+    b = fit_baseline(TrainingSet.of(600.0 * np.arange(1, 41), 4.2 * (1 + rng.normal(
+        0, 1e-3, (40, 2))), None, [1, 2]), "mean")
+    ref = ShapeReference((5.0, 10.0, 15.0), 2, np.array([1e-3, math.nan, -2e-3, 4e-4]),
+                         np.array([1e-4, math.nan, 2e-4, 1e-4]), (40, 0, 40, 39))
+    write_baseline(tmp_path / "b.json", replace(b, shape_reference=ref))
+    got = load_baseline(tmp_path / "b.json").shape_reference
+    assert got is not None and got.positions_m == ref.positions_m and got.windows == ref.windows
+    np.testing.assert_array_equal(got.mean, ref.mean)
+    np.testing.assert_array_equal(got.std, ref.std)
+    d = json.loads((tmp_path / "b.json").read_text())["baseline"]
+    d["shape_reference"]["std"][0] = -1.0
+    with pytest.raises(BridgeModalError, match=r"shape_reference\.std"):
+        baseline_from_dict(d)
+    d["shape_reference"]["mean"] = [0.0]
+    with pytest.raises(BridgeModalError, match=r"shape_reference\.mean: expected 4 numbers"):
+        baseline_from_dict(d)
+    del d["shape_reference"]                      # a file from before: no reference
+    assert baseline_from_dict(d).shape_reference is None

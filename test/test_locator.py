@@ -334,7 +334,7 @@ def test_shapes_tell_the_symmetric_outer_spans_apart():
     assert abs(a.one_span_percent + 2.0) <= 2 * a.one_span_std_percent + 0.1
     assert abs(a.one_span_percent / a.one_span_std_percent) > 3
     st = {kv["key"]: kv["value"] for kv in with_shapes.status("m")["values"]}
-    assert st["shapes"] == "at sensors 12.5,33,47,67.5 m"
+    assert st["shapes"] == "at sensors 12.5,33,47,67.5 m, against the model"
     assert st["indistinct_spans"] == ""
 
 

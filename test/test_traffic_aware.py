@@ -130,7 +130,7 @@ def test_monitor_says_which_segments_it_used(tmp_path, whole):
         assert "shapes: none yet" in line[0]
     else:
         # The empty deck's shapes join the frequencies at the recording's own sensors.
-        assert "shapes: at sensors 12.5,33,47,67.5 m" in line[0], line[0]
+        assert "shapes: at sensors 12.5,33,47,67.5 m, against the model" in line[0], line[0]
         assert all(s.startswith("empty deck: ") for s in segments), segments
         # Every mode found in every window: the empty deck is the bare bridge, which the
         # model guides to (found counts from the same rows).

@@ -97,6 +97,73 @@ class TrainingSet:
 
 
 @dataclass(frozen=True)
+class ShapeReference:
+    """The healthy bridge's identified mode shapes at the sensors, as the span locator reads
+    them: the coordinates of ``core.sensitivity.ShapeBasis`` (the bare model's shapes at the
+    sensors as the axes; scale- and sign-free), so that a model whose shapes are off (boundary
+    conditions, sensor positions, SSI's own bias under traffic) is not read as a tilt.
+
+    Attributes:
+        positions_m: the sensors (m from the left abutment), (c,).
+        modes: the bare modes 1…modes the coordinates are of.
+        mean: per coordinate (modes × (c − 1), mode by mode) the healthy windows' median
+            (1; NaN: never seen).
+        std: the median's own standard deviation (1): 1.2533 × the windows' robust scatter
+            over √n, plus the spread of the training sessions' medians beyond that.
+        windows: per coordinate, the windows that had it.
+    """
+
+    positions_m: tuple[float, ...]
+    modes: int
+    mean: np.ndarray
+    std: np.ndarray
+    windows: tuple[int, ...]
+
+    def to_dict(self) -> dict:
+        """JSON-ready (the baseline file's ``shape_reference``)."""
+        def nums(a):
+            return [None if not math.isfinite(v) else float(v) for v in np.asarray(a, float)]
+        return {"positions_m": [float(x) for x in self.positions_m], "modes": int(self.modes),
+                "mean": nums(self.mean), "std": nums(self.std),
+                "windows": [int(x) for x in self.windows]}
+
+
+def shape_reference_from_dict(d: object, where: str = "baseline") -> ShapeReference | None:
+    """A :class:`ShapeReference` from its mapping (None stays None); BridgeModalError naming
+    the field otherwise."""
+    if d is None:
+        return None
+    w = f"{where}: shape_reference"
+    if not isinstance(d, dict):
+        raise BridgeModalError(f"{w}: expected a mapping, got {d!r}")
+    pos, modes = d.get("positions_m"), d.get("modes")
+    if not isinstance(pos, list) or len(pos) < 2 or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+            for x in pos):
+        raise BridgeModalError(f"{w}.positions_m: expected two or more positions (m), got "
+                               f"{pos!r}")
+    if isinstance(modes, bool) or not isinstance(modes, int) or modes < 1:
+        raise BridgeModalError(f"{w}.modes: expected a positive integer, got {modes!r}")
+    rows = modes * (len(pos) - 1)
+    out = []
+    for key in ("mean", "std", "windows"):
+        v = d.get(key)
+        if not isinstance(v, list) or len(v) != rows or not all(
+                x is None or (isinstance(x, (int, float)) and not isinstance(x, bool))
+                for x in v):
+            raise BridgeModalError(f"{w}.{key}: expected {rows} numbers ({modes} modes × "
+                                   f"{len(pos) - 1}), got {v!r}")
+        out.append(np.array([math.nan if x is None else x for x in v], float))
+    mean, std, n = out
+    ok = np.isfinite(mean)
+    if np.any(~np.isfinite(std[ok])) or np.any(std[ok] <= 0) or np.any(n < 0):
+        raise BridgeModalError(f"{w}.std: expected > 0 wherever mean is given, got "
+                               f"{d.get('std')!r}")
+    return ShapeReference(tuple(float(x) for x in pos), modes, mean, std,
+                          tuple(int(x) for x in n))
+
+
+@dataclass(frozen=True)
 class Baseline:
     """A fitted baseline (see the module doc).
 
@@ -134,6 +201,8 @@ class Baseline:
             included: the healthy windows the baseline did not see, on which the alarm limits
             are calibrated (:mod:`~bridge_modal.monitoring.calibration`); empty in a file
             from before this was kept.
+        shape_reference: the healthy shapes at the sensors the span locator judges shapes
+            against (:class:`ShapeReference`; None: against the bare model's).
     """
 
     model: str
@@ -157,6 +226,7 @@ class Baseline:
     tracking: dict | None = None
     cv_t_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     cv_residuals_hz: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    shape_reference: ShapeReference | None = None
 
     @property
     def dof(self) -> int:
@@ -240,7 +310,9 @@ class Baseline:
                 "training_windows": int(self.training_windows), "found": list(self.found),
                 "longest_miss": list(self.longest_miss), "tracking": self.tracking,
                 "cv_t_s": nums(self.cv_t_s),
-                "cv_residuals_hz": [nums(r) for r in self.cv_residuals_hz]}
+                "cv_residuals_hz": [nums(r) for r in self.cv_residuals_hz],
+                "shape_reference": None if self.shape_reference is None
+                else self.shape_reference.to_dict()}
 
     def miss_share(self, j: int) -> float:
         """How often a healthy window misses mode column ``j`` (1): Laplace's rule of
@@ -301,7 +373,9 @@ def baseline_from_dict(d: object, where: str = "baseline") -> Baseline:
                      tuple(int(x) for x in d.get("found") or ()),
                      tuple(int(x) for x in d.get("longest_miss") or ()),
                      _tracking(d.get("tracking"), where),
-                     *_cv(d, m, where))
+                     *_cv(d, m, where),
+                     shape_reference=shape_reference_from_dict(d.get("shape_reference"),
+                                                               where))
     except (KeyError, TypeError, ValueError) as exc:
         raise BridgeModalError(f"{where}: malformed ({type(exc).__name__}: {exc})") from None
     if not b.window_period_s > 0:

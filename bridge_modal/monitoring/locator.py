@@ -50,12 +50,15 @@ three spans, it named a span in 10–15 of 102 healthy twin hours (``docs/spans.
 forgetting, B is no longer a martingale: old evidence fades and the bound holds per stretch of
 about a half-life rather than for ever. Then:
 
-* *no change located* while ``B < 1/α``;
 * *span s* (or *span s or span t…* when spans fit within ``NAME_MARGIN_CHI2`` (4) of the best
-  χ², a 2σ margin — indistinguishable by these modes) when the best one-span fit leaves a χ²
-  within the 99 % quantile of χ²(m − 1);
-* else *a pattern no single-span loss explains* (environment, ice, mis-identification, or
-  several spans at once).
+  χ², a 2σ margin — indistinguishable by these modes) when ``B ≥ 1/α`` and the best one-span
+  fit leaves a χ² within the 99 % quantile of χ²(m − 1);
+* *a pattern no single-span loss explains* (environment, ice, mis-identification, a model
+  whose shapes are off, or several spans at once) when the best one-span fit leaves more and
+  either B or the Bayes factor of "every row shifted, each by N(0, τ²)" against nothing
+  (:func:`any_change_log_bayes_factor`; it pays the price of precision in every row, so only
+  a gross shift wins) reaches ``1/α``: a shift that no one span explains need not favour any;
+* else *no change located*.
 
 Everything is deterministic; time is the windows' stamps, passed in.
 """
@@ -75,6 +78,7 @@ from bridge_modal.levels import Level
 
 if TYPE_CHECKING:
     from bridge_modal.core.sensitivity import ShapeBasis
+    from bridge_modal.monitoring.baseline import ShapeReference
 
 #: Spans whose posterior correlation is beyond this in magnitude are reported as hard to tell
 #: apart.
@@ -181,6 +185,20 @@ def log_bayes_factor(null_chi2: float, fits: Sequence[tuple[float, float, int, f
         return -math.inf
     top = max(terms)
     return top + math.log(sum(math.exp(t - top) for t in terms) / len(fits))
+
+
+def any_change_log_bayes_factor(dbar: np.ndarray, covariance: np.ndarray,
+                                prior: float) -> float:
+    """ln B of "every observation row shifted, each by N(0, ``prior``²) (ln, coordinates)"
+    against "nothing changed", for the mean shift ``dbar`` with covariance ``covariance``
+    (exact for Gaussians): Σ_i ½ y_i² τ²/(λ_i(λ_i + τ²)) − ½ ln(1 + τ²/λ_i) over the
+    eigenpairs (λ_i, u_i) of the covariance, y = Uᵀ d̄. The alternative of a shift no single
+    span explains: it pays the price of precision in every row, so only a gross one wins."""
+    lam, U = np.linalg.eigh((covariance + covariance.T) / 2)
+    lam = np.maximum(lam, 1e-300)
+    y = U.T @ dbar
+    t2 = prior ** 2
+    return float(np.sum(0.5 * y ** 2 * t2 / (lam * (lam + t2)) - 0.5 * np.log1p(t2 / lam)))
 
 
 def chi2_99(dof: int) -> float:
@@ -394,12 +412,15 @@ class SpanLocator:
         group_text = "; ".join(groups)
         named: tuple[int, ...]
         located, lbf = self.located(null, fits)
-        if not located:
+        fits_one = k.size < 2 or best[0] <= chi2_99(k.size - 1)
+        lbf_any = any_change_log_bayes_factor(dbar, C, self.prior) if not fits_one else \
+            -math.inf
+        if not (located or lbf_any >= self.call_log_odds):
             j = int(np.argmax(np.abs(z)))
             kind, named = "none", ()
             text = (f"no change located (largest: span {j}, {pct[j]:+.2f} ± "
                     f"{pct_sd[j]:.2f} %; ln B {lbf:.1f} of {self.call_log_odds:.1f} needed)")
-        elif k.size < 2 or best[0] <= chi2_99(k.size - 1):
+        elif fits_one:
             named = tuple(f[2] for f in sorted(fits) if f[0] <= best[0] + NAME_MARGIN_CHI2)
             kind = "span"
             names = " or ".join(f"span {s}" for s in named)
@@ -440,6 +461,68 @@ SCATTER_HISTORY = 500
 OVERLAP_SLACK_S = 1e-6
 #: A call stands when made in this many of the last CALL_WINDOWS windows used.
 CALL_PERSISTENCE, CALL_WINDOWS = 2, 3
+
+
+def bare_shape_basis(bridge, modes: int, positions_m: Sequence[float]) -> ShapeBasis:
+    """The coordinates the locator reads shapes in: ``core.sensitivity.ShapeBasis`` of the
+    bare model's lowest ``modes`` shapes at the sensors ``positions_m`` (m)."""
+    from bridge_modal.core.model import Scenario
+    from bridge_modal.core.results import deflections_at
+    from bridge_modal.core.sensitivity import SHAPE_SAMPLES, ShapeBasis
+    from bridge_modal.solver import solve
+    bare = solve(Scenario(bridge), modes=modes, n_samples=SHAPE_SAMPLES).modes
+    return ShapeBasis.of(deflections_at(bare[:modes], positions_m), positions_m)
+
+
+#: Healthy windows with shapes a shape reference needs (per coordinate).
+SHAPE_REFERENCE_MIN_WINDOWS = 12
+
+
+def fit_shape_reference(bridge, modes: int, t_s: ArrayLike,
+                        shapes: Sequence[np.ndarray | None],
+                        positions_m: Sequence[Sequence[float]], period_s: float
+                        ) -> ShapeReference | None:
+    """The healthy shape reference (``monitoring.baseline.ShapeReference``) from training
+    windows: per window ``t_s`` (s) its identified shapes at the sensors, (sensors, modes) or
+    None, at ``positions_m`` (m). The sensors most windows share are taken (windows elsewhere
+    are left out); per coordinate of the locator's basis there, the median over the windows
+    and its σ (1.2533 × the robust scatter over √n, plus the spread of the training sessions'
+    medians beyond what that explains: ``calibration.between_sessions_variance``). None when
+    no sensors have shapes in :data:`SHAPE_REFERENCE_MIN_WINDOWS` windows."""
+    from collections import Counter
+    from bridge_modal.monitoring.baseline import ShapeReference
+    from bridge_modal.monitoring.calibration import between_sessions_variance
+    t = np.asarray(t_s, float)
+    have = [i for i, sh in enumerate(shapes) if sh is not None and len(positions_m[i]) >= 2]
+    if not have:
+        return None
+    pos = Counter(tuple(float(x) for x in positions_m[i]) for i in have).most_common(1)[0][0]
+    use = [i for i in have if tuple(float(x) for x in positions_m[i]) == pos]
+    if len(use) < SHAPE_REFERENCE_MIN_WINDOWS:
+        return None
+    basis = bare_shape_basis(bridge, modes, pos)
+    c = len(pos)
+    R = np.array([basis.coordinates(_columns(np.asarray(shapes[i], float), c, modes))
+                  for i in use])
+    n = np.sum(np.isfinite(R), axis=0)
+    enough = n >= SHAPE_REFERENCE_MIN_WINDOWS
+    with np.errstate(all="ignore"):
+        med = np.where(enough, np.nanmedian(np.where(enough, R, 0.0), axis=0), np.nan)
+        scatter = 1.4826 * np.nanmedian(np.abs(R - med), axis=0)
+    var = (1.2533 * scatter) ** 2 / np.maximum(n, 1)
+    var_b, _ = between_sessions_variance(t[use], np.where(enough, R - med, np.nan), period_s)
+    std = np.where(enough, np.sqrt(var + np.nan_to_num(var_b)), np.nan)
+    # A coordinate the windows hold exactly (a scatter of 0) would weigh without bound.
+    std = np.where(enough, np.maximum(std, 1e-6), np.nan)
+    return ShapeReference(pos, modes, med, std, tuple(int(x) for x in n))
+
+
+def _columns(a: np.ndarray, c: int, modes: int) -> np.ndarray:
+    """``a`` (sensors, ≥ modes or fewer) as (c, modes), NaN columns where a mode is not."""
+    out = np.full((c, modes), np.nan)
+    k = min(modes, a.shape[1])
+    out[:, :k] = a[:c, :k]
+    return out
 
 
 def robust_scatter(history: Sequence[float], min_windows: int = SCATTER_WINDOWS) -> float:
@@ -503,6 +586,8 @@ class SpanTracker:
         self.basis: ShapeBasis | None = None
         self.shape_problem = ""
         self.shape_note = ""
+        #: What the last window's shapes were judged against, in words.
+        self.shapes_against = "the model"
 
     def window(self, start_s: float, end_s: float, compensated_hz: ArrayLike,
                bare_hz: ArrayLike, baseline=None,
@@ -535,14 +620,22 @@ class SpanTracker:
         rows = self._shape_rows(shapes, positions_m)
         if rows is not None:
             n = rows.size
-            # Shapes against the healthy model at r = 0 (a uniform EI change, as temperature
-            # makes, leaves them unchanged), known to SHAPE_REFERENCE_STD; their scatter is
-            # learnt, rows independent.
+            # Shapes against the baseline's healthy shapes where it has them at these sensors,
+            # known to their σ; else against the healthy model at r = 0 (a uniform EI change,
+            # as temperature makes, leaves them unchanged), known to SHAPE_REFERENCE_STD.
+            # Their scatter is learnt, rows independent.
+            sref = self._shape_reference(baseline if expected_hz is not None else None)
+            if sref is not None:
+                with np.errstate(invalid="ignore"):
+                    rows = rows - sref.mean
+                ref_var = np.nan_to_num(sref.std ** 2, nan=SHAPE_REFERENCE_STD ** 2)
+            else:
+                ref_var = np.full(n, SHAPE_REFERENCE_STD ** 2)
             d, std = np.concatenate([d, rows]), np.concatenate([std, self._learnt(rows, m,
                                                                         SHAPE_SCATTER_WINDOWS)])
             corr = np.block([[corr, np.zeros((m, n))], [np.zeros((n, m)), np.eye(n)]])
             ref_cov = np.block([[ref_cov, np.zeros((m, n))],
-                                [np.zeros((n, m)), np.eye(n) * SHAPE_REFERENCE_STD ** 2]])
+                                [np.zeros((n, m)), np.diag(ref_var)]])
         raw = self.locator.update(end_s, d, std, corr, ref_cov)
         call = (raw.attribution, raw.spans)
         self._calls.append(call)
@@ -553,6 +646,21 @@ class SpanTracker:
                                f"{len(self._calls)} windows; {CALL_PERSISTENCE} needed)")
         self.last = raw
         return self.last
+
+    def _shape_reference(self, baseline) -> ShapeReference | None:
+        """The judging baseline's shape reference when it stands at the locator's sensors for
+        its modes (None otherwise: shapes against the model); what was used goes into
+        :attr:`shapes_against`."""
+        sref = getattr(baseline, "shape_reference", None)
+        if sref is None or self.basis is None:
+            self.shapes_against = "the model"
+            return None
+        if tuple(sref.positions_m) != self.basis.positions_m or sref.modes != self.modes:
+            self.shapes_against = (f"the model (the baseline's shape reference is at "
+                                   f"{list(sref.positions_m)} m for {sref.modes} modes)")
+            return None
+        self.shapes_against = f"the baseline's healthy shapes ({max(sref.windows)} windows)"
+        return sref
 
     def _learnt(self, d: np.ndarray, first: int, min_windows: int = SCATTER_WINDOWS
                 ) -> np.ndarray:
@@ -634,12 +742,9 @@ class SpanTracker:
         """The shape rows at sensors ``positions_m``: the basis of the healthy model's shapes
         there, their exact sensitivities and the exact model over every row."""
         from bridge_modal.core.model import Scenario
-        from bridge_modal.core.results import deflections_at
-        from bridge_modal.core.sensitivity import SHAPE_SAMPLES, ShapeBasis, SpanResponse
-        from bridge_modal.solver import solve
+        from bridge_modal.core.sensitivity import SpanResponse
         assert self.locator is not None
-        bare = solve(Scenario(self.bridge), modes=self.modes, n_samples=SHAPE_SAMPLES).modes
-        basis = ShapeBasis.of(deflections_at(bare[:self.modes], positions_m), positions_m)
+        basis = bare_shape_basis(self.bridge, self.modes, positions_m)
         response = SpanResponse(Scenario(self.bridge), self.modes, shapes=basis)
         self.locator.extend(response.at_rest()[1][self.modes:], response)
         self.basis = basis
@@ -676,7 +781,8 @@ class SpanTracker:
             return self.shape_problem or self.shape_note
         if self.basis is None:
             return "none yet"
-        text = f"at sensors {','.join(f'{x:g}' for x in self.basis.positions_m)} m"
+        text = (f"at sensors {','.join(f'{x:g}' for x in self.basis.positions_m)} m, "
+                f"against {self.shapes_against}")
         if not self.shapes_weighed:
             text += f" (not weighed yet: their scatter is learnt from {SHAPE_SCATTER_WINDOWS} " \
                     "windows)"

@@ -48,6 +48,10 @@ class WindowTable:
         modes: 1-based mode numbers of the columns.
         references_hz: the reference frequency of each column (slot inputs; else empty).
         source: where it came from (for messages).
+        shapes, shape_positions_m: per window (window histories), its identified shapes at
+            the sensors, (sensors, m), or None, and the sensors' positions (m); empty when
+            no input keeps shapes.
+        bridge: the bridge the windows were judged on (a history's spans, EI, m), or None.
     """
 
     t_s: np.ndarray
@@ -56,12 +60,19 @@ class WindowTable:
     modes: tuple[int, ...]
     references_hz: tuple[float, ...] = ()
     source: str = ""
+    shapes: tuple[np.ndarray | None, ...] = ()
+    shape_positions_m: tuple[tuple[float, ...], ...] = ()
+    bridge: dict | None = None
 
     def between(self, start_s: float = -math.inf, end_s: float = math.inf) -> "WindowTable":
         """The windows with start_s ≤ t < end_s."""
         keep = (self.t_s >= start_s) & (self.t_s < end_s)
+        idx = np.flatnonzero(keep)
         return WindowTable(self.t_s[keep], self.frequency_hz[keep], self.temperature_c[keep],
-                           self.modes, self.references_hz, self.source)
+                           self.modes, self.references_hz, self.source,
+                           tuple(self.shapes[i] for i in idx) if self.shapes else (),
+                           tuple(self.shape_positions_m[i] for i in idx) if self.shapes
+                           else (), self.bridge)
 
 
 def parse_time(text: str, where: str) -> float:
@@ -226,9 +237,11 @@ def load_windows(paths: Sequence[str | os.PathLike], settings=None, **csv_option
         if is_history(p):
             # A monitor's window history: the traffic-compensated frequencies it judged.
             h = read_history(p)
+            n = len(h.end_s)
             tables.append(WindowTable(h.end_s, h.frequency_hz, h.temperature_c,
                                       tuple(range(1, h.frequency_hz.shape[1] + 1)), (),
-                                      str(p)))
+                                      str(p), tuple(h.shapes) or (None,) * n,
+                                      tuple(h.shape_positions_m) or ((),) * n, h.bridge))
         elif str(p).endswith(".mcap"):
             if settings is None:
                 raise BridgeModalError(f"{str(p)!r}: a bag needs --config (the monitor's "
@@ -241,10 +254,19 @@ def load_windows(paths: Sequence[str | os.PathLike], settings=None, **csv_option
         raise BridgeModalError(f"inputs: different numbers of modes ({sorted(m)})")
     t = np.concatenate([x.t_s for x in tables])
     order = np.argsort(t, kind="stable")
+    shapes: tuple = ()
+    positions: tuple = ()
+    if any(x.shapes for x in tables):
+        # Inputs without shapes (CSV, bags) have none for their windows.
+        sh = [v for x in tables for v in (x.shapes or (None,) * x.t_s.size)]
+        ps = [v for x in tables for v in (x.shape_positions_m or ((),) * x.t_s.size)]
+        shapes, positions = tuple(sh[i] for i in order), tuple(ps[i] for i in order)
+    bridges = [x.bridge for x in tables if x.bridge is not None]
     return WindowTable(t[order], np.vstack([x.frequency_hz for x in tables])[order],
                        np.concatenate([x.temperature_c for x in tables])[order],
                        tables[0].modes, tables[0].references_hz,
-                       ", ".join(x.source for x in tables))
+                       ", ".join(x.source for x in tables), shapes, positions,
+                       bridges[0] if bridges else None)
 
 
 def write_table(path: str | os.PathLike, table: WindowTable,

@@ -46,7 +46,7 @@ accumulating (no forgetting) and a known covariance, B is Robbins' mixture likel
 martingale under no change, so by Ville's inequality a healthy bridge is ever named anything
 with probability at most α however many windows are looked at. A fixed z-threshold (``χ²_null −
 χ²_s > 9``, as before) is a one-look test: looked at every window of a healthy hour and over
-three spans, it named a span in 10–15 of 102 healthy twin hours (``docs/spans.md``). With
+three spans, it made calls in 15 of 102 healthy twin hours (``docs/spans.md``). With
 forgetting, B is no longer a martingale: old evidence fades and the bound holds per stretch of
 about a half-life rather than for ever. Then:
 

@@ -38,24 +38,13 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 import locator_study as study                                            # noqa: E402
 from bridge_modal.io.history import read_history                        # noqa: E402
-from bridge_modal.monitoring.baseline import TrainingSet, fit_baseline  # noqa: E402
 from bridge_modal.monitoring.identifier import IdentifierSettings       # noqa: E402
 from bridge_modal.monitoring.locator import SpanTracker                 # noqa: E402
-from bridge_modal.monitoring.settings import MonitorSettings            # noqa: E402
 from bridge_modal.offline_monitor import identifier_from_recording, monitor_recording  # noqa
-from bridge_modal.workflows.node_config import load_node_parameters     # noqa: E402
 
 HEALTHY_SEEDS = [11, 111, 211, 12, 13, 14, 15, 16] + list(range(301, 400))
 DAMAGED_SEEDS = list(range(12, 40))
 TRAINING = (11, 111, 211)
-
-
-def settings(layout: str) -> MonitorSettings:
-    b = study.BRIDGES[layout][0]
-    return MonitorSettings({**load_node_parameters(study.CONFIG), "bridge.spans": b["spans"],
-                            "bridge.flexural_rigidity": b["flexural_rigidity"],
-                            "bridge.mass_per_length": b["mass_per_length"]},
-                           [study.CONFIG.parent])
 
 
 def windows(job) -> tuple:
@@ -65,7 +54,7 @@ def windows(job) -> tuple:
     name = f"{layout}_{seed}_{span}_{loss}"
     bag = study.recording(Path(folder) / f"{name}.mcap", minutes, seed, span, loss, layout,
                           stretch)
-    s = settings(layout)
+    s = study.monitor_settings(layout)
     ident = identifier_from_recording([bag], s, window_s=study.WINDOW_S)
     ident = IdentifierSettings({**ident.values, "window_overlap": 0.0, "traffic_aware": True})
     hist = Path(folder) / f"{name}.sqlite"
@@ -88,23 +77,15 @@ def fixed_rule(self, null_chi2, fits):
 
 
 def baseline_of(recs: list, minutes: float):
-    """The mean-model baseline of these recordings' compensated frequencies, each recording
-    an hour after the last (one timeline, as bench/locator_study.py)."""
-    gap = 60.0 * minutes + 3600.0
-    t, F = [], []
-    for r, rows in enumerate(recs):
-        for w in rows:
-            t.append(w[1] + r * gap)
-            F.append(w[2])
-    F = np.array(F, float)
-    keep = [j for j in range(F.shape[1]) if np.isfinite(F[:, j]).sum() >= 12]
-    return fit_baseline(TrainingSet.of(np.array(t), F[:, keep], None, [j + 1 for j in keep]),
-                        "mean")
+    """The baseline of these recordings' windows (``locator_study.training_baseline``)."""
+    return study.training_baseline([([w[1] for w in rows], np.array([w[2] for w in rows],
+                                                                     float))
+                                    for rows in recs], minutes)
 
 
 def judge(rows: list, base, layout: str, rule: str) -> list:
     """The tracker's estimate per window of ``rows`` against ``base``."""
-    s = settings(layout)
+    s = study.monitor_settings(layout)
     tr = SpanTracker(s.bridge, s.modes)
     if rule == "fixed 3σ" and tr.locator is not None:
         tr.locator.located = types.MethodType(fixed_rule, tr.locator)

@@ -81,13 +81,30 @@ def recording(path: Path, minutes: float, seed: int, span: int | None, loss: flo
     return path
 
 
+def monitor_settings(layout: str) -> MonitorSettings:
+    """The monitor's settings for the bridge ``layout`` (the paper config, its bridge
+    replaced)."""
+    b = BRIDGES[layout][0]
+    return MonitorSettings({**load_node_parameters(CONFIG), "bridge.spans": b["spans"],
+                            "bridge.flexural_rigidity": b["flexural_rigidity"],
+                            "bridge.mass_per_length": b["mass_per_length"]}, [CONFIG.parent])
+
+
+def training_baseline(recordings: list[tuple[list[float], np.ndarray]], minutes: float):
+    """The mean-model baseline of healthy recordings (per recording its window ends, s, and
+    compensated frequencies, (windows, modes), Hz), laid on one timeline, each recording an
+    hour after the last; modes found in fewer than 12 windows left out."""
+    gap = 60.0 * minutes + 3600.0
+    t_all = [t + r * gap for r, (ts, _) in enumerate(recordings) for t in ts]
+    F = np.vstack([np.asarray(f, float) for _, f in recordings])
+    keep = [j for j in range(F.shape[1]) if np.isfinite(F[:, j]).sum() >= 12]
+    return fit_baseline(TrainingSet.of(np.array(t_all), F[:, keep], None,
+                                       [j + 1 for j in keep]), "mean")
+
+
 def judge(bag: Path, baseline_file: str | None, traffic_aware: bool = True,
           layout: str = "three"):
-    b = BRIDGES[layout][0]
-    settings = MonitorSettings({**load_node_parameters(CONFIG), "bridge.spans": b["spans"],
-                                "bridge.flexural_rigidity": b["flexural_rigidity"],
-                                "bridge.mass_per_length": b["mass_per_length"]},
-                               [CONFIG.parent])
+    settings = monitor_settings(layout)
     if baseline_file:
         settings = settings.with_baseline_file(baseline_file)
     ident = identifier_from_recording([bag], settings, window_s=WINDOW_S)
@@ -148,14 +165,8 @@ def main(argv=None) -> int:
             trains = list(ex.map(case, [(f"training {r}", a.minutes, 11 + 100 * r, None, 0.0,
                                          folder, None, aware, a.bridge)
                                         for r in range(a.train_recordings)]))
-        # One timeline: each recording after the last, an hour apart.
-        gap = 60.0 * a.minutes + 3600.0
-        t_all = [t + r * gap for r, tr in enumerate(trains) for t in tr["t"]]
-        F = np.vstack([np.array(tr["F"]) for tr in trains])
-        train = {"t": t_all}
-        keep = [j for j in range(F.shape[1]) if np.isfinite(F[:, j]).sum() >= 12]
-        base = fit_baseline(TrainingSet.of(np.array(t_all), F[:, keep], None,
-                                           [j + 1 for j in keep]), "mean")
+        base = training_baseline([(tr["t"], np.array(tr["F"])) for tr in trains], a.minutes)
+        n_train = sum(len(tr["t"]) for tr in trains)
         bfile = str(Path(folder) / "baseline.json")
         write_baseline(bfile, base)
         sd = np.sqrt(np.diag(base.residual_cov)) / base.coefficients[:, 0] * 100
@@ -163,7 +174,7 @@ def main(argv=None) -> int:
                                np.sqrt(np.diag(base.residual_cov)), base.window_period_s)
         var_b, sessions = between_sessions_variance(base.cv_t_s, base.cv_residuals_hz,
                                                     base.window_period_s)
-        print(f"baseline: mean model from {len(train['t'])} windows of {WINDOW_S:g} s in "
+        print(f"baseline: mean model from {n_train} windows of {WINDOW_S:g} s in "
               f"{a.train_recordings} recording(s) "
               f"(modes {list(base.modes)}, found {list(base.found)}); residual σ per mode "
               + ", ".join(f"{x:.2f} %" for x in sd)
